@@ -1,0 +1,166 @@
+//! `ballbar info FILE`: metadata and per-run counts.
+
+use std::io::Write;
+use std::path::Path;
+
+use ballbar_data::Test;
+use serde_json::json;
+
+use crate::{CsvArgs, Failure, ReportFormat, read_test};
+
+fn or_dash(s: &str) -> &str {
+    if s.trim().is_empty() { "-" } else { s }
+}
+
+fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map_or_else(|| "-".to_string(), |v| v.to_string())
+}
+
+/// The summary as JSON (stable member names, units in the names).
+pub(crate) fn summary_json(path: &Path, t: &Test) -> serde_json::Value {
+    let arc = t.arc();
+    let runs: Vec<_> = t
+        .runs
+        .iter()
+        .map(|r| {
+            json!({
+                "direction": r.direction().as_str(),
+                "readings": r.readings_mm().len(),
+                "arc_samples": r.arc_len(),
+                "start_index": r.start_index(),
+                "end_index": r.end_index(),
+                "sample_rate_hz": r.sample_rate_hz(),
+                "temperature_c": r.temperature_c(),
+                "first_arc_angle_deg": r.data_arc(arc).first().map(|s| s.angle_deg),
+            })
+        })
+        .collect();
+    let analyses: Vec<_> = t
+        .vendor
+        .analyses
+        .iter()
+        .map(|a| json!({"name": a.name, "version": a.version, "features": a.features.len()}))
+        .collect();
+    json!({
+        "file": path.display().to_string(),
+        "name": t.name,
+        "machine": t.machine,
+        "operator": t.operator,
+        "comment": t.comment,
+        "date_started": t.date_started.map(|d| d.to_string()),
+        "date_completed": t.date_completed.map(|d| d.to_string()),
+        "plane": t.plane.test_plane.as_str(),
+        "a_axis_name": t.plane.a_axis_name,
+        "b_axis_name": t.plane.b_axis_name,
+        "view": t.plane.view.as_str(),
+        "test_radius_mm": t.test_radius_mm,
+        "nominal_length_mm": t.nominal_length_mm,
+        "programmed_feed_mm_per_min": t.programmed_feed_mm_per_min,
+        "start_angle_deg": t.start_angle_deg,
+        "end_angle_deg": t.end_angle_deg,
+        "arc_deg": arc.span_deg(),
+        "overshoot_angle_deg": t.overshoot_angle_deg,
+        "nominal_sample_rate_hz": t.nominal_sample_rate_hz,
+        "instrument": {"manufacturer": t.instrument.manufacturer, "model": t.instrument.model},
+        "ballbar": {
+            "manufacturer": t.ballbar.manufacturer,
+            "model": t.ballbar.model,
+            "serial_number": t.ballbar.serial_number,
+            "scale_factor": t.ballbar.scale_factor,
+            "certificate_number": t.ballbar.certificate_number,
+            "last_calibrated": t.ballbar.last_calibrated.map(|d| d.to_string()),
+        },
+        "software": {"title": t.software.title, "version": t.software.version},
+        "runs": runs,
+        "vendor_analyses": analyses,
+    })
+}
+
+pub(crate) fn run(
+    path: &Path,
+    format: ReportFormat,
+    csv: &CsvArgs,
+    out: &mut impl Write,
+) -> Result<(), Failure> {
+    let t = read_test(path, csv)?;
+    if format == ReportFormat::Json {
+        let text = serde_json::to_string_pretty(&summary_json(path, &t)).map_err(crate::input)?;
+        writeln!(out, "{text}")?;
+        return Ok(());
+    }
+    let arc = t.arc();
+    writeln!(out, "file         {}", path.display())?;
+    writeln!(out, "test         {}", or_dash(&t.name))?;
+    writeln!(out, "machine      {}", or_dash(&t.machine))?;
+    writeln!(out, "operator     {}", or_dash(&t.operator))?;
+    if !t.comment.trim().is_empty() {
+        writeln!(out, "comment      {}", t.comment.trim())?;
+    }
+    writeln!(out, "started      {}", opt(t.date_started))?;
+    writeln!(out, "completed    {}", opt(t.date_completed))?;
+    writeln!(
+        out,
+        "plane        {} (A = {}, B = {}, view {})",
+        t.plane.test_plane, t.plane.a_axis_name, t.plane.b_axis_name,
+        t.plane.view.as_str()
+    )?;
+    writeln!(
+        out,
+        "radius       {} mm (bar length {} mm)",
+        t.test_radius_mm, t.nominal_length_mm
+    )?;
+    writeln!(out, "feed         {} mm/min", t.programmed_feed_mm_per_min)?;
+    writeln!(
+        out,
+        "arc          {}° from {}° to {}°, overshoot {}° each side",
+        arc.span_deg(),
+        t.start_angle_deg,
+        t.end_angle_deg,
+        t.overshoot_angle_deg
+    )?;
+    if let Some(hz) = t.nominal_sample_rate_hz {
+        writeln!(out, "sample rate  {hz:.3} Hz nominal")?;
+    }
+    writeln!(
+        out,
+        "ballbar      {} {}, serial {}, scale factor {}, calibrated {}",
+        or_dash(&t.ballbar.manufacturer),
+        or_dash(&t.ballbar.model),
+        or_dash(&t.ballbar.serial_number),
+        t.ballbar.scale_factor,
+        opt(t.ballbar.last_calibrated)
+    )?;
+    if let Some(c) = &t.calibrator {
+        writeln!(out, "calibrator   {} {}, serial {}", c.manufacturer, c.model, c.serial_number)?;
+    }
+    writeln!(out, "software     {} {}", or_dash(&t.software.title), t.software.version)?;
+    writeln!(out, "runs         {}", t.runs.len())?;
+    for r in &t.runs {
+        let first = r.data_arc(arc).first().map(|s| format!(", first arc sample at {:.4}°", s.angle_deg));
+        writeln!(
+            out,
+            "  {:<4} {} readings, {} in the data arc (indices {}..={}), {} Hz, {} °C{}",
+            r.direction().as_str(),
+            r.readings_mm().len(),
+            r.arc_len(),
+            r.start_index(),
+            r.end_index(),
+            opt(r.sample_rate_hz()),
+            opt(r.temperature_c()),
+            first.unwrap_or_default()
+        )?;
+    }
+    if !t.vendor.analyses.is_empty() {
+        let names: Vec<String> = t
+            .vendor
+            .analyses
+            .iter()
+            .map(|a| match &a.version {
+                Some(v) => format!("{} {v}", a.name),
+                None => a.name.clone(),
+            })
+            .collect();
+        writeln!(out, "vendor       {}", names.join(", "))?;
+    }
+    Ok(())
+}

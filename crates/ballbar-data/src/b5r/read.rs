@@ -1,0 +1,447 @@
+//! `.b5r` reader: element tree → [`Test`], with element paths in errors.
+
+use crate::error::{Error, ErrorKind, Location, clip};
+use crate::model::{
+    Ballbar, Calibrator, Date, DateTime, Direction, Instrument, Plane, Run, Software, Test,
+    TestPlane, View,
+};
+use crate::vendor::{
+    Feature, FeatureSpec, RunFeatures, Simulation, Tolerance, Unit, VendorAnalysis, VendorResults,
+};
+use crate::xml::{self, Element};
+
+/// Parses a number as the files write it (`100`, `-0.00119`, `+0.05212`).
+fn parse_f64(text: &str) -> Result<f64, ErrorKind> {
+    let t = text.trim();
+    let v: f64 = t.parse().map_err(|_| ErrorKind::InvalidNumber { text: clip(t) })?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ErrorKind::NonFiniteValue { what: "value", index: 0, value: clip(t) })
+    }
+}
+
+fn parse_bool(text: &str) -> Option<bool> {
+    let t = text.trim();
+    if t.eq_ignore_ascii_case("true") {
+        Some(true)
+    } else if t.eq_ignore_ascii_case("false") {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Text content as the model keeps it (line ends already normalised).
+fn string_of(el: &Element) -> String {
+    el.text.clone()
+}
+
+struct Ctx<'d> {
+    doc: &'d str,
+}
+
+impl Ctx<'_> {
+    fn at(&self, kind: ErrorKind, byte: usize, path: &str) -> Error {
+        Error::new(kind).with_location(Location {
+            element: Some(path.to_string()),
+            ..Location::at_byte(self.doc, byte)
+        })
+    }
+
+    fn req<'e>(&self, parent: &'e Element, name: &str, path: &str) -> Result<&'e Element, Error> {
+        parent.child(name).ok_or_else(|| {
+            self.at(
+                ErrorKind::MissingElement { element: name.to_string() },
+                parent.start,
+                &format!("{path}/{name}"),
+            )
+        })
+    }
+
+    fn f64_of(&self, el: &Element, path: &str) -> Result<f64, Error> {
+        parse_f64(&el.text).map_err(|k| self.at(k, el.text_start, path))
+    }
+
+    fn req_f64(&self, parent: &Element, name: &str, path: &str) -> Result<f64, Error> {
+        let el = self.req(parent, name, path)?;
+        self.f64_of(el, &format!("{path}/{name}"))
+    }
+
+    /// An optional number: absent or empty element gives `None`.
+    fn opt_f64(&self, parent: &Element, name: &str, path: &str) -> Result<Option<f64>, Error> {
+        match parent.child(name) {
+            Some(el) if !el.text.trim().is_empty() => {
+                self.f64_of(el, &format!("{path}/{name}")).map(Some)
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn opt_string(&self, parent: &Element, name: &str) -> String {
+        parent.child(name).map(string_of).unwrap_or_default()
+    }
+
+    fn opt_u32(&self, parent: &Element, name: &str, path: &str) -> Result<Option<u32>, Error> {
+        match parent.child(name) {
+            Some(el) if !el.text.trim().is_empty() => {
+                el.text.trim().parse::<u32>().map(Some).map_err(|_| {
+                    self.at(
+                        ErrorKind::InvalidNumber { text: clip(el.text.trim()) },
+                        el.text_start,
+                        &format!("{path}/{name}"),
+                    )
+                })
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn opt_bool_attr(&self, el: &Element, attr: &str, path: &str) -> Result<Option<bool>, Error> {
+        match el.attr(attr) {
+            None => Ok(None),
+            Some(v) => parse_bool(v).map(Some).ok_or_else(|| {
+                self.at(
+                    ErrorKind::InvalidValue { what: "boolean attribute", text: clip(v) },
+                    el.start,
+                    &format!("{path}@{attr}"),
+                )
+            }),
+        }
+    }
+
+    fn opt_date(&self, parent: &Element, name: &str, path: &str) -> Result<Option<Date>, Error> {
+        match parent.child(name) {
+            Some(el) if !el.text.trim().is_empty() => {
+                Date::parse_compact(&el.text).map(Some).ok_or_else(|| {
+                    self.at(
+                        ErrorKind::InvalidValue {
+                            what: "date (expected YYYYMMDD)",
+                            text: clip(el.text.trim()),
+                        },
+                        el.text_start,
+                        &format!("{path}/{name}"),
+                    )
+                })
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn opt_datetime(
+        &self,
+        parent: &Element,
+        name: &str,
+        path: &str,
+    ) -> Result<Option<DateTime>, Error> {
+        match parent.child(name) {
+            Some(el) if !el.text.trim().is_empty() => {
+                DateTime::parse_compact(&el.text).map(Some).ok_or_else(|| {
+                    self.at(
+                        ErrorKind::InvalidValue {
+                            what: "date and time (expected YYYYMMDD-HHMMSS)",
+                            text: clip(el.text.trim()),
+                        },
+                        el.text_start,
+                        &format!("{path}/{name}"),
+                    )
+                })
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn direction(&self, el: &Element, path: &str) -> Result<Direction, Error> {
+        el.text.parse().map_err(|k| self.at(k, el.text_start, path))
+    }
+
+    /// Space-separated readings, mm. Errors name the sample index.
+    fn readings(&self, el: &Element, path: &str) -> Result<Vec<f64>, Error> {
+        let text = el.text.as_str();
+        let base = text.as_ptr() as usize;
+        let mut out = Vec::with_capacity(text.len() / 8);
+        for (i, tok) in text.split_ascii_whitespace().enumerate() {
+            let v = parse_f64(tok).map_err(|k| {
+                let kind = match k {
+                    ErrorKind::NonFiniteValue { value, .. } => {
+                        ErrorKind::NonFiniteValue { what: "reading", index: i, value }
+                    }
+                    other => other,
+                };
+                let offset = tok.as_ptr() as usize - base;
+                self.at(kind, el.text_start + offset, path).with_sample(i)
+            })?;
+            out.push(v);
+        }
+        Ok(out)
+    }
+
+    fn feature(&self, el: &Element, path: &str) -> Result<Feature, Error> {
+        let name = el.attr("NAME").ok_or_else(|| {
+            self.at(
+                ErrorKind::MissingAttribute { attribute: "NAME".into() },
+                el.start,
+                path,
+            )
+        })?;
+        let fpath = format!("{path}[@NAME=\"{name}\"]");
+        Ok(Feature {
+            name: name.to_string(),
+            unit: Unit::from_code(el.attr("DT").unwrap_or("")),
+            value: self.f64_of(el, &fpath)?,
+            valid: self.opt_bool_attr(el, "VALID", &fpath)?,
+            status: el.attr("STATUS").map(str::to_string),
+        })
+    }
+}
+
+/// Reads a `.b5r` document from text (a leading BOM is allowed).
+pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
+    let doc = doc.strip_prefix('\u{feff}').unwrap_or(doc);
+    let root = xml::parse(doc)?;
+    let cx = Ctx { doc };
+    if root.name != "TEST_DOCUMENT" {
+        return Err(cx.at(ErrorKind::WrongRoot { found: clip(&root.name) }, root.start, &root.name));
+    }
+    let p0 = "TEST_DOCUMENT";
+    let spec = cx.req(&root, "TEST_SPEC", p0)?;
+    let p1 = "TEST_DOCUMENT/TEST_SPEC";
+    let instrument_el = cx.req(spec, "INSTRUMENT", p1)?;
+    let p2 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT";
+    let bb = cx.req(instrument_el, "DYNAMIC_BALLBAR", p2)?;
+    let p3 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT/DYNAMIC_BALLBAR";
+
+    let plane_el = cx.req(bb, "PLANE", p3)?;
+    let pp = format!("{p3}/PLANE");
+    let test_plane: TestPlane = match plane_el.attr("TEST_PLANE") {
+        Some(t) => t.parse().map_err(|k| cx.at(k, plane_el.start, &format!("{pp}@TEST_PLANE")))?,
+        None => {
+            return Err(cx.at(
+                ErrorKind::MissingAttribute { attribute: "TEST_PLANE".into() },
+                plane_el.start,
+                &pp,
+            ));
+        }
+    };
+    let view: View = match plane_el.attr("VIEW") {
+        Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start, &format!("{pp}@VIEW")))?,
+        None => View::PlusAPlusB,
+    };
+    let (da, db) = test_plane.default_axis_names();
+    let axis = |name: &str, default: &str| match plane_el.child(name) {
+        Some(el) if !el.text.trim().is_empty() => el.text.trim().to_string(),
+        _ => default.to_string(),
+    };
+    let plane = Plane {
+        test_plane,
+        view,
+        a_axis_name: axis("A_AXIS_NAME", da),
+        b_axis_name: axis("B_AXIS_NAME", db),
+    };
+
+    let mut vendor = VendorResults::default();
+    let mut run_order = Vec::new();
+    if let Some(rs) = bb.child("RUN_SPEC") {
+        let rp = format!("{p3}/RUN_SPEC");
+        for d in rs.children_named("RUN_DIRECTION") {
+            run_order.push(cx.direction(d, &format!("{rp}/RUN_DIRECTION"))?);
+        }
+        for fs in rs.children_named("FEATURE_SPEC") {
+            let fp = format!("{rp}/FEATURE_SPEC");
+            let mut tolerances = Vec::new();
+            for t in fs.children_named("TOLERANCE") {
+                let tp = format!("{fp}/TOLERANCE");
+                tolerances.push(Tolerance {
+                    level: t.attr("LEVEL").unwrap_or("").to_string(),
+                    lower_limit: cx.opt_f64(t, "LOWER_LIMIT", &tp)?,
+                    upper_limit: cx.opt_f64(t, "UPPER_LIMIT", &tp)?,
+                });
+            }
+            vendor.tolerances.push(FeatureSpec {
+                name: fs.attr("NAME").unwrap_or("").to_string(),
+                unit: Unit::from_code(fs.attr("DT").unwrap_or("")),
+                tolerances,
+            });
+        }
+    }
+
+    let averaging = match bb.child("AVERAGING") {
+        Some(el) => cx.opt_bool_attr(el, "ENABLED", &format!("{p3}/AVERAGING"))?,
+        None => None,
+    };
+
+    let equipment = root.child("EQUIPMENT");
+    let ep = "TEST_DOCUMENT/EQUIPMENT";
+    let ballbar = match equipment.and_then(|e| e.child("BALLBAR")) {
+        Some(b) => {
+            let bp = format!("{ep}/BALLBAR");
+            Ballbar {
+                manufacturer: cx.opt_string(b, "MANUFACTURER"),
+                model: cx.opt_string(b, "MODEL"),
+                serial_number: cx.opt_string(b, "SERIAL_NUMBER"),
+                scale_factor: cx.opt_f64(b, "SCALE_FACTOR", &bp)?.unwrap_or(1.0),
+                certificate_number: cx.opt_string(b, "CERTIFICATE_NUMBER"),
+                last_calibrated: cx.opt_date(b, "LAST_CALIBRATED", &bp)?,
+            }
+        }
+        None => Ballbar::default(),
+    };
+    let calibrator = match equipment.and_then(|e| e.child("CALIBRATOR")) {
+        Some(c) => {
+            let cp = format!("{ep}/CALIBRATOR");
+            Some(Calibrator {
+                manufacturer: cx.opt_string(c, "MANUFACTURER"),
+                model: cx.opt_string(c, "MODEL"),
+                serial_number: cx.opt_string(c, "SERIAL_NUMBER"),
+                expansion_coefficient_ppm_per_c: cx.opt_f64(c, "EXPANSION_COEFFICIENT", &cp)?,
+                calibrated_length_mm: cx.opt_f64(c, "CALIBRATED_LENGTH", &cp)?,
+                temperature_c: cx.opt_f64(c, "TEMPERATURE", &cp)?,
+                certificate_number: cx.opt_string(c, "CERTIFICATE_NUMBER"),
+                last_calibrated: cx.opt_date(c, "LAST_CALIBRATED", &cp)?,
+            })
+        }
+        None => None,
+    };
+    let software = match equipment.and_then(|e| e.child("SOFTWARE")) {
+        Some(s) => Software {
+            author: cx.opt_string(s, "AUTHOR"),
+            title: cx.opt_string(s, "TITLE"),
+            version: cx.opt_string(s, "VERSION"),
+        },
+        None => Software::default(),
+    };
+
+    let mut runs: Vec<Run> = Vec::new();
+    if let Some(rr) = root.child("RUN_RESULTS") {
+        for (i, r) in rr.children_named("BALLBAR_RUN").enumerate() {
+            let rp = format!("TEST_DOCUMENT/RUN_RESULTS/BALLBAR_RUN[{}]", i + 1);
+            let direction = cx.direction(
+                cx.req(r, "RUN_DIRECTION", &rp)?,
+                &format!("{rp}/RUN_DIRECTION"),
+            )?;
+            if runs.iter().any(|o| o.direction() == direction) {
+                return Err(cx.at(ErrorKind::DuplicateRun { direction }, r.start, &rp));
+            }
+            let readings = match r.child("READINGS") {
+                Some(el) => cx.readings(el, &format!("{rp}/READINGS"))?,
+                None => Vec::new(),
+            };
+            let index = |name: &str| -> Result<Option<usize>, Error> {
+                match r.child(name) {
+                    Some(el) if !el.text.trim().is_empty() => {
+                        el.text.trim().parse::<usize>().map(Some).map_err(|_| {
+                            cx.at(
+                                ErrorKind::InvalidValue {
+                                    what: "index (expected a whole number ≥ 0)",
+                                    text: clip(el.text.trim()),
+                                },
+                                el.text_start,
+                                &format!("{rp}/{name}"),
+                            )
+                        })
+                    }
+                    _ if readings.is_empty() => Ok(None),
+                    _ => Err(cx.at(
+                        ErrorKind::MissingElement { element: name.to_string() },
+                        r.start,
+                        &format!("{rp}/{name}"),
+                    )),
+                }
+            };
+            let start = index("START_INDEX")?.unwrap_or(0);
+            let end = index("END_INDEX")?.unwrap_or(start);
+            let end_el = r.child("END_INDEX").unwrap_or(r);
+            let run = Run::new(direction, readings, start, end)
+                .map_err(|k| cx.at(k, end_el.start, &format!("{rp}/END_INDEX")))?
+                .with_temperature_c(cx.opt_f64(r, "RUN_TEMPERATURE", &rp)?)
+                .with_sample_rate_hz(cx.opt_f64(r, "SAMPLE_RATE", &rp)?);
+            let mut features = Vec::new();
+            for f in r.children_named("FEATURE") {
+                features.push(cx.feature(f, &format!("{rp}/FEATURE"))?);
+            }
+            if !features.is_empty() {
+                vendor.run_features.push(RunFeatures { direction, features });
+            }
+            runs.push(run);
+        }
+    }
+
+    for (i, a) in root.children_named("ANALYSIS").enumerate() {
+        let ap = format!("TEST_DOCUMENT/ANALYSIS[{}]", i + 1);
+        let mut features = Vec::new();
+        for f in a.children_named("FEATURE") {
+            features.push(cx.feature(f, &format!("{ap}/FEATURE"))?);
+        }
+        let mut simulations = Vec::new();
+        for s in a.children_named("SIMULATION") {
+            let name = s.attr("NAME").unwrap_or("").to_string();
+            let sp = format!("{ap}/SIMULATION[@NAME=\"{name}\"]");
+            simulations.push(Simulation { readings_mm: cx.readings(s, &sp)?, name });
+        }
+        vendor.analyses.push(VendorAnalysis {
+            name: a.attr("NAME").unwrap_or("").to_string(),
+            version: a.attr("version").map(str::to_string),
+            number_of_errors: cx.opt_u32(a, "NUMBER_OF_ERRORS", &ap)?,
+            number_of_warnings: cx.opt_u32(a, "NUMBER_OF_WARNINGS", &ap)?,
+            features,
+            simulations,
+        });
+    }
+
+    let test = Test {
+        name: spec.attr("NAME").unwrap_or("").to_string(),
+        spec_version: spec.attr("version").unwrap_or("").to_string(),
+        machine: root
+            .child("MACHINE_TESTED")
+            .and_then(|m| m.attr("NAME"))
+            .unwrap_or("")
+            .to_string(),
+        operator: cx.opt_string(&root, "OPERATOR"),
+        comment: cx.opt_string(&root, "COMMENT"),
+        date_started: cx.opt_datetime(&root, "DATE_STARTED", p0)?,
+        date_completed: cx.opt_datetime(&root, "DATE_COMPLETED", p0)?,
+        instrument: Instrument {
+            manufacturer: instrument_el.attr("MANUFACTURER").unwrap_or("").to_string(),
+            model: instrument_el.attr("MODEL").unwrap_or("").to_string(),
+            calibration_required: cx.opt_bool_attr(bb, "CALIBRATION_REQUIRED", p3)?,
+        },
+        ballbar,
+        calibrator,
+        software,
+        nominal_length_mm: cx.req_f64(bb, "NOMINAL_LENGTH", p3)?,
+        test_radius_mm: cx.req_f64(bb, "TEST_RADIUS", p3)?,
+        programmed_feed_mm_per_min: cx.req_f64(bb, "PROGRAMMED_FEEDRATE", p3)?,
+        plane,
+        start_angle_deg: cx.req_f64(bb, "START_ANGLE", p3)?,
+        end_angle_deg: cx.req_f64(bb, "END_ANGLE", p3)?,
+        overshoot_angle_deg: cx.opt_f64(bb, "OVERSHOOT_ANGLE", p3)?.unwrap_or(0.0),
+        run_order,
+        centre: cx.opt_string(bb, "CENTRE"),
+        spindle_number: cx.opt_u32(bb, "SPINDLE_NUMBER", p3)?,
+        nominal_sample_rate_hz: cx.opt_f64(bb, "SAMPLE_RATE", p3)?,
+        averaging,
+        nc_program_id: cx.opt_string(bb, "NC_PROGRAM_ID"),
+        material_coefficient_ppm_per_c: cx
+            .opt_f64(bb, "TEMP_MATERIAL_COEFFICIENT", p3)?
+            .unwrap_or(0.0),
+        analyses_requested: spec
+            .children_named("ANALYSIS_SPEC")
+            .map(|a| a.attr("NAME").unwrap_or("").to_string())
+            .collect(),
+        runs,
+        vendor,
+    };
+    // Radius and length checks point at their elements.
+    test.validate().map_err(|e| {
+        let byte = match e.kind() {
+            ErrorKind::NonPositiveRadius { .. } => bb.child("TEST_RADIUS").map(|x| x.text_start),
+            ErrorKind::NonPositiveLength { .. } => {
+                bb.child("NOMINAL_LENGTH").map(|x| x.text_start)
+            }
+            _ => None,
+        };
+        let loc = byte.map(|b| Location::at_byte(doc, b)).unwrap_or_default();
+        e.with_location(Location { element: None, ..loc })
+    })?;
+    Ok(test)
+}

@@ -1,0 +1,4 @@
+//! # ballbar-diagnose
+//!
+//! Maps fitted error signatures to causes and remedies. Work in progress:
+//! see the open issue for the diagnostics engine.
