@@ -1,1 +1,3 @@
-//! t
+//! End-to-end and tidy tests of the workspace.
+
+mod tidy;

@@ -101,14 +101,12 @@ pub(crate) fn run(
     writeln!(
         out,
         "plane        {} (A = {}, B = {}, view {})",
-        t.plane.test_plane, t.plane.a_axis_name, t.plane.b_axis_name,
+        t.plane.test_plane,
+        t.plane.a_axis_name,
+        t.plane.b_axis_name,
         t.plane.view.as_str()
     )?;
-    writeln!(
-        out,
-        "radius       {} mm (bar length {} mm)",
-        t.test_radius_mm, t.nominal_length_mm
-    )?;
+    writeln!(out, "radius       {} mm (bar length {} mm)", t.test_radius_mm, t.nominal_length_mm)?;
     writeln!(out, "feed         {} mm/min", t.programmed_feed_mm_per_min)?;
     writeln!(
         out,
@@ -136,7 +134,8 @@ pub(crate) fn run(
     writeln!(out, "software     {} {}", or_dash(&t.software.title), t.software.version)?;
     writeln!(out, "runs         {}", t.runs.len())?;
     for r in &t.runs {
-        let first = r.data_arc(arc).first().map(|s| format!(", first arc sample at {:.4}°", s.angle_deg));
+        let first =
+            r.data_arc(arc).first().map(|s| format!(", first arc sample at {:.4}°", s.angle_deg));
         writeln!(
             out,
             "  {:<4} {} readings, {} in the data arc (indices {}..={}), {} Hz, {} °C{}",

@@ -341,7 +341,10 @@ pub fn from_str_with(text: &str, options: &CsvOptions) -> Result<Test, Error> {
             match meta.get(&key(name)) {
                 None => Ok(None),
                 Some(m) => m.value.as_f64().map(Some).ok_or_else(|| {
-                    meta_err(ErrorKind::InvalidNumber { text: clip(&m.value.to_string()) }, &key(name))
+                    meta_err(
+                        ErrorKind::InvalidNumber { text: clip(&m.value.to_string()) },
+                        &key(name),
+                    )
                 }),
             }
         };
@@ -397,20 +400,21 @@ pub fn from_str_with(text: &str, options: &CsvOptions) -> Result<Test, Error> {
                 }
                 probe.is_some_and(|p| serde_json::from_value::<Test>(p).is_err())
             });
-            let (line, key) = culprit.map_or((None, String::new()), |(k, m)| (Some(m.line), k.clone()));
-            return Err(Error::new(ErrorKind::Csv {
-                message: format!("metadata {key}: {e}"),
-            })
-            .with_location(Location { line, ..Location::default() }));
+            let (line, key) =
+                culprit.map_or((None, String::new()), |(k, m)| (Some(m.line), k.clone()));
+            return Err(Error::new(ErrorKind::Csv { message: format!("metadata {key}: {e}") })
+                .with_location(Location { line, ..Location::default() }));
         }
     };
     test.runs = built;
-    if !meta.contains_key("start_angle_deg") && !meta.contains_key("end_angle_deg") {
-        if let Some(r) = test.runs.first() {
-            let (s, e) = default_arc(r);
-            test.start_angle_deg = s;
-            test.end_angle_deg = e;
-        }
+    if let (false, false, Some(r)) = (
+        meta.contains_key("start_angle_deg"),
+        meta.contains_key("end_angle_deg"),
+        test.runs.first(),
+    ) {
+        let (s, e) = default_arc(r);
+        test.start_angle_deg = s;
+        test.end_angle_deg = e;
     }
     test.validate()?;
     Ok(test)
@@ -493,10 +497,18 @@ pub fn to_string(test: &Test) -> Result<String, Error> {
     }
     for r in &test.runs {
         if let Some(t) = r.temperature_c() {
-            out.push_str(&format!("# run.{}.temperature_c = {}\n", r.direction(), crate::b5r::num(t)));
+            out.push_str(&format!(
+                "# run.{}.temperature_c = {}\n",
+                r.direction(),
+                crate::b5r::num(t)
+            ));
         }
         if let Some(hz) = r.sample_rate_hz() {
-            out.push_str(&format!("# run.{}.sample_rate_hz = {}\n", r.direction(), crate::b5r::num(hz)));
+            out.push_str(&format!(
+                "# run.{}.sample_rate_hz = {}\n",
+                r.direction(),
+                crate::b5r::num(hz)
+            ));
         }
     }
     let with_time = test.runs.iter().any(|r| r.times_s().is_some() || r.sample_rate_hz().is_some());
@@ -536,6 +548,7 @@ pub fn to_string(test: &Test) -> Result<String, Error> {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact conversion is what is tested
 mod tests {
     use super::*;
 

@@ -176,7 +176,12 @@ impl Location {
         let line = before.iter().filter(|&&b| b == b'\n').count() as u64 + 1;
         let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
         let column = String::from_utf8_lossy(&before[line_start..]).chars().count() as u64 + 1;
-        Location { line: Some(line), column: Some(column), byte: Some(byte as u64), ..Location::default() }
+        Location {
+            line: Some(line),
+            column: Some(column),
+            byte: Some(byte as u64),
+            ..Location::default()
+        }
     }
 }
 

@@ -259,7 +259,12 @@ impl fmt::Display for Date {
 impl DateTime {
     /// Builds a date and time after checking the ranges.
     pub fn new(date: Date, hour: u8, minute: u8, second: u8) -> Option<DateTime> {
-        (hour < 24 && minute < 60 && second <= 60).then_some(DateTime { date, hour, minute, second })
+        (hour < 24 && minute < 60 && second <= 60).then_some(DateTime {
+            date,
+            hour,
+            minute,
+            second,
+        })
     }
 
     /// Parses Renishaw's `YYYYMMDD-HHMMSS`.
@@ -822,9 +827,16 @@ impl Test {
         finite(self.start_angle_deg, "start angle", "START_ANGLE")?;
         finite(self.end_angle_deg, "end angle", "END_ANGLE")?;
         finite(self.overshoot_angle_deg, "overshoot angle", "OVERSHOOT_ANGLE")?;
-        finite(self.material_coefficient_ppm_per_c, "material coefficient", "TEMP_MATERIAL_COEFFICIENT")?;
+        finite(
+            self.material_coefficient_ppm_per_c,
+            "material coefficient",
+            "TEMP_MATERIAL_COEFFICIENT",
+        )?;
         if self.test_radius_mm <= 0.0 {
-            return Err(at(ErrorKind::NonPositiveRadius { value: self.test_radius_mm }, "TEST_RADIUS"));
+            return Err(at(
+                ErrorKind::NonPositiveRadius { value: self.test_radius_mm },
+                "TEST_RADIUS",
+            ));
         }
         if self.nominal_length_mm <= 0.0 {
             return Err(at(

@@ -5,9 +5,9 @@
 //! (the five predefined ones and character references); comments,
 //! processing instructions and the declaration are skipped.
 
+use quick_xml::Reader;
 use quick_xml::errors::{Error as QxError, IllFormedError, SyntaxError};
 use quick_xml::events::Event;
-use quick_xml::Reader;
 
 use crate::error::{Error, ErrorKind, Location};
 
@@ -171,9 +171,24 @@ fn element_from(
         let value = a
             .normalized_value(quick_xml::XmlVersion::Implicit1_0)
             .map_err(|e| not_xml(doc, before, &e.to_string()))?;
+        check_chars(doc, before, &value)?;
         attrs.push((a.key.as_ref().to_string(), value.into_owned()));
     }
     Ok(Element::new(name, attrs, before))
+}
+
+/// XML 1.0 `Char`: tab, LF, CR, and everything from U+0020 except U+FFFE/FFFF.
+pub(crate) fn is_xml_char(c: char) -> bool {
+    matches!(c, '\t' | '\n' | '\r') || (c >= ' ' && c != '\u{fffe}' && c != '\u{ffff}')
+}
+
+fn check_chars(doc: &str, at: usize, text: &str) -> Result<(), Error> {
+    match text.chars().find(|&c| !is_xml_char(c)) {
+        None => Ok(()),
+        Some(c) => {
+            Err(not_xml(doc, at, &format!("character U+{:04X} is not allowed in XML", c as u32)))
+        }
+    }
 }
 
 fn attach(stack: &mut [Element], root: &mut Option<Element>, el: Element) {
@@ -190,6 +205,7 @@ fn push_text(
     at: usize,
     text: &str,
 ) -> Result<(), Error> {
+    check_chars(doc, at, text)?;
     match stack.last_mut() {
         Some(el) => {
             if el.text.is_empty() {

@@ -92,4 +92,3 @@ pub fn to_writer(test: &Test, mut writer: impl Write) -> Result<(), Error> {
     let s = to_string(test)?;
     writer.write_all(s.as_bytes()).map_err(|e| Error::from(ErrorKind::Io(e)))
 }
-

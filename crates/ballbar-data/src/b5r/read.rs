@@ -178,11 +178,7 @@ impl Ctx<'_> {
 
     fn feature(&self, el: &Element, path: &str) -> Result<Feature, Error> {
         let name = el.attr("NAME").ok_or_else(|| {
-            self.at(
-                ErrorKind::MissingAttribute { attribute: "NAME".into() },
-                el.start,
-                path,
-            )
+            self.at(ErrorKind::MissingAttribute { attribute: "NAME".into() }, el.start, path)
         })?;
         let fpath = format!("{path}[@NAME=\"{name}\"]");
         Ok(Feature {
@@ -201,7 +197,11 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let root = xml::parse(doc)?;
     let cx = Ctx { doc };
     if root.name != "TEST_DOCUMENT" {
-        return Err(cx.at(ErrorKind::WrongRoot { found: clip(&root.name) }, root.start, &root.name));
+        return Err(cx.at(
+            ErrorKind::WrongRoot { found: clip(&root.name) },
+            root.start,
+            &root.name,
+        ));
     }
     let p0 = "TEST_DOCUMENT";
     let spec = cx.req(&root, "TEST_SPEC", p0)?;
@@ -315,10 +315,8 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     if let Some(rr) = root.child("RUN_RESULTS") {
         for (i, r) in rr.children_named("BALLBAR_RUN").enumerate() {
             let rp = format!("TEST_DOCUMENT/RUN_RESULTS/BALLBAR_RUN[{}]", i + 1);
-            let direction = cx.direction(
-                cx.req(r, "RUN_DIRECTION", &rp)?,
-                &format!("{rp}/RUN_DIRECTION"),
-            )?;
+            let direction =
+                cx.direction(cx.req(r, "RUN_DIRECTION", &rp)?, &format!("{rp}/RUN_DIRECTION"))?;
             if runs.iter().any(|o| o.direction() == direction) {
                 return Err(cx.at(ErrorKind::DuplicateRun { direction }, r.start, &rp));
             }
@@ -435,9 +433,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     test.validate().map_err(|e| {
         let byte = match e.kind() {
             ErrorKind::NonPositiveRadius { .. } => bb.child("TEST_RADIUS").map(|x| x.text_start),
-            ErrorKind::NonPositiveLength { .. } => {
-                bb.child("NOMINAL_LENGTH").map(|x| x.text_start)
-            }
+            ErrorKind::NonPositiveLength { .. } => bb.child("NOMINAL_LENGTH").map(|x| x.text_start),
             _ => None,
         };
         let loc = byte.map(|b| Location::at_byte(doc, b)).unwrap_or_default();

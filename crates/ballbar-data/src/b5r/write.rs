@@ -2,12 +2,22 @@
 //! two-space indent, LF, Renishaw's element order.
 
 use std::borrow::Cow;
+use std::cell::Cell;
+
+use crate::error::ErrorKind;
+use crate::xml::is_xml_char;
+
+thread_local! {
+    /// The first character met that XML 1.0 cannot hold, while writing.
+    static UNWRITABLE: Cell<Option<char>> = const { Cell::new(None) };
+}
 
 /// Escapes markup characters, and writes control characters as character
 /// references so that a reader's end-of-line and attribute normalisation
 /// cannot change them.
 fn escape(s: &str) -> Cow<'_, str> {
-    let needs = |c: char| matches!(c, '<' | '>' | '&' | '"' | '\'') || (c.is_control() && c != '\n');
+    let needs =
+        |c: char| matches!(c, '<' | '>' | '&' | '"' | '\'') || (c.is_control() && c != '\n');
     if !s.contains(needs) {
         return Cow::Borrowed(s);
     }
@@ -19,6 +29,9 @@ fn escape(s: &str) -> Cow<'_, str> {
             '&' => out.push_str("&amp;"),
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&apos;"),
+            c if !is_xml_char(c) => {
+                UNWRITABLE.with(|u| u.set(u.get().or(Some(c))));
+            }
             c if c.is_control() && c != '\n' => out.push_str(&format!("&#x{:X};", c as u32)),
             c => out.push(c),
         }
@@ -146,9 +159,11 @@ impl W {
 /// without a run are not written either.
 ///
 /// # Errors
-/// The test's own invariants ([`Test::validate`]).
+/// The test's own invariants ([`Test::validate`]), and text holding a
+/// character XML 1.0 cannot represent (C0 controls other than tab, LF, CR).
 pub(crate) fn write_string(test: &Test) -> Result<String, Error> {
     test.validate()?;
+    UNWRITABLE.with(|u| u.set(None));
     let signed = test.software.title.contains("Ballbar 20");
     let mut w = W { out: String::with_capacity(4096), depth: 0 };
     w.out.push('\u{feff}');
@@ -293,5 +308,12 @@ pub(crate) fn write_string(test: &Test) -> Result<String, Error> {
         w.close("ANALYSIS");
     }
     w.close("TEST_DOCUMENT");
+    if let Some(c) = UNWRITABLE.with(|u| u.take()) {
+        return Err(ErrorKind::InvalidValue {
+            what: "text: XML 1.0 cannot hold the character",
+            text: format!("U+{:04X}", c as u32),
+        }
+        .into());
+    }
     Ok(w.out)
 }
