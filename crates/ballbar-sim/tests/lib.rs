@@ -1,0 +1,7 @@
+//! Integration tests of ballbar-sim: the paper's numbers, the error
+//! signatures against first-order closed forms, and the scenarios.
+
+mod paper;
+mod scenarios;
+mod signatures;
+mod support;
