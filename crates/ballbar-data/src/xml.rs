@@ -60,7 +60,7 @@ fn qx_error(doc: &str, pos: u64, e: QxError, open: Option<&str>) -> Error {
             | SyntaxError::UnclosedDoubleQuotedAttributeValue,
         )
         | QxError::IllFormed(IllFormedError::UnclosedReference)
-            if doc[pos as usize..].find('>').is_none() =>
+            if !doc.as_bytes().get(pos as usize..).is_some_and(|rest| rest.contains(&b'>')) =>
         {
             ErrorKind::Truncated { element: open.unwrap_or("TEST_DOCUMENT").to_string() }
         }

@@ -206,3 +206,17 @@ fn characters_xml_cannot_hold_are_refused_both_ways() {
     t.operator = "tab\there\r\nand CR".into();
     assert_eq!(b5r::from_str(&b5r::to_string(&t).unwrap()).unwrap(), t);
 }
+
+#[test]
+fn errors_inside_multibyte_characters_do_not_panic() {
+    // Found by `cargo fuzz run b5r`: an error position inside a BOM character.
+    for text in [
+        "<TEST_DOCUMENT a=\"\u{feff}",
+        "<\u{feff}",
+        "<TEST_DOCUMENT>\u{feff}<",
+        "<TEST_DOCUMENT><!--\u{feff}",
+    ] {
+        let e = b5r_err(text);
+        assert!(e.location().line.is_some(), "{e}");
+    }
+}

@@ -52,7 +52,7 @@ pub struct CircularTest {
 }
 
 impl Default for CircularTest {
-    /// XY, R = 100 mm, F = 1000 mm/min, 360° from 0° with 45° overshoot,
+    /// XY, R = 100 mm, F = 1000 mm/min, 360° from 45° (as Renishaw starts XY tests, away from the reversals) with 45° overshoot,
     /// Renishaw's nominal rate (1500 samples over the data arc), CCW then
     /// CW, 1000 mm/s², 0.1 ms steps, seed 1.
     fn default() -> CircularTest {
@@ -60,8 +60,8 @@ impl Default for CircularTest {
             plane: TestPlane::Xy,
             radius_mm: 100.0,
             feed_mm_per_min: 1000.0,
-            start_angle_deg: 0.0,
-            end_angle_deg: 0.0,
+            start_angle_deg: 45.0,
+            end_angle_deg: 45.0,
             overshoot_angle_deg: 45.0,
             sample_rate_hz: 0.0,
             directions: vec![Direction::Ccw, Direction::Cw],

@@ -61,7 +61,10 @@ fn unequal_backlash_halves_give_unequal_steps_at_the_two_reversals() {
     let s = arc(&t, Direction::Ccw);
     let at = |deg: f64| {
         s.iter()
-            .min_by(|a, b| (a.angle_deg - deg).abs().total_cmp(&(b.angle_deg - deg).abs()))
+            .min_by(|a, b| {
+                let off = |x: f64| ((x - deg + 540.0).rem_euclid(360.0) - 180.0).abs();
+                off(a.angle_deg).total_cmp(&off(b.angle_deg))
+            })
             .unwrap()
     };
     let step = |a: f64, b: f64| {

@@ -1,0 +1,556 @@
+//! The analysis of a test: the ISO evaluation, the fit, the derived error
+//! values in Renishaw's conventions, influence and ranking, and the
+//! what-if figures.
+
+use ballbar_data::{Direction, Test};
+use serde::{Deserialize, Serialize};
+
+use crate::config::AnalysisConfig;
+use crate::error::FitError;
+use crate::fit::{Solution, scan_pitch, scan_spike_width, solve};
+use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
+use crate::model::{Param, Recipe, Sample, Shape, Term, basis, recipe};
+
+/// A fitted parameter with its standard error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FittedParameter {
+    /// Which parameter.
+    pub param: Param,
+    /// Its value (µm, or µm/min for drift).
+    pub value: f64,
+    /// Its standard error, same unit.
+    pub std_err: f64,
+}
+
+/// One term's standing: identifiable or not, its influence, its rank.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TermReport {
+    /// The term.
+    pub term: Term,
+    /// False when the test cannot identify it (then no value is given).
+    pub identifiable: bool,
+    /// Why not, when not.
+    pub reason: Option<String>,
+    /// Influence on circularity: the largest peak-to-valley of the term's own
+    /// contribution within one run, µm (Renishaw's `_IC`).
+    pub influence_um: Option<f64>,
+    /// Share of the summed influence of all ranked terms, % (`_PERC`).
+    pub share_percent: Option<f64>,
+    /// Rank by influence among the ranked terms, 1 = largest (`_RANK`).
+    pub rank: Option<usize>,
+    /// The largest per-run ISO circular deviation of the data with this
+    /// term's contribution removed, µm (what-if).
+    pub circular_deviation_without_um: Option<f64>,
+}
+
+/// Cyclic error of one axis in one run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CyclicValues {
+    /// Amplitude of `A·sin(2πx/p + φ)` along the axis, µm.
+    pub amplitude_um: f64,
+    /// Phase φ, degrees in [0, 360), position x from the test centre.
+    pub phase_deg: f64,
+    /// Peak-to-valley of its contribution to the trace in that run, µm
+    /// (Renishaw's `AF_CYCLIC_ERROR_*`).
+    pub peak_to_valley_um: f64,
+}
+
+/// The error values in the units and signs Renishaw writes
+/// (`docs/fit.md` gives each convention with its equation).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorValues {
+    /// Mean centre along A over the runs, µm.
+    pub centre_offset_a_um: f64,
+    /// Mean centre along B over the runs, µm.
+    pub centre_offset_b_um: f64,
+    /// Centre shift CW − CCW along A, µm.
+    pub offset_a_shift_um: Option<f64>,
+    /// Centre shift CW − CCW along B, µm.
+    pub offset_b_shift_um: Option<f64>,
+    /// Radius change CW − CCW, µm.
+    pub radius_change_um: Option<f64>,
+    /// Global scale: the mean radius offset, µm.
+    pub global_scale_um: f64,
+    /// Scale mismatch `(s_A − s_B)·2R = 4·c2`, µm.
+    pub scale_mismatch_um: Option<f64>,
+    /// Scale error of A, ppm.
+    pub scale_error_a_ppm: Option<f64>,
+    /// Scale error of B, ppm.
+    pub scale_error_b_ppm: Option<f64>,
+    /// Squareness `−2·s2/R`, µm/m.
+    pub squareness_um_per_m: Option<f64>,
+    /// Straightness of A (Renishaw's sign: −δ), µm.
+    pub straightness_a_um: Option<f64>,
+    /// Straightness of B, µm.
+    pub straightness_b_um: Option<f64>,
+    /// Servo mismatch `2·m2/F`, ms.
+    pub servo_mismatch_ms: Option<f64>,
+    /// The sin 4θ coefficient, µm.
+    pub sin_4_theta_um: Option<f64>,
+    /// Backlash of A at the +A and −A reversals, µm.
+    pub backlash_a_pos_um: Option<f64>,
+    /// See `backlash_a_pos_um`.
+    pub backlash_a_neg_um: Option<f64>,
+    /// Backlash of B at the +B and −B reversals, µm.
+    pub backlash_b_pos_um: Option<f64>,
+    /// See `backlash_b_pos_um`.
+    pub backlash_b_neg_um: Option<f64>,
+    /// Lateral play of A, µm.
+    pub lateral_play_a_um: Option<f64>,
+    /// Lateral play of B, µm.
+    pub lateral_play_b_um: Option<f64>,
+    /// Reversal spike height at the +A / −A reversal, µm, outward positive.
+    pub reversal_spikes_a_pos_um: Option<f64>,
+    /// See `reversal_spikes_a_pos_um`.
+    pub reversal_spikes_a_neg_um: Option<f64>,
+    /// Reversal spike height at the +B / −B reversal, µm.
+    pub reversal_spikes_b_pos_um: Option<f64>,
+    /// See `reversal_spikes_b_pos_um`.
+    pub reversal_spikes_b_neg_um: Option<f64>,
+    /// Cyclic pitch of A, mm.
+    pub cyclic_pitch_a_mm: Option<f64>,
+    /// Cyclic pitch of B, mm.
+    pub cyclic_pitch_b_mm: Option<f64>,
+    /// Cyclic error of A in the CCW (forward) and CW (reverse) runs.
+    pub cyclic_a_fwd: Option<CyclicValues>,
+    /// See `cyclic_a_fwd`.
+    pub cyclic_a_rev: Option<CyclicValues>,
+    /// Cyclic error of B, forward.
+    pub cyclic_b_fwd: Option<CyclicValues>,
+    /// Cyclic error of B, reverse.
+    pub cyclic_b_rev: Option<CyclicValues>,
+    /// Drift, µm/min.
+    pub drift_um_per_min: Option<f64>,
+}
+
+impl ErrorValues {
+    /// Backlash of A: the mean of its two reversals, µm.
+    pub fn backlash_a_global_um(&self) -> Option<f64> {
+        mean2(self.backlash_a_pos_um, self.backlash_a_neg_um)
+    }
+    /// Backlash of B: the mean of its two reversals, µm.
+    pub fn backlash_b_global_um(&self) -> Option<f64> {
+        mean2(self.backlash_b_pos_um, self.backlash_b_neg_um)
+    }
+    /// Half the difference between A's reversals, µm.
+    pub fn backlash_a_mismatch_um(&self) -> Option<f64> {
+        Some(0.5 * (self.backlash_a_pos_um? - self.backlash_a_neg_um?))
+    }
+    /// Half the difference between B's reversals, µm.
+    pub fn backlash_b_mismatch_um(&self) -> Option<f64> {
+        Some(0.5 * (self.backlash_b_pos_um? - self.backlash_b_neg_um?))
+    }
+}
+
+fn mean2(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(0.5 * (a + b)),
+        (Some(v), None) | (None, Some(v)) => Some(v),
+        (None, None) => None,
+    }
+}
+
+/// The model's fitted trace of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelTrace {
+    /// The run.
+    pub direction: Direction,
+    /// θ of each sample, degrees (as in the data arc).
+    pub angle_deg: Vec<f64>,
+    /// The model's radial deviation, µm.
+    pub model_um: Vec<f64>,
+    /// The measured radial deviation, µm.
+    pub measured_um: Vec<f64>,
+}
+
+/// The fit of the error model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// Every fitted parameter.
+    pub parameters: Vec<FittedParameter>,
+    /// Every term: identifiable or not, influence, rank, what-if.
+    pub terms: Vec<TermReport>,
+    /// The error values in Renishaw's conventions.
+    pub errors: ErrorValues,
+    /// RMS of the residual, µm.
+    pub residual_rms_um: f64,
+    /// Condition number of the design with unit-norm columns.
+    pub condition_number: f64,
+    /// The spike decay φ₀ found, degrees.
+    pub spike_width_deg: f64,
+    /// Samples fitted (both runs).
+    pub samples: usize,
+    /// The fitted trace of each run.
+    pub model_trace: Vec<ModelTrace>,
+}
+
+impl FitReport {
+    /// The report of one term.
+    pub fn term(&self, t: Term) -> Option<&TermReport> {
+        self.terms.iter().find(|r| r.term == t)
+    }
+
+    /// The ranked terms, largest influence first.
+    pub fn ranking(&self) -> Vec<&TermReport> {
+        let mut v: Vec<&TermReport> = self.terms.iter().filter(|t| t.rank.is_some()).collect();
+        v.sort_by_key(|t| t.rank);
+        v
+    }
+}
+
+/// The whole analysis of a test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    /// ISO 230-4 and ASME B5.54 evaluation.
+    pub iso230_4: IsoEvaluation,
+    /// The error-term fit.
+    pub fit: FitReport,
+}
+
+pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
+    let arc = test.arc();
+    let mut out = Vec::new();
+    for run in &test.runs {
+        let s = run.data_arc(arc);
+        if s.is_empty() {
+            continue;
+        }
+        if s.len() < 16 {
+            return Err(FitError::TooFewSamples { samples: s.len(), parameters: 16 });
+        }
+        out.push(RunPoints {
+            direction: run.direction(),
+            theta: s.iter().map(|x| x.angle_deg.to_radians()).collect(),
+            dev_um: s.iter().map(|x| x.deviation_um).collect(),
+            rate_hz: run.sample_rate_hz(),
+        });
+    }
+    if out.is_empty() {
+        return Err(FitError::NoData);
+    }
+    Ok(out)
+}
+
+fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
+    let mut samples = Vec::new();
+    let mut y = Vec::new();
+    let mut run_of = Vec::new();
+    for (k, r) in runs.iter().enumerate() {
+        let n = r.theta.len();
+        let rate = r.rate_hz.filter(|v| *v > 0.0);
+        for i in 0..n {
+            let t_min = match rate {
+                Some(hz) => (i as f64 - 0.5 * (n - 1) as f64) / hz / 60.0,
+                None => (i as f64 - 0.5 * (n - 1) as f64) / n as f64,
+            };
+            let th = r.theta[i];
+            samples.push(Sample {
+                theta: th,
+                cos: th.cos(),
+                sin: th.sin(),
+                d: r.direction.sign(),
+                t_min,
+            });
+            y.push(r.dev_um[i]);
+            run_of.push(k);
+        }
+    }
+    (samples, y, run_of)
+}
+
+fn value(sol: &Solution, p: Param) -> Option<f64> {
+    sol.params.iter().position(|q| *q == p).map(|i| sol.coef[i])
+}
+
+/// Analyses a test: ISO evaluation and the error-term fit.
+pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
+    config.validate()?;
+    let runs = run_points(test)?;
+    let iso = evaluate(test, &runs, config.minimum_zone)?;
+    let (samples, y, run_of) = samples_of(&runs);
+    let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
+    let arc = test.arc();
+    let Recipe { params, not_identifiable } =
+        recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
+    let radius = test.test_radius_mm;
+    let mut shape = Shape {
+        radius_mm: radius,
+        spike_width_rad: config.spike_widths_deg.first().copied().unwrap_or(2.0).to_radians(),
+        pitch_mm: [config.pitch_range_mm.0; 2],
+        backlash_um: [[0.0; 2]; 2],
+    };
+
+    let update_backlash = |sol: &Solution, shape: &mut Shape| {
+        for axis in 0..2u8 {
+            for (k, end) in [1i8, -1].into_iter().enumerate() {
+                shape.backlash_um[axis as usize][k] =
+                    value(sol, Param::Backlash { axis, end }).unwrap_or(0.0).max(0.0);
+            }
+        }
+    };
+    // 1. Base model (no cyclic, no spikes), once more with the take-up zone
+    //    of the lost motion it found (b shapes its own basis).
+    let is_cyc = |p: &Param| matches!(p, Param::Cyclic { .. });
+    let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
+    let base: Vec<Param> = params.iter().copied().filter(|p| !is_cyc(p) && !is_spike(p)).collect();
+    let mut base_sol = solve(&base, &samples, &y, &shape)?;
+    update_backlash(&base_sol, &mut shape);
+    if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
+        base_sol = solve(&base, &samples, &y, &shape)?;
+        update_backlash(&base_sol, &mut shape);
+    }
+    // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
+    //    shortest pitch keeps four samples per period where the axis moves
+    //    fastest.
+    let n_min = runs.iter().map(|r| r.theta.len()).min().unwrap_or(0).max(1) as f64;
+    let nyquist_mm = 4.0 * radius * arc.span_deg().to_radians() / n_min;
+    let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
+    let mut planner = rustfft::FftPlanner::new();
+    let mut pitches: [Option<f64>; 2] = [None, None];
+    for axis in 0..2u8 {
+        if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
+            pitches[axis as usize] =
+                scan_pitch(axis, &dirs, &samples, &base_sol.residual, &shape, range, &mut planner);
+        }
+        if let Some(p) = pitches[axis as usize] {
+            shape.pitch_mm[axis as usize] = p;
+        }
+    }
+    let params: Vec<Param> = params
+        .into_iter()
+        .filter(|p| match p {
+            Param::Cyclic { axis, .. } => pitches[*axis as usize].is_some(),
+            _ => true,
+        })
+        .collect();
+    // 3. Spike decay.
+    if params.iter().any(is_spike) {
+        let widths: Vec<f64> = config.spike_widths_deg.iter().map(|w| w.to_radians()).collect();
+        shape.spike_width_rad = scan_spike_width(&params, &samples, &y, &shape, &widths)?;
+    }
+    // 4. The whole model, and a last refinement of the take-up zone.
+    let mut sol = solve(&params, &samples, &y, &shape)?;
+    if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
+        update_backlash(&sol, &mut shape);
+        sol = solve(&params, &samples, &y, &shape)?;
+    }
+
+    // Contributions of each term, per sample.
+    let contribution = |term: Term| -> Vec<f64> {
+        samples
+            .iter()
+            .map(|s| {
+                sol.params
+                    .iter()
+                    .zip(&sol.coef)
+                    .filter(|(p, _)| p.term() == term)
+                    .map(|(p, c)| c * basis(*p, s, &shape))
+                    .sum()
+            })
+            .collect()
+    };
+    let per_run_pv = |v: &[f64]| -> f64 {
+        (0..runs.len())
+            .map(|k| {
+                let it = v.iter().zip(&run_of).filter(|(_, r)| **r == k).map(|(x, _)| *x);
+                let (lo, hi) = it.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
+                hi - lo
+            })
+            .fold(0.0, f64::max)
+    };
+    let circ_without = |v: &[f64]| -> f64 {
+        (0..runs.len())
+            .map(|k| {
+                let mut r = runs[k].clone();
+                let mut j = 0;
+                for (i, &rk) in run_of.iter().enumerate() {
+                    if rk == k {
+                        r.dev_um[j] -= v[i];
+                        j += 1;
+                    }
+                }
+                let (_, res) = lsq_circle(test.nominal_length_mm, &[&r]);
+                let res = &res[0];
+                res.iter().copied().fold(f64::MIN, f64::max)
+                    - res.iter().copied().fold(f64::MAX, f64::min)
+            })
+            .fold(0.0, f64::max)
+    };
+    let mut terms: Vec<TermReport> = Vec::new();
+    for term in Term::ALL {
+        if config.exclude.contains(&term) {
+            continue;
+        }
+        if let Some((_, why)) = not_identifiable.iter().find(|(t, _)| *t == term) {
+            terms.push(TermReport {
+                term,
+                identifiable: false,
+                reason: Some(why.clone()),
+                influence_um: None,
+                share_percent: None,
+                rank: None,
+                circular_deviation_without_um: None,
+            });
+            continue;
+        }
+        if !sol.params.iter().any(|p| p.term() == term) {
+            let reason = if sol.dropped.iter().any(|p| p.term() == term) {
+                "numerically dependent on other terms in this test".to_string()
+            } else {
+                "not fitted".to_string()
+            };
+            terms.push(TermReport {
+                term,
+                identifiable: false,
+                reason: Some(reason),
+                influence_um: None,
+                share_percent: None,
+                rank: None,
+                circular_deviation_without_um: None,
+            });
+            continue;
+        }
+        let c = contribution(term);
+        terms.push(TermReport {
+            term,
+            identifiable: true,
+            reason: None,
+            influence_um: Some(per_run_pv(&c)),
+            share_percent: None,
+            rank: None,
+            circular_deviation_without_um: Some(circ_without(&c)),
+        });
+    }
+    // Ranking and shares among the ranked terms.
+    let total: f64 =
+        terms.iter().filter(|t| t.term.is_ranked()).filter_map(|t| t.influence_um).sum();
+    let mut order: Vec<usize> = (0..terms.len())
+        .filter(|&i| terms[i].term.is_ranked() && terms[i].influence_um.is_some())
+        .collect();
+    order.sort_by(|&a, &b| {
+        terms[b].influence_um.unwrap_or(0.0).total_cmp(&terms[a].influence_um.unwrap_or(0.0))
+    });
+    for (rank, &i) in order.iter().enumerate() {
+        terms[i].rank = Some(rank + 1);
+        terms[i].share_percent =
+            (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
+    }
+
+    let errors = error_values(test, &sol, &runs, &samples, &run_of, &shape, pitches);
+    let fitted: Vec<f64> = y.iter().zip(&sol.residual).map(|(a, r)| a - r).collect();
+    let model_trace = runs
+        .iter()
+        .enumerate()
+        .map(|(k, r)| ModelTrace {
+            direction: r.direction,
+            angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),
+            model_um: fitted
+                .iter()
+                .zip(&run_of)
+                .filter(|(_, rk)| **rk == k)
+                .map(|(v, _)| *v)
+                .collect(),
+            measured_um: r.dev_um.clone(),
+        })
+        .collect();
+    let parameters = sol
+        .params
+        .iter()
+        .zip(sol.coef.iter().zip(&sol.std_err))
+        .map(|(p, (v, e))| FittedParameter { param: *p, value: *v, std_err: *e })
+        .collect();
+    Ok(Analysis {
+        iso230_4: iso,
+        fit: FitReport {
+            parameters,
+            terms,
+            errors,
+            residual_rms_um: sol.rms,
+            condition_number: sol.condition,
+            spike_width_deg: shape.spike_width_rad.to_degrees(),
+            samples: samples.len(),
+            model_trace,
+        },
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn error_values(
+    test: &Test,
+    sol: &Solution,
+    runs: &[RunPoints],
+    samples: &[Sample],
+    run_of: &[usize],
+    shape: &Shape,
+    pitches: [Option<f64>; 2],
+) -> ErrorValues {
+    let v = |p| value(sol, p);
+    let r_mm = test.test_radius_mm;
+    let feed_mm_s = test.programmed_feed_mm_per_min / 60.0;
+    let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<f64> {
+        runs.iter().filter_map(|r| v(f(r.direction.sign() as i8))).collect()
+    };
+    let mean = |xs: Vec<f64>| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
+    let shift = |f: &dyn Fn(i8) -> Param| Some(v(f(-1))? - v(f(1))?);
+    let global = mean(per_run(&|d| Param::Radius { d }));
+    let mismatch = v(Param::Cos2).map(|c2| 4.0 * c2);
+    let cyclic = |axis: u8, d: i8| -> Option<CyclicValues> {
+        let s = v(Param::Cyclic { axis, d, cos: false })?;
+        let c = v(Param::Cyclic { axis, d, cos: true })?;
+        let k = runs.iter().position(|r| r.direction.sign() as i8 == d)?;
+        let contrib = samples.iter().zip(run_of).filter(|(_, rk)| **rk == k).map(|(smp, _)| {
+            s * basis(Param::Cyclic { axis, d, cos: false }, smp, shape)
+                + c * basis(Param::Cyclic { axis, d, cos: true }, smp, shape)
+        });
+        let (lo, hi) = contrib.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        Some(CyclicValues {
+            amplitude_um: s.hypot(c),
+            phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),
+            peak_to_valley_um: hi - lo,
+        })
+    };
+    ErrorValues {
+        centre_offset_a_um: mean(per_run(&|d| Param::CentreA { d })),
+        centre_offset_b_um: mean(per_run(&|d| Param::CentreB { d })),
+        offset_a_shift_um: shift(&|d| Param::CentreA { d }),
+        offset_b_shift_um: shift(&|d| Param::CentreB { d }),
+        radius_change_um: shift(&|d| Param::Radius { d }),
+        global_scale_um: global,
+        scale_mismatch_um: mismatch,
+        // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
+        scale_error_a_ppm: mismatch.map(|m| (global + m / 4.0) / (r_mm * 1000.0) * 1e6),
+        scale_error_b_ppm: mismatch.map(|m| (global - m / 4.0) / (r_mm * 1000.0) * 1e6),
+        squareness_um_per_m: v(Param::Sin2).map(|s2| -2.0 * s2 / (r_mm / 1000.0)),
+        straightness_a_um: v(Param::StraightA).map(|d| -d),
+        straightness_b_um: v(Param::StraightB).map(|d| -d),
+        servo_mismatch_ms: v(Param::DirSin2)
+            .filter(|_| feed_mm_s > 0.0)
+            .map(|m2| 2.0 * m2 / feed_mm_s),
+        sin_4_theta_um: v(Param::Sin4),
+        backlash_a_pos_um: v(Param::Backlash { axis: 0, end: 1 }),
+        backlash_a_neg_um: v(Param::Backlash { axis: 0, end: -1 }),
+        backlash_b_pos_um: v(Param::Backlash { axis: 1, end: 1 }),
+        backlash_b_neg_um: v(Param::Backlash { axis: 1, end: -1 }),
+        lateral_play_a_um: v(Param::LateralPlay { axis: 0 }),
+        lateral_play_b_um: v(Param::LateralPlay { axis: 1 }),
+        reversal_spikes_a_pos_um: v(Param::Spike { axis: 0, end: 1 }),
+        reversal_spikes_a_neg_um: v(Param::Spike { axis: 0, end: -1 }),
+        reversal_spikes_b_pos_um: v(Param::Spike { axis: 1, end: 1 }),
+        reversal_spikes_b_neg_um: v(Param::Spike { axis: 1, end: -1 }),
+        cyclic_pitch_a_mm: pitches[0].filter(|_| {
+            v(Param::Cyclic { axis: 0, d: 1, cos: false })
+                .or(v(Param::Cyclic { axis: 0, d: -1, cos: false }))
+                .is_some()
+        }),
+        cyclic_pitch_b_mm: pitches[1].filter(|_| {
+            v(Param::Cyclic { axis: 1, d: 1, cos: false })
+                .or(v(Param::Cyclic { axis: 1, d: -1, cos: false }))
+                .is_some()
+        }),
+        cyclic_a_fwd: cyclic(0, 1),
+        cyclic_a_rev: cyclic(0, -1),
+        cyclic_b_fwd: cyclic(1, 1),
+        cyclic_b_rev: cyclic(1, -1),
+        drift_um_per_min: v(Param::Drift),
+    }
+}

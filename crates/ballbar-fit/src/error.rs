@@ -1,0 +1,34 @@
+//! Errors of the analysis: small, structured, with what is needed to act.
+
+/// Why an analysis cannot be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FitError {
+    /// The test has no run with samples in its data arc.
+    #[error("the test has no samples in its data arc")]
+    NoData,
+    /// Too few samples for the parameters.
+    #[error("{samples} samples are too few for {parameters} parameters")]
+    TooFewSamples {
+        /// Samples available.
+        samples: usize,
+        /// Parameters to fit.
+        parameters: usize,
+    },
+    /// A configuration value is out of range.
+    #[error("configuration {name} = {value} is not valid ({expected})")]
+    InvalidConfig {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it should be.
+        expected: &'static str,
+    },
+    /// A numerical routine failed.
+    #[error("numerical failure in {what}")]
+    Numerical {
+        /// Which routine.
+        what: &'static str,
+    },
+}

@@ -1,0 +1,259 @@
+//! The least-squares fit of the error model over both runs at once.
+//!
+//! Linear in every parameter but two shape constants, which are searched
+//! so that the rest stays linear:
+//!
+//! 1. the base model (everything but cyclic errors and spikes) is solved by
+//!    Householder QR (faer);
+//! 2. the cyclic pitch of each axis is scanned over a log-spaced grid of
+//!    plausible pitches against the base residual, then refined by golden
+//!    section;
+//! 3. the spike decay φ₀ is chosen on a grid by the residual it leaves;
+//! 4. the whole model is solved once more by QR. Standard errors come from
+//!    `σ²·(RᵀR)⁻¹`, the condition number from the singular values of R with
+//!    unit-norm columns.
+//!
+//! Columns whose R diagonal vanishes (relative 1e-9) are reported as not
+//! identifiable and the fit is repeated without them.
+
+use faer::Mat;
+use faer::prelude::*;
+
+use crate::error::FitError;
+use crate::model::{Param, Sample, Shape, basis};
+
+/// The numeric result of one linear solve.
+#[derive(Clone, Debug)]
+pub(crate) struct Solution {
+    pub params: Vec<Param>,
+    pub coef: Vec<f64>,
+    pub std_err: Vec<f64>,
+    pub residual: Vec<f64>,
+    pub rms: f64,
+    pub condition: f64,
+    pub dropped: Vec<Param>,
+}
+
+pub(crate) fn design(params: &[Param], samples: &[Sample], shape: &Shape) -> Mat<f64> {
+    Mat::from_fn(samples.len(), params.len(), |i, j| basis(params[j], &samples[i], shape))
+}
+
+/// Least squares by QR; drops columns that are numerically dependent.
+pub(crate) fn solve(
+    params: &[Param],
+    samples: &[Sample],
+    y: &[f64],
+    shape: &Shape,
+) -> Result<Solution, FitError> {
+    let mut params = params.to_vec();
+    let mut dropped = Vec::new();
+    loop {
+        let n = samples.len();
+        let k = params.len();
+        if n <= k {
+            return Err(FitError::TooFewSamples { samples: n, parameters: k });
+        }
+        let x = design(&params, samples, shape);
+        // Scale columns to unit norm so that the rank test and the condition
+        // number speak of shapes, not of units.
+        let norms: Vec<f64> = (0..k).map(|j| x.col(j).norm_l2().max(f64::MIN_POSITIVE)).collect();
+        let xs = Mat::from_fn(n, k, |i, j| x[(i, j)] / norms[j]);
+        let qr = xs.qr();
+        let r = qr.thin_R();
+        let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
+        if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
+            dropped.push(params.remove(bad));
+            continue;
+        }
+        let rhs = Mat::from_fn(n, 1, |i, _| y[i]);
+        let sol = qr.solve_lstsq(&rhs);
+        let coef_s: Vec<f64> = (0..k).map(|j| sol[(j, 0)]).collect();
+        let coef: Vec<f64> = coef_s.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
+        let fitted = &xs * &sol;
+        let residual: Vec<f64> = (0..n).map(|i| y[i] - fitted[(i, 0)]).collect();
+        let rss: f64 = residual.iter().map(|v| v * v).sum();
+        let sigma2 = rss / (n - k) as f64;
+        // (RᵀR)⁻¹ = R⁻¹R⁻ᵀ: the row norms of R⁻¹ give the variances.
+        let rinv = upper_inverse(r);
+        let std_err = (0..k)
+            .map(|j| {
+                let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
+                (sigma2 * row).sqrt() / norms[j]
+            })
+            .collect();
+        let rk = Mat::from_fn(k, k, |i, j| r[(i, j)]);
+        let sv =
+            rk.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
+        let (smax, smin) = sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
+        return Ok(Solution {
+            params,
+            coef,
+            std_err,
+            rms: (rss / n as f64).sqrt(),
+            residual,
+            condition: smax / smin.max(f64::MIN_POSITIVE),
+            dropped,
+        });
+    }
+}
+
+fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
+    let k = r.ncols();
+    let mut inv = Mat::<f64>::zeros(k, k);
+    for j in 0..k {
+        inv[(j, j)] = 1.0 / r[(j, j)];
+        for i in (0..j).rev() {
+            let s: f64 = (i + 1..=j).map(|m| r[(i, m)] * inv[(m, j)]).sum();
+            inv[(i, j)] = -s / r[(i, i)];
+        }
+    }
+    inv
+}
+
+/// Residual sum of squares left when the columns of `params` are fitted to
+/// `y` (small normal equations; only used to rank scan candidates).
+fn rss_after(params: &[Param], samples: &[Sample], y: &[f64], shape: &Shape) -> f64 {
+    let k = params.len();
+    let mut ata = vec![0.0; k * k];
+    let mut aty = vec![0.0; k];
+    let mut yy = 0.0;
+    let mut row = vec![0.0; k];
+    for (s, &v) in samples.iter().zip(y) {
+        for (j, p) in params.iter().enumerate() {
+            row[j] = basis(*p, s, shape);
+        }
+        for a in 0..k {
+            aty[a] += row[a] * v;
+            for b in 0..=a {
+                ata[a * k + b] += row[a] * row[b];
+            }
+        }
+        yy += v * v;
+    }
+    for a in 0..k {
+        for b in 0..a {
+            ata[b * k + a] = ata[a * k + b];
+        }
+    }
+    let m = Mat::from_fn(k, k, |i, j| ata[i * k + j]);
+    let rhs = Mat::from_fn(k, 1, |i, _| aty[i]);
+    // A tiny ridge keeps a degenerate candidate from blowing up.
+    let ridge = 1e-12 * (0..k).map(|i| ata[i * k + i]).fold(0.0, f64::max);
+    let m = Mat::from_fn(k, k, |i, j| m[(i, j)] + if i == j { ridge } else { 0.0 });
+    let Ok(ch) = m.llt(faer::Side::Lower) else { return yy };
+    let x = ch.solve(&rhs);
+    let explained: f64 = (0..k).map(|i| x[(i, 0)] * aty[i]).sum();
+    yy - explained
+}
+
+/// The pitch (mm) of one axis's cyclic error that explains most of `y`.
+///
+/// The cyclic term is `proj(θ)·sin(2π·x/p + φ)` with `x` the axis position,
+/// so its fit against every pitch at once is a Fourier transform of the
+/// weights `y·proj` over x. They are binned on a fine uniform grid of x
+/// (4096 bins over the diameter, zero-padded four times) and transformed
+/// with one FFT per run; the peaks of the summed power within the pitch
+/// range are then refined by golden section on the exact residual.
+pub(crate) fn scan_pitch(
+    axis: u8,
+    dirs: &[i8],
+    samples: &[Sample],
+    y: &[f64],
+    shape: &Shape,
+    range_mm: (f64, f64),
+    planner: &mut rustfft::FftPlanner<f64>,
+) -> Option<f64> {
+    use rustfft::num_complex::Complex;
+    let (lo, hi) = range_mm;
+    if !(lo > 0.0 && hi > lo) {
+        return None;
+    }
+    const BINS: usize = 4096;
+    const PAD: usize = 4 * BINS;
+    let r = shape.radius_mm;
+    let bin_mm = 2.0 * r / BINS as f64;
+    let fft = planner.plan_fft_forward(PAD);
+    let mut power = vec![0.0f64; PAD / 2];
+    let mut buf = vec![Complex::new(0.0, 0.0); PAD];
+    for &d in dirs {
+        buf.iter_mut().for_each(|c| *c = Complex::new(0.0, 0.0));
+        for (s, &v) in samples.iter().zip(y) {
+            if (s.d > 0.0) != (d > 0) {
+                continue;
+            }
+            let (proj, x) = if axis == 0 { (s.cos, r * s.cos) } else { (s.sin, r * s.sin) };
+            let k = (((x + r) / bin_mm) as usize).min(BINS - 1);
+            buf[k].re += v * proj;
+        }
+        fft.process(&mut buf);
+        for (p, c) in power.iter_mut().zip(&buf) {
+            *p += c.norm_sqr();
+        }
+    }
+    // Bin k is k cycles over PAD·bin mm: pitch = PAD·bin/k.
+    let span = PAD as f64 * bin_mm;
+    let k_lo = ((span / hi).ceil() as usize).max(1);
+    let k_hi = ((span / lo).floor() as usize).min(PAD / 2 - 1);
+    if k_lo >= k_hi {
+        return None;
+    }
+    let mut peaks: Vec<usize> =
+        (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]).collect();
+    peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
+    peaks.truncate(3);
+    let params: Vec<Param> = dirs
+        .iter()
+        .flat_map(|&d| [false, true].map(|cos| Param::Cyclic { axis, d, cos }))
+        .collect();
+    let cost = |p: f64| {
+        let mut sh = *shape;
+        sh.pitch_mm[axis as usize] = p;
+        rss_after(&params, samples, y, &sh)
+    };
+    peaks
+        .into_iter()
+        .map(|k| {
+            // Golden section between the neighbouring bins.
+            let (mut a, mut b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
+            let g = 0.5 * (5f64.sqrt() - 1.0);
+            let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+            let (mut f1, mut f2) = (cost(x1), cost(x2));
+            for _ in 0..16 {
+                if f1 < f2 {
+                    b = x2;
+                    x2 = x1;
+                    f2 = f1;
+                    x1 = b - g * (b - a);
+                    f1 = cost(x1);
+                } else {
+                    a = x1;
+                    x1 = x2;
+                    f1 = f2;
+                    x2 = a + g * (b - a);
+                    f2 = cost(x2);
+                }
+            }
+            if f1 < f2 { (x1, f1) } else { (x2, f2) }
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(p, _)| p.clamp(lo, hi))
+}
+
+/// Chooses the spike decay (rad) from a grid by the RSS of the whole model.
+pub(crate) fn scan_spike_width(
+    params: &[Param],
+    samples: &[Sample],
+    y: &[f64],
+    shape: &Shape,
+    widths_rad: &[f64],
+) -> Result<f64, FitError> {
+    let mut best = (shape.spike_width_rad, f64::MAX);
+    for &w in widths_rad {
+        let sh = Shape { spike_width_rad: w, ..*shape };
+        let s = solve(params, samples, y, &sh)?;
+        if s.rms < best.1 {
+            best = (w, s.rms);
+        }
+    }
+    Ok(best.0)
+}

@@ -1,0 +1,384 @@
+//! ISO 230-4 (1996, 2005) and ASME B5.54 evaluation of a circular test.
+//!
+//! Each sample is the point at polar coordinates `(L + reading, θ)` in the
+//! plane (L the nominal bar length, θ by the angle rule). The least-squares
+//! circle is the geometric one (it minimises Σ(|pᵢ − c| − ρ)²), found by
+//! Gauss–Newton from the limaçon estimate; the residual of a sample is its
+//! distance from the centre minus the fitted radius.
+//!
+//! * circular deviation G = max − min of the residual, per run;
+//! * radial deviation = residual + (fitted radius − nominal radius);
+//! * bidirectional circular deviation: max − min of the residuals of both
+//!   runs from one circle fitted to both (ASME B5.54 also reports that
+//!   circle's centre and radius);
+//! * circular hysteresis (1996): Renishaw stores `G_bidirectional − max(G)`
+//!   and, as its location, the angle of the largest difference between the
+//!   two runs' residuals; we give both that and the largest difference
+//!   itself (`max_run_difference_um`), which is the standard's wording;
+//! * mean bidirectional radial deviation (2005): the mean of the two runs'
+//!   (fitted radius − nominal radius);
+//! * calculated feed: test radius × arc / (samples / sample rate).
+//!
+//! Locations are the samples' angles θ, wrapped to [0°, 360°).
+
+use ballbar_data::{Direction, Test};
+use serde::{Deserialize, Serialize};
+
+use crate::error::FitError;
+
+/// One direction's samples in the plane.
+#[derive(Clone, Debug)]
+pub(crate) struct RunPoints {
+    pub direction: Direction,
+    /// θ, rad.
+    pub theta: Vec<f64>,
+    /// Reading, µm.
+    pub dev_um: Vec<f64>,
+    /// Sample rate, Hz, when known.
+    pub rate_hz: Option<f64>,
+}
+
+/// A fitted circle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Circle {
+    /// Centre along A, µm.
+    pub centre_a_um: f64,
+    /// Centre along B, µm.
+    pub centre_b_um: f64,
+    /// Radius, mm.
+    pub radius_mm: f64,
+}
+
+/// Least-squares circle through points `(L + dev, θ)`; returns the circle
+/// and the residuals, µm.
+pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Vec<f64>>) {
+    // Work relative to the nominal circle, in µm, for precision.
+    let pts: Vec<(f64, f64, f64)> = runs
+        .iter()
+        .flat_map(|r| r.theta.iter().zip(&r.dev_um).map(|(&t, &d)| (t.cos(), t.sin(), d)))
+        .collect();
+    let n = pts.len() as f64;
+    let l_um = length_mm * 1000.0;
+    // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
+    let (mut a, mut b, mut r) = limacon(&pts);
+    for _ in 0..20 {
+        // Gauss–Newton on f_i = |p_i − c| − ρ, in the 3 unknowns (a, b, ρ).
+        let mut jtj = [[0.0f64; 3]; 3];
+        let mut jtf = [0.0f64; 3];
+        for &(c, s, d) in &pts {
+            let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
+            let dist = x.hypot(y);
+            let f = dist - (l_um + r);
+            let j = [-x / dist, -y / dist, -1.0];
+            for p in 0..3 {
+                jtf[p] += j[p] * f;
+                for q in 0..3 {
+                    jtj[p][q] += j[p] * j[q];
+                }
+            }
+        }
+        let Some(step) = solve3(jtj, jtf) else { break };
+        a -= step[0];
+        b -= step[1];
+        r -= step[2];
+        if step.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-10 {
+            break;
+        }
+    }
+    let _ = n;
+    let residuals = runs
+        .iter()
+        .map(|run| {
+            run.theta
+                .iter()
+                .zip(&run.dev_um)
+                .map(|(&t, &d)| {
+                    ((l_um + d) * t.cos() - a).hypot((l_um + d) * t.sin() - b) - (l_um + r)
+                })
+                .collect()
+        })
+        .collect();
+    (Circle { centre_a_um: a, centre_b_um: b, radius_mm: length_mm + r / 1000.0 }, residuals)
+}
+
+fn limacon(pts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
+    let mut m = [[0.0f64; 3]; 3];
+    let mut v = [0.0f64; 3];
+    for &(c, s, d) in pts {
+        let row = [c, s, 1.0];
+        for p in 0..3 {
+            v[p] += row[p] * d;
+            for q in 0..3 {
+                m[p][q] += row[p] * row[q];
+            }
+        }
+    }
+    match solve3(m, v) {
+        Some(x) => (x[0], x[1], x[2]),
+        None => (0.0, 0.0, pts.iter().map(|p| p.2).sum::<f64>() / pts.len().max(1) as f64),
+    }
+}
+
+/// Solves a 3×3 system by Gaussian elimination with partial pivoting.
+fn solve3(mut m: [[f64; 3]; 3], mut v: [f64; 3]) -> Option<[f64; 3]> {
+    for col in 0..3 {
+        let piv = (col..3).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if m[piv][col].abs() < 1e-300 {
+            return None;
+        }
+        m.swap(col, piv);
+        v.swap(col, piv);
+        for row in col + 1..3 {
+            let f = m[row][col] / m[col][col];
+            let pivot_row = m[col];
+            for (x, p) in m[row].iter_mut().zip(pivot_row).skip(col) {
+                *x -= f * p;
+            }
+            v[row] -= f * v[col];
+        }
+    }
+    let mut x = [0.0; 3];
+    for i in (0..3).rev() {
+        let s: f64 = (i + 1..3).map(|k| m[i][k] * x[k]).sum();
+        x[i] = (v[i] - s) / m[i][i];
+    }
+    Some(x)
+}
+
+/// Extremes of a residual with their locations.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Extremes {
+    /// Largest value, µm.
+    pub max_um: f64,
+    /// Its angle, degrees in [0, 360).
+    pub max_location_deg: f64,
+    /// Smallest value, µm.
+    pub min_um: f64,
+    /// Its angle, degrees in [0, 360).
+    pub min_location_deg: f64,
+}
+
+fn extremes(theta: &[f64], values: &[f64]) -> Extremes {
+    let (mut imax, mut imin) = (0, 0);
+    for i in 0..values.len() {
+        if values[i] > values[imax] {
+            imax = i;
+        }
+        if values[i] < values[imin] {
+            imin = i;
+        }
+    }
+    let wrap = |t: f64| t.to_degrees().rem_euclid(360.0);
+    Extremes {
+        max_um: values[imax],
+        max_location_deg: wrap(theta[imax]),
+        min_um: values[imin],
+        min_location_deg: wrap(theta[imin]),
+    }
+}
+
+/// The evaluation of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunEvaluation {
+    /// The run.
+    pub direction: Direction,
+    /// Samples in the data arc.
+    pub samples: usize,
+    /// The run's least-squares circle.
+    pub circle: Circle,
+    /// Circular deviation G = max − min of the residual, µm.
+    pub circular_deviation_um: f64,
+    /// Extremes of the residual from the least-squares circle.
+    pub circular: Extremes,
+    /// Extremes of the radial deviation (residual + fitted − nominal radius).
+    pub radial: Extremes,
+    /// Minimum-zone circular deviation, µm (when asked for).
+    pub minimum_zone_deviation_um: Option<f64>,
+    /// Feed from the sample count and rate, mm/min (when the rate is known).
+    pub calculated_feed_mm_per_min: Option<f64>,
+}
+
+/// The bidirectional evaluation (both runs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BidirectionalEvaluation {
+    /// One least-squares circle through both runs (ASME B5.54).
+    pub circle: Circle,
+    /// Bidirectional circular deviation: max − min of both runs' residuals
+    /// from that circle, µm (ISO 230-4:2005, and 1996's
+    /// `CIRCULAR_DEVIATION_BIDIRECTIONAL`).
+    pub bidirectional_circular_deviation_um: f64,
+    /// Extremes of both runs' residuals from the common circle.
+    pub circular: Extremes,
+    /// Circular hysteresis as Renishaw stores it: `G_bidirectional − max(G_CCW, G_CW)`, µm.
+    pub circular_hysteresis_um: f64,
+    /// Where the two runs differ most, degrees (Renishaw's hysteresis location).
+    pub circular_hysteresis_location_deg: f64,
+    /// The largest |residual_CCW(θ) − residual_CW(θ)| (each run from its own
+    /// circle, CCW interpolated at the CW angles), µm.
+    pub max_run_difference_um: f64,
+    /// Mean bidirectional radial deviation (2005): mean over the runs of
+    /// (fitted radius − nominal), µm.
+    pub mean_bidirectional_radial_deviation_um: f64,
+    /// Mean of the runs' calculated feeds, mm/min.
+    pub calculated_feed_mm_per_min: Option<f64>,
+}
+
+/// The ISO 230-4 / ASME B5.54 evaluation of a test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IsoEvaluation {
+    /// Nominal test radius, mm.
+    pub nominal_radius_mm: f64,
+    /// Data arc, degrees.
+    pub arc_deg: f64,
+    /// Per run, in file order.
+    pub runs: Vec<RunEvaluation>,
+    /// Both runs together (when there are a CCW and a CW run).
+    pub bidirectional: Option<BidirectionalEvaluation>,
+}
+
+impl IsoEvaluation {
+    /// The evaluation of the run in one direction.
+    pub fn run(&self, d: Direction) -> Option<&RunEvaluation> {
+        self.runs.iter().find(|r| r.direction == d)
+    }
+}
+
+/// Minimum-zone circular deviation: min over the centre of (max − min) of
+/// the linearised residual, a convex problem solved by nested golden-section
+/// searches around the least-squares centre.
+fn minimum_zone(theta: &[f64], resid: &[f64]) -> f64 {
+    let zone = |a: f64, b: f64| {
+        let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+        for (t, r) in theta.iter().zip(resid) {
+            let v = r - a * t.cos() - b * t.sin();
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+        hi - lo
+    };
+    let span = resid.iter().map(|r| r.abs()).fold(0.0, f64::max).max(1e-6);
+    let golden = |f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64| -> (f64, f64) {
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        let (mut f1, mut f2) = (f(x1), f(x2));
+        for _ in 0..60 {
+            if f1 < f2 {
+                hi = x2;
+                x2 = x1;
+                f2 = f1;
+                x1 = hi - g * (hi - lo);
+                f1 = f(x1);
+            } else {
+                lo = x1;
+                x1 = x2;
+                f1 = f2;
+                x2 = lo + g * (hi - lo);
+                f2 = f(x2);
+            }
+        }
+        if f1 < f2 { (x1, f1) } else { (x2, f2) }
+    };
+    let inner = |a: f64| golden(&|b| zone(a, b), -span, span).1;
+    golden(&inner, -span, span).1
+}
+
+fn feed(test: &Test, run: &RunPoints) -> Option<f64> {
+    let rate = run.rate_hz.filter(|r| *r > 0.0)?;
+    let time_s = run.theta.len() as f64 / rate;
+    Some(test.test_radius_mm * test.arc().span_deg().to_radians() / time_s * 60.0)
+}
+
+/// Evaluates the runs.
+pub(crate) fn evaluate(
+    test: &Test,
+    runs: &[RunPoints],
+    minimum_zone_too: bool,
+) -> Result<IsoEvaluation, FitError> {
+    let l = test.nominal_length_mm;
+    let mut out = IsoEvaluation {
+        nominal_radius_mm: test.test_radius_mm,
+        arc_deg: test.arc().span_deg(),
+        runs: Vec::new(),
+        bidirectional: None,
+    };
+    let mut own: Vec<Vec<f64>> = Vec::new();
+    for run in runs {
+        let (circle, res) = lsq_circle(l, &[run]);
+        let res = res.into_iter().next().unwrap_or_default();
+        let circular = extremes(&run.theta, &res);
+        let offset_um = (circle.radius_mm - test.test_radius_mm) * 1000.0;
+        let radial_values: Vec<f64> = res.iter().map(|r| r + offset_um).collect();
+        out.runs.push(RunEvaluation {
+            direction: run.direction,
+            samples: run.theta.len(),
+            circle,
+            circular_deviation_um: circular.max_um - circular.min_um,
+            circular,
+            radial: extremes(&run.theta, &radial_values),
+            minimum_zone_deviation_um: minimum_zone_too.then(|| minimum_zone(&run.theta, &res)),
+            calculated_feed_mm_per_min: feed(test, run),
+        });
+        own.push(res);
+    }
+    let ccw = runs.iter().position(|r| r.direction == Direction::Ccw);
+    let cw = runs.iter().position(|r| r.direction == Direction::Cw);
+    if let (Some(i), Some(j)) = (ccw, cw) {
+        let (circle, res) = lsq_circle(l, &[&runs[i], &runs[j]]);
+        let theta: Vec<f64> = runs[i].theta.iter().chain(&runs[j].theta).copied().collect();
+        let all: Vec<f64> = res.concat();
+        let circular = extremes(&theta, &all);
+        let g_bi = circular.max_um - circular.min_um;
+        let g_max = out.runs[i].circular_deviation_um.max(out.runs[j].circular_deviation_um);
+        // CCW residual interpolated at the CW angles (periodic in 360°).
+        let (loc, diff) = max_difference(&runs[i].theta, &own[i], &runs[j].theta, &own[j]);
+        let mean_radial = 0.5
+            * ((out.runs[i].circle.radius_mm - test.test_radius_mm)
+                + (out.runs[j].circle.radius_mm - test.test_radius_mm))
+            * 1000.0;
+        let feeds: Vec<f64> =
+            [i, j].iter().filter_map(|&k| out.runs[k].calculated_feed_mm_per_min).collect();
+        out.bidirectional = Some(BidirectionalEvaluation {
+            circle,
+            bidirectional_circular_deviation_um: g_bi,
+            circular,
+            circular_hysteresis_um: (g_bi - g_max).max(0.0),
+            circular_hysteresis_location_deg: loc,
+            max_run_difference_um: diff,
+            mean_bidirectional_radial_deviation_um: mean_radial,
+            calculated_feed_mm_per_min: (feeds.len() == 2).then(|| 0.5 * (feeds[0] + feeds[1])),
+        });
+    }
+    Ok(out)
+}
+
+/// Largest |a(θ) − b(θ)| over b's angles, with a interpolated linearly in
+/// angle (periodically for a full circle); returns (location°, value µm).
+fn max_difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> (f64, f64) {
+    let mut pts: Vec<(f64, f64)> =
+        ta.iter().map(|t| t.to_degrees().rem_euclid(360.0)).zip(a.iter().copied()).collect();
+    pts.sort_by(|x, y| x.0.total_cmp(&y.0));
+    if pts.is_empty() {
+        return (0.0, 0.0);
+    }
+    let interp = |x: f64| -> f64 {
+        let i = pts.partition_point(|p| p.0 < x);
+        let (p0, p1) = if i == 0 {
+            ((pts[pts.len() - 1].0 - 360.0, pts[pts.len() - 1].1), pts[0])
+        } else if i == pts.len() {
+            (pts[pts.len() - 1], (pts[0].0 + 360.0, pts[0].1))
+        } else {
+            (pts[i - 1], pts[i])
+        };
+        let w = if p1.0 > p0.0 { (x - p0.0) / (p1.0 - p0.0) } else { 0.0 };
+        p0.1 + w * (p1.1 - p0.1)
+    };
+    let mut best = (0.0, -1.0);
+    for (t, v) in tb.iter().zip(b) {
+        let x = t.to_degrees().rem_euclid(360.0);
+        let d = (interp(x) - v).abs();
+        if d > best.1 {
+            best = (x, d);
+        }
+    }
+    best
+}

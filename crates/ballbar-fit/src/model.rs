@@ -1,0 +1,436 @@
+//! The error model: its parameters, their basis functions, and the recipe
+//! that decides which of them a test can identify.
+//!
+//! Every basis function gives the radial deviation (µm) caused by one unit
+//! of its parameter at a sample with angle θ (from +A towards +B), direction
+//! `d` (+1 CCW, −1 CW) and time `t` (minutes from the middle of its run):
+//!
+//! | parameter | basis | unit |
+//! |---|---|---|
+//! | radius of run r | `[run = r]` | µm |
+//! | centre of run r along A, B | `cos θ·[run = r]`, `sin θ·[run = r]` | µm |
+//! | scale mismatch `c2` | `cos 2θ` | µm |
+//! | squareness `s2` | `sin 2θ` | µm |
+//! | servo mismatch `m2` | `d·sin 2θ` | µm |
+//! | straightness A, B (bow δ) | `−sin 3θ/4`, `cos 3θ/4` | µm |
+//! | sin 4θ | `sin 4θ` | µm |
+//! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]`, with the take-up zone | µm |
+//! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]`, with the take-up zone | µm |
+//! | lateral play A, B | `½·d·|cos θ|`, `½·d·|sin θ|` | µm |
+//! | reversal spike A at 0° / 180°, B at 90° / 270° | `exp(−φ/φ₀)`, `φ = (d·(θ − θⱼ)) mod 2π` | µm (outward +) |
+//! | cyclic A (run r) | `cos θ·sin(2π·R cos θ/p)`, `cos θ·cos(…)`, `[run = r]` | µm |
+//! | cyclic B (run r) | `sin θ·sin(2π·R sin θ/p)`, `sin θ·cos(…)`, `[run = r]` | µm |
+//! | drift | `t` | µm/min |
+//!
+//! The take-up zone: after a reversal the table stands still until the nut
+//! has come back by the lost motion b, i.e. for `R·(1 − cos φ) < b`; there
+//! the step basis runs from −½ to +½ as `R·(1 − cos φ)/b`. b comes from the
+//! previous iteration of the fit (two refinements; exact geometry, no
+//! small-angle step).
+//!
+//! The spike decay φ₀ and the cyclic pitches p are found by searches that
+//! keep the rest linear (`fit.rs`).
+
+use serde::{Deserialize, Serialize};
+
+/// A group of parameters reported, ranked and removed together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Term {
+    /// Radius of each run (bar length and scale together).
+    Radius,
+    /// Centre of each run (set-up).
+    Centre,
+    /// Scale mismatch (cos 2θ).
+    ScaleMismatch,
+    /// Squareness (direction-independent sin 2θ).
+    Squareness,
+    /// Servo mismatch (direction-reversing sin 2θ).
+    ServoMismatch,
+    /// Straightness of the A axis.
+    StraightnessA,
+    /// Straightness of the B axis.
+    StraightnessB,
+    /// The sin 4θ term.
+    Sin4Theta,
+    /// Backlash of the A axis (its two reversals).
+    BacklashA,
+    /// Backlash of the B axis.
+    BacklashB,
+    /// Lateral play of the A axis.
+    LateralPlayA,
+    /// Lateral play of the B axis.
+    LateralPlayB,
+    /// Reversal spikes of the A axis.
+    ReversalSpikesA,
+    /// Reversal spikes of the B axis.
+    ReversalSpikesB,
+    /// Cyclic error of the A axis (both runs).
+    CyclicErrorA,
+    /// Cyclic error of the B axis.
+    CyclicErrorB,
+    /// Drift over time.
+    Drift,
+}
+
+impl Term {
+    /// Every term, in report order.
+    pub const ALL: [Term; 17] = [
+        Term::Radius,
+        Term::Centre,
+        Term::ScaleMismatch,
+        Term::Squareness,
+        Term::ServoMismatch,
+        Term::StraightnessA,
+        Term::StraightnessB,
+        Term::Sin4Theta,
+        Term::BacklashA,
+        Term::BacklashB,
+        Term::LateralPlayA,
+        Term::LateralPlayB,
+        Term::ReversalSpikesA,
+        Term::ReversalSpikesB,
+        Term::CyclicErrorA,
+        Term::CyclicErrorB,
+        Term::Drift,
+    ];
+
+    /// Machine errors ranked by their influence on circularity (Renishaw
+    /// ranks these; radius, centre, drift and sin 4θ are not ranked).
+    pub fn is_ranked(self) -> bool {
+        !matches!(self, Term::Radius | Term::Centre | Term::Drift | Term::Sin4Theta)
+    }
+
+    /// Renishaw's feature stem (`AF_…`), for ranked terms and the others.
+    pub fn renishaw_name(self) -> &'static str {
+        match self {
+            Term::Radius => "AF_GLOBAL_SCALE",
+            Term::Centre => "AF_CENTRE_OFFSET",
+            Term::ScaleMismatch => "AF_SCALE_MISMATCH",
+            Term::Squareness => "AF_SQUARENESS",
+            Term::ServoMismatch => "AF_SERVO_MISMATCH",
+            Term::StraightnessA => "AF_STRAIGHTNESS_A",
+            Term::StraightnessB => "AF_STRAIGHTNESS_B",
+            Term::Sin4Theta => "AF_SIN_4_THETA",
+            Term::BacklashA => "AF_BACKLASH_A",
+            Term::BacklashB => "AF_BACKLASH_B",
+            Term::LateralPlayA => "AF_LATERAL_PLAY_A",
+            Term::LateralPlayB => "AF_LATERAL_PLAY_B",
+            Term::ReversalSpikesA => "AF_REVERSAL_SPIKES_A",
+            Term::ReversalSpikesB => "AF_REVERSAL_SPIKES_B",
+            Term::CyclicErrorA => "AF_CYCLIC_ERROR_A",
+            Term::CyclicErrorB => "AF_CYCLIC_ERROR_B",
+            Term::Drift => "DRIFT",
+        }
+    }
+}
+
+/// One column of the design: a parameter of the model.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Param {
+    /// Radius offset of one run.
+    Radius {
+        /// The run: +1 CCW, −1 CW.
+        d: i8,
+    },
+    /// Centre of one run along A.
+    CentreA {
+        /// The run.
+        d: i8,
+    },
+    /// Centre of one run along B.
+    CentreB {
+        /// The run.
+        d: i8,
+    },
+    /// `c2·cos 2θ`.
+    Cos2,
+    /// `s2·sin 2θ`.
+    Sin2,
+    /// `m2·d·sin 2θ`.
+    DirSin2,
+    /// Straightness bow of A.
+    StraightA,
+    /// Straightness bow of B.
+    StraightB,
+    /// `sin 4θ`.
+    Sin4,
+    /// Backlash step at a reversal.
+    Backlash {
+        /// 0 = A, 1 = B.
+        axis: u8,
+        /// +1 at the + end, −1 at the − end.
+        end: i8,
+    },
+    /// Lateral play.
+    LateralPlay {
+        /// 0 = A, 1 = B.
+        axis: u8,
+    },
+    /// Reversal spike at one reversal.
+    Spike {
+        /// 0 = A, 1 = B.
+        axis: u8,
+        /// +1 at the + end, −1 at the − end.
+        end: i8,
+    },
+    /// Cyclic error, sine or cosine part, one run.
+    Cyclic {
+        /// 0 = A, 1 = B.
+        axis: u8,
+        /// The run.
+        d: i8,
+        /// false: sine part, true: cosine part.
+        cos: bool,
+    },
+    /// Drift, µm/min.
+    Drift,
+}
+
+impl Param {
+    /// The term the parameter belongs to.
+    pub fn term(self) -> Term {
+        match self {
+            Param::Radius { .. } => Term::Radius,
+            Param::CentreA { .. } | Param::CentreB { .. } => Term::Centre,
+            Param::Cos2 => Term::ScaleMismatch,
+            Param::Sin2 => Term::Squareness,
+            Param::DirSin2 => Term::ServoMismatch,
+            Param::StraightA => Term::StraightnessA,
+            Param::StraightB => Term::StraightnessB,
+            Param::Sin4 => Term::Sin4Theta,
+            Param::Backlash { axis: 0, .. } => Term::BacklashA,
+            Param::Backlash { .. } => Term::BacklashB,
+            Param::LateralPlay { axis: 0 } => Term::LateralPlayA,
+            Param::LateralPlay { .. } => Term::LateralPlayB,
+            Param::Spike { axis: 0, .. } => Term::ReversalSpikesA,
+            Param::Spike { .. } => Term::ReversalSpikesB,
+            Param::Cyclic { axis: 0, .. } => Term::CyclicErrorA,
+            Param::Cyclic { .. } => Term::CyclicErrorB,
+            Param::Drift => Term::Drift,
+        }
+    }
+}
+
+/// One sample of the fit: angle, direction, time, deviation.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sample {
+    pub theta: f64,
+    pub cos: f64,
+    pub sin: f64,
+    pub d: f64,
+    pub t_min: f64,
+}
+
+/// Values that some basis functions need besides the sample.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Shape {
+    pub radius_mm: f64,
+    pub spike_width_rad: f64,
+    pub pitch_mm: [f64; 2],
+    /// Lost motion (µm) at each reversal `[axis][end: 0 = +, 1 = −]` from the
+    /// previous iteration, which shapes the take-up zone of the backlash step.
+    pub backlash_um: [[f64; 2]; 2],
+}
+
+/// The axis error per unit of lost motion at a reversal, with the take-up
+/// zone: after the reversal the table stands still until the nut has come
+/// back by the lost motion `b`, which takes `R·(1 − cos φ) = b`.
+fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
+    let sign = |v: f64| {
+        if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    // The step basis: the table lags the nut by half the lost motion.
+    let e = if axis == 0 { 0.5 * s.d * sign(s.sin) } else { -0.5 * s.d * sign(s.cos) };
+    let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+    if b <= 0.0 {
+        return e;
+    }
+    let at = reversal_angle(axis, end);
+    let phi = (s.d * (s.theta - at) + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    let travel_um = shape.radius_mm * 1000.0 * (1.0 - phi.cos());
+    if phi >= 0.0 && travel_um < b {
+        // Still taking up the play: from the value before the reversal to
+        // the value after it, which is ½ at the + end and −½ at the − end
+        // in either direction. Decided by φ, so a sample exactly at the
+        // reversal is "not yet moved".
+        let after = 0.5 * end as f64;
+        -after + 2.0 * after * travel_um / b
+    } else {
+        e
+    }
+}
+
+/// The angle of a reversal: A at 0° (+ end) and 180°, B at 90° and 270°.
+pub(crate) fn reversal_angle(axis: u8, end: i8) -> f64 {
+    match (axis, end > 0) {
+        (0, true) => 0.0,
+        (0, false) => std::f64::consts::PI,
+        (_, true) => std::f64::consts::FRAC_PI_2,
+        (_, false) => 1.5 * std::f64::consts::PI,
+    }
+}
+
+/// The basis function of a parameter at a sample.
+pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
+    let run = |d: i8| if (d > 0) == (s.d > 0.0) { 1.0 } else { 0.0 };
+    match p {
+        Param::Radius { d } => run(d),
+        Param::CentreA { d } => s.cos * run(d),
+        Param::CentreB { d } => s.sin * run(d),
+        Param::Cos2 => (2.0 * s.theta).cos(),
+        Param::Sin2 => (2.0 * s.theta).sin(),
+        Param::DirSin2 => s.d * (2.0 * s.theta).sin(),
+        Param::StraightA => -(3.0 * s.theta).sin() / 4.0,
+        Param::StraightB => (3.0 * s.theta).cos() / 4.0,
+        Param::Sin4 => (4.0 * s.theta).sin(),
+        Param::Backlash { axis: 0, end } => {
+            let side = if s.cos != 0.0 && (s.cos > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+            backlash_error(s, 0, end, shape) * s.cos * side
+        }
+        Param::Backlash { end, .. } => {
+            let side = if s.sin != 0.0 && (s.sin > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+            backlash_error(s, 1, end, shape) * s.sin * side
+        }
+        Param::LateralPlay { axis: 0 } => 0.5 * s.d * s.cos.abs(),
+        Param::LateralPlay { .. } => 0.5 * s.d * s.sin.abs(),
+        Param::Spike { axis, end } => {
+            let at = reversal_angle(axis, end);
+            let phi = (s.d * (s.theta - at)).rem_euclid(std::f64::consts::TAU);
+            (-phi / shape.spike_width_rad).exp()
+        }
+        Param::Cyclic { axis, d, cos } => {
+            let (proj, pos) = if axis == 0 {
+                (s.cos, shape.radius_mm * s.cos)
+            } else {
+                (s.sin, shape.radius_mm * s.sin)
+            };
+            let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis as usize];
+            proj * if cos { arg.cos() } else { arg.sin() } * run(d)
+        }
+        Param::Drift => s.t_min,
+    }
+}
+
+/// The recipe: which parameters a test can identify, and why the others
+/// are left out. Pure data, decided before any numerics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Recipe {
+    /// The parameters fitted, in column order.
+    pub params: Vec<Param>,
+    /// Terms left out, with the reason.
+    pub not_identifiable: Vec<(Term, String)>,
+}
+
+/// True when angle `at` (rad) lies inside the data arc with `margin` on
+/// both sides.
+fn covers(start_deg: f64, span_deg: f64, at_rad: f64, margin_deg: f64) -> bool {
+    if span_deg >= 360.0 - 1e-9 {
+        return true;
+    }
+    let rel = (at_rad.to_degrees() - start_deg).rem_euclid(360.0);
+    rel >= margin_deg && rel <= span_deg - margin_deg
+}
+
+/// Decides the parameters for a test with these runs and this arc.
+pub(crate) fn recipe(
+    dirs: &[i8],
+    start_deg: f64,
+    span_deg: f64,
+    wanted: &dyn Fn(Term) -> bool,
+) -> Recipe {
+    let full = span_deg >= 360.0 - 1e-9;
+    let both = dirs.contains(&1) && dirs.contains(&-1);
+    let mut params = Vec::new();
+    let mut out: Vec<(Term, String)> = Vec::new();
+    for &d in dirs {
+        params.push(Param::Radius { d });
+        params.push(Param::CentreA { d });
+        params.push(Param::CentreB { d });
+    }
+    let mut add = |term: Term, ps: Vec<Param>, why_not: Option<String>| {
+        if !wanted(term) {
+            return;
+        }
+        match why_not {
+            Some(w) => out.push((term, w)),
+            None if ps.is_empty() => {}
+            None => params.extend(ps),
+        }
+    };
+    let partial = (!full)
+        .then(|| "not identifiable on a partial arc (suppressed as Renishaw does)".to_string());
+    add(Term::ScaleMismatch, vec![Param::Cos2], partial.clone());
+    add(Term::Squareness, vec![Param::Sin2], None);
+    let one_run = (!both).then(|| "needs both a CCW and a CW run".to_string());
+    add(Term::ServoMismatch, vec![Param::DirSin2], one_run.clone());
+    add(Term::StraightnessA, vec![Param::StraightA], partial.clone());
+    add(Term::StraightnessB, vec![Param::StraightB], partial.clone());
+    add(Term::Sin4Theta, vec![Param::Sin4], None);
+    // Reversal terms need the reversal inside the arc, with room either side.
+    for axis in 0..2u8 {
+        let ends: Vec<i8> = [1i8, -1]
+            .into_iter()
+            .filter(|&end| covers(start_deg, span_deg, reversal_angle(axis, end), 10.0))
+            .collect();
+        let none =
+            ends.is_empty().then(|| "no reversal of this axis inside the data arc".to_string());
+        let (bt, st, lt) = if axis == 0 {
+            (Term::BacklashA, Term::ReversalSpikesA, Term::LateralPlayA)
+        } else {
+            (Term::BacklashB, Term::ReversalSpikesB, Term::LateralPlayB)
+        };
+        add(bt, ends.iter().map(|&end| Param::Backlash { axis, end }).collect(), none.clone());
+        add(st, ends.iter().map(|&end| Param::Spike { axis, end }).collect(), none.clone());
+        add(lt, vec![Param::LateralPlay { axis }], partial.clone().or(one_run.clone()));
+    }
+    for axis in 0..2u8 {
+        let term = if axis == 0 { Term::CyclicErrorA } else { Term::CyclicErrorB };
+        let ps = dirs
+            .iter()
+            .flat_map(|&d| [false, true].map(|cos| Param::Cyclic { axis, d, cos }))
+            .collect();
+        add(term, ps, None);
+    }
+    add(Term::Drift, vec![Param::Drift], None);
+    Recipe { params, not_identifiable: out }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_circle_recipe_has_every_term() {
+        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        assert!(r.not_identifiable.is_empty());
+        assert_eq!(r.params.len(), 6 + 6 + 4 + 4 + 2 + 8 + 1);
+    }
+
+    #[test]
+    fn partial_arc_recipe_leaves_out_what_it_cannot_see() {
+        // 220° from −20°: A reverses at 0° and 180°, B only at 90°.
+        let r = recipe(&[1, -1], -20.0, 220.0, &|_| true);
+        let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
+        assert!(out.contains(&Term::ScaleMismatch) && out.contains(&Term::StraightnessA));
+        assert!(r.params.contains(&Param::Backlash { axis: 1, end: 1 }));
+        assert!(!r.params.contains(&Param::Backlash { axis: 1, end: -1 }));
+        assert!(r.params.contains(&Param::Spike { axis: 0, end: -1 }));
+    }
+
+    #[test]
+    fn one_run_cannot_separate_direction_terms() {
+        let r = recipe(&[1], 0.0, 360.0, &|_| true);
+        let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
+        assert!(out.contains(&Term::ServoMismatch) && out.contains(&Term::LateralPlayA));
+        assert!(r.params.contains(&Param::Backlash { axis: 0, end: 1 }));
+    }
+}

@@ -1,0 +1,431 @@
+//! Our results under Renishaw's feature names, each in the `DT` unit that
+//! Renishaw writes in that block, and their comparison with stored values.
+
+use ballbar_data::{Direction, Test, Unit};
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{Analysis, CyclicValues};
+use crate::model::Term;
+
+/// One result under a Renishaw feature name.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RenishawFeature {
+    /// Block: `BALLBAR_RUN`, `ISO230_4`, `ANSI_B_5_54`, `ANSI_B_5_57`, `RENISHAW_DIAGNOSTICS`.
+    pub analysis: String,
+    /// Block version (`1996`, `2005`, `2.0`), `None` where there is none.
+    pub version: Option<String>,
+    /// `CCW` / `CW` for per-run features, else `None`.
+    pub run: Option<String>,
+    /// Feature name, e.g. `AF_CIRCULAR_DEVIATION_CCW`.
+    pub feature: String,
+    /// The `DT` unit code.
+    pub dt: String,
+    /// The value, in `dt`.
+    pub value: f64,
+}
+
+/// One stored vendor feature beside ours.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VendorComparison {
+    /// Block.
+    pub analysis: String,
+    /// Block version.
+    pub version: Option<String>,
+    /// Run, for per-run features.
+    pub run: Option<String>,
+    /// Feature name.
+    pub feature: String,
+    /// The vendor's `DT`.
+    pub dt: String,
+    /// The vendor's value.
+    pub vendor: f64,
+    /// Ours, in the vendor's unit.
+    pub ours: f64,
+    /// ours − vendor.
+    pub difference: f64,
+}
+
+struct Out(Vec<RenishawFeature>);
+
+impl Out {
+    fn push(
+        &mut self,
+        analysis: &str,
+        version: Option<&str>,
+        run: Option<Direction>,
+        feature: &str,
+        unit: Unit,
+        value: Option<f64>,
+    ) {
+        if let Some(value) = value.filter(|v| v.is_finite()) {
+            self.0.push(RenishawFeature {
+                analysis: analysis.to_string(),
+                version: version.map(str::to_string),
+                run: run.map(|d| d.as_str().to_string()),
+                feature: feature.to_string(),
+                dt: unit.code().to_string(),
+                value,
+            });
+        }
+    }
+}
+
+/// Our results under Renishaw's feature names, for every test.
+pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
+    let mut o = Out(Vec::new());
+    let iso = &a.iso230_4;
+    let nominal = test.test_radius_mm;
+    for r in &iso.runs {
+        let d = Some(r.direction);
+        o.push(
+            "BALLBAR_RUN",
+            None,
+            d,
+            "AF_CENTRE_OFFSET_A",
+            Unit::LengthMm,
+            Some(r.circle.centre_a_um / 1000.0),
+        );
+        o.push(
+            "BALLBAR_RUN",
+            None,
+            d,
+            "AF_CENTRE_OFFSET_B",
+            Unit::LengthMm,
+            Some(r.circle.centre_b_um / 1000.0),
+        );
+        o.push("BALLBAR_RUN", None, d, "AF_BEST_RADIUS", Unit::LengthMm, Some(r.circle.radius_mm));
+        o.push(
+            "BALLBAR_RUN",
+            None,
+            d,
+            "AF_CIRCULARITY",
+            Unit::LengthMm,
+            Some(r.circular_deviation_um / 1000.0),
+        );
+        o.push(
+            "BALLBAR_RUN",
+            None,
+            d,
+            "AF_CALCULATED_FEEDRATE",
+            Unit::Feedrate,
+            r.calculated_feed_mm_per_min,
+        );
+    }
+    // Per-direction blocks: ISO 230-4 1996 and 2005, ANSI B5.54-2005, B5.57.
+    for (block, version) in [
+        ("ISO230_4", Some("1996")),
+        ("ISO230_4", Some("2005")),
+        ("ANSI_B_5_54", Some("2005")),
+        ("ANSI_B_5_57", None),
+    ] {
+        for r in &iso.runs {
+            let s = r.direction.as_str();
+            let um = Unit::LengthUm;
+            o.push(
+                block,
+                version,
+                None,
+                &format!("AF_CIRCULAR_DEVIATION_{s}"),
+                um.clone(),
+                Some(r.circular_deviation_um),
+            );
+            o.push(
+                block,
+                version,
+                None,
+                &format!("AF_MAX_CIRCULAR_DEVIATION_{s}"),
+                um.clone(),
+                Some(r.circular.max_um),
+            );
+            o.push(
+                block,
+                version,
+                None,
+                &format!("AF_MIN_CIRCULAR_DEVIATION_{s}"),
+                um.clone(),
+                Some(r.circular.min_um),
+            );
+            o.push(
+                block,
+                version,
+                None,
+                &format!("AF_MAX_CIRCULAR_DEVIATION_LOCATION_{s}"),
+                Unit::Angle,
+                Some(r.circular.max_location_deg),
+            );
+            o.push(
+                block,
+                version,
+                None,
+                &format!("AF_MIN_CIRCULAR_DEVIATION_LOCATION_{s}"),
+                Unit::Angle,
+                Some(r.circular.min_location_deg),
+            );
+            if block == "ISO230_4" {
+                o.push(
+                    block,
+                    version,
+                    None,
+                    &format!("AF_MAX_RADIAL_DEVIATION_{s}"),
+                    um.clone(),
+                    Some(r.radial.max_um),
+                );
+                o.push(
+                    block,
+                    version,
+                    None,
+                    &format!("AF_MIN_RADIAL_DEVIATION_{s}"),
+                    um.clone(),
+                    Some(r.radial.min_um),
+                );
+                o.push(
+                    block,
+                    version,
+                    None,
+                    &format!("AF_MAX_RADIAL_DEVIATION_LOCATION_{s}"),
+                    Unit::Angle,
+                    Some(r.radial.max_location_deg),
+                );
+                o.push(
+                    block,
+                    version,
+                    None,
+                    &format!("AF_MIN_RADIAL_DEVIATION_LOCATION_{s}"),
+                    Unit::Angle,
+                    Some(r.radial.min_location_deg),
+                );
+            }
+        }
+        if let Some(b) = &iso.bidirectional {
+            let g = Some(b.bidirectional_circular_deviation_um);
+            if version == Some("2005") && block == "ISO230_4" {
+                o.push(
+                    block,
+                    version,
+                    None,
+                    "AF_BIDIRECTIONAL_CIRCULAR_DEVIATION",
+                    Unit::LengthUm,
+                    g,
+                );
+                o.push(
+                    block,
+                    version,
+                    None,
+                    "AF_MEAN_BIDIRECTIONAL_RADIAL_DEVIATION",
+                    Unit::LengthUm,
+                    Some(b.mean_bidirectional_radial_deviation_um),
+                );
+            } else {
+                o.push(
+                    block,
+                    version,
+                    None,
+                    "AF_CIRCULAR_DEVIATION_BIDIRECTIONAL",
+                    Unit::LengthUm,
+                    g,
+                );
+            }
+            if version == Some("1996") {
+                o.push(
+                    block,
+                    version,
+                    None,
+                    "AF_CIRCULAR_HYSTERESIS",
+                    Unit::LengthUm,
+                    Some(b.circular_hysteresis_um),
+                );
+                o.push(
+                    block,
+                    version,
+                    None,
+                    "AF_CIRCULAR_HYSTERESIS_LOCATION",
+                    Unit::Angle,
+                    Some(b.circular_hysteresis_location_deg),
+                );
+            }
+        }
+    }
+    // ANSI B5.54 (1992): one circle through both runs.
+    if let Some(b) = &iso.bidirectional {
+        let blk = "ANSI_B_5_54";
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_NON_ROUNDNESS",
+            Unit::LengthUm,
+            Some(b.bidirectional_circular_deviation_um),
+        );
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_MAX_CIRCULAR_DEVIATION",
+            Unit::LengthUm,
+            Some(b.circular.max_um),
+        );
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_MAX_CIRCULAR_DEVIATION_LOCATION",
+            Unit::Angle,
+            Some(b.circular.max_location_deg),
+        );
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_MIN_CIRCULAR_DEVIATION",
+            Unit::LengthUm,
+            Some(b.circular.min_um),
+        );
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_MIN_CIRCULAR_DEVIATION_LOCATION",
+            Unit::Angle,
+            Some(b.circular.min_location_deg),
+        );
+        o.push(blk, None, None, "AF_BEST_RADIUS", Unit::LengthMm, Some(b.circle.radius_mm));
+        o.push(blk, None, None, "AF_CENTRE_OFFSET_A", Unit::LengthUm, Some(b.circle.centre_a_um));
+        o.push(blk, None, None, "AF_CENTRE_OFFSET_B", Unit::LengthUm, Some(b.circle.centre_b_um));
+        o.push(
+            blk,
+            None,
+            None,
+            "AF_CALCULATED_FEEDRATE",
+            Unit::Feedrate,
+            b.calculated_feed_mm_per_min,
+        );
+    }
+    diagnostics(&mut o, test, a, nominal);
+    o.0
+}
+
+fn diagnostics(o: &mut Out, test: &Test, a: &Analysis, _nominal: f64) {
+    let blk = "RENISHAW_DIAGNOSTICS";
+    let ver = Some("2.0");
+    let e = &a.fit.errors;
+    let um = || Unit::LengthUm;
+    let mut p = |name: &str, unit: Unit, v: Option<f64>| o.push(blk, ver, None, name, unit, v);
+    p("AF_CYCLIC_PITCH_A", Unit::LengthMm, e.cyclic_pitch_a_mm);
+    p("AF_CYCLIC_PITCH_B", Unit::LengthMm, e.cyclic_pitch_b_mm);
+    let cyc = |c: &Option<CyclicValues>| c.map(|c| c.peak_to_valley_um);
+    let ph = |c: &Option<CyclicValues>| c.map(|c| c.phase_deg);
+    p("AF_CYCLIC_ERROR_A_FWD", um(), cyc(&e.cyclic_a_fwd));
+    p("AF_CYCLIC_ERROR_A_REV", um(), cyc(&e.cyclic_a_rev));
+    p("AF_CYCLIC_ERROR_B_FWD", um(), cyc(&e.cyclic_b_fwd));
+    p("AF_CYCLIC_ERROR_B_REV", um(), cyc(&e.cyclic_b_rev));
+    p("AF_CYCLIC_PHASE_A_FWD", Unit::Angle, ph(&e.cyclic_a_fwd));
+    p("AF_CYCLIC_PHASE_A_REV", Unit::Angle, ph(&e.cyclic_a_rev));
+    p("AF_CYCLIC_PHASE_B_FWD", Unit::Angle, ph(&e.cyclic_b_fwd));
+    p("AF_CYCLIC_PHASE_B_REV", Unit::Angle, ph(&e.cyclic_b_rev));
+    let iso = &a.iso230_4;
+    p(
+        "AF_CALCULATED_FEEDRATE",
+        Unit::Feedrate,
+        iso.bidirectional.as_ref().and_then(|b| b.calculated_feed_mm_per_min),
+    );
+    p("AF_CENTRE_OFFSET_A", um(), Some(e.centre_offset_a_um));
+    p("AF_CENTRE_OFFSET_B", um(), Some(e.centre_offset_b_um));
+    p("AF_GLOBAL_SCALE", um(), Some(e.global_scale_um));
+    p("AF_SCALE_MISMATCH", um(), e.scale_mismatch_um);
+    p("AF_STRAIGHTNESS_A", um(), e.straightness_a_um);
+    p("AF_STRAIGHTNESS_B", um(), e.straightness_b_um);
+    p("AF_SQUARENESS", Unit::Squareness, e.squareness_um_per_m);
+    p("AF_SCALE_ERROR_A", Unit::ScaleError, e.scale_error_a_ppm);
+    p("AF_SCALE_ERROR_B", Unit::ScaleError, e.scale_error_b_ppm);
+    let best = iso
+        .bidirectional
+        .as_ref()
+        .map(|b| b.circle.radius_mm)
+        .or(iso.runs.first().map(|r| r.circle.radius_mm));
+    p("AF_BEST_RADIUS", Unit::LengthMm, best);
+    p("AF_BACKLASH_A_GLOBAL", um(), e.backlash_a_global_um());
+    p("AF_BACKLASH_B_GLOBAL", um(), e.backlash_b_global_um());
+    p("AF_LATERAL_PLAY_A_GLOBAL", um(), e.lateral_play_a_um);
+    p("AF_LATERAL_PLAY_B_GLOBAL", um(), e.lateral_play_b_um);
+    p("AF_SERVO_MISMATCH", Unit::ServoMismatch, e.servo_mismatch_ms);
+    p("AF_SIN_4_THETA", um(), e.sin_4_theta_um);
+    p("AF_BACKLASH_A_MISMATCH", um(), e.backlash_a_mismatch_um());
+    p("AF_BACKLASH_B_MISMATCH", um(), e.backlash_b_mismatch_um());
+    p("AF_OFFSET_A_SHIFT", um(), e.offset_a_shift_um);
+    p("AF_OFFSET_B_SHIFT", um(), e.offset_b_shift_um);
+    p("AF_RADIUS_CHANGE", um(), e.radius_change_um);
+    p("AF_BACKLASH_A_POS", um(), e.backlash_a_pos_um);
+    p("AF_BACKLASH_A_NEG", um(), e.backlash_a_neg_um);
+    p("AF_BACKLASH_B_POS", um(), e.backlash_b_pos_um);
+    p("AF_BACKLASH_B_NEG", um(), e.backlash_b_neg_um);
+    p("AF_REVERSAL_SPIKES_A_POS", um(), e.reversal_spikes_a_pos_um);
+    p("AF_REVERSAL_SPIKES_B_POS", um(), e.reversal_spikes_b_pos_um);
+    p("AF_REVERSAL_SPIKES_A_NEG", um(), e.reversal_spikes_a_neg_um);
+    p("AF_REVERSAL_SPIKES_B_NEG", um(), e.reversal_spikes_b_neg_um);
+    p("AF_CIRCULARITY", um(), iso.runs.iter().map(|r| r.circular_deviation_um).reduce(f64::max));
+    p("RMS", um(), Some(a.fit.residual_rms_um));
+    for t in a.fit.ranking() {
+        let stem = t.term.renishaw_name();
+        p(&format!("{stem}_RANK"), Unit::Ranking, t.rank.map(|r| r as f64));
+        p(&format!("{stem}_PERC"), Unit::Percent, t.share_percent);
+        p(&format!("{stem}_IC"), um(), t.influence_um);
+    }
+    let _ = (test, Term::Radius);
+}
+
+fn convert(value: f64, from: &str, to: &Unit) -> Option<f64> {
+    let from = Unit::from_code(from);
+    match (&from, to) {
+        (a, b) if a == b => Some(value),
+        (Unit::LengthMm, Unit::LengthUm) => Some(value * 1000.0),
+        (Unit::LengthUm, Unit::LengthMm) => Some(value / 1000.0),
+        _ => None,
+    }
+}
+
+/// A stored feature: block, the version ours are listed under, the stored
+/// version, the run, the feature.
+type Stored<'a> =
+    (&'a str, Option<&'a str>, Option<&'a str>, Option<&'a str>, &'a ballbar_data::Feature);
+
+/// Every stored vendor feature that we compute, beside ours.
+pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorComparison> {
+    // (block, version we list ours under, version as stored, run, feature)
+    let mut stored: Vec<Stored<'_>> = Vec::new();
+    for rf in &test.vendor.run_features {
+        for f in &rf.features {
+            stored.push(("BALLBAR_RUN", None, None, Some(rf.direction.as_str()), f));
+        }
+    }
+    for a in &test.vendor.analyses {
+        // Ballbar 20 writes its diagnostics as version 2.1; ours are listed
+        // under 2.0, so the diagnostics block is matched by name.
+        let ours_version =
+            if a.name == "RENISHAW_DIAGNOSTICS" { Some("2.0") } else { a.version.as_deref() };
+        for f in &a.features {
+            stored.push((&a.name, ours_version, a.version.as_deref(), None, f));
+        }
+    }
+    stored
+        .into_iter()
+        .filter_map(|(analysis, ours_version, version, run, f)| {
+            let mine = ours.iter().find(|o| {
+                o.analysis == analysis
+                    && o.version.as_deref() == ours_version
+                    && o.run.as_deref() == run
+                    && o.feature == f.name
+            })?;
+            let v = convert(mine.value, &mine.dt, &f.unit)?;
+            Some(VendorComparison {
+                analysis: analysis.to_string(),
+                version: version.map(str::to_string),
+                run: run.map(str::to_string),
+                feature: f.name.clone(),
+                dt: f.unit.code().to_string(),
+                vendor: f.value,
+                ours: v,
+                difference: v - f.value,
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,6 @@
+//! Integration tests of ballbar-fit: the real Renishaw file, and simulated
+//! tests with known errors.
+
+// The vendor's stored values are compared with tolerances, never exactly.
+mod ground_truth;
+mod real_file;
