@@ -244,13 +244,7 @@ fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
                 None => (i as f64 - 0.5 * (n - 1) as f64) / n as f64,
             };
             let th = r.theta[i];
-            samples.push(Sample {
-                theta: th,
-                cos: th.cos(),
-                sin: th.sin(),
-                d: r.direction.sign(),
-                t_min,
-            });
+            samples.push(Sample::new(th, r.direction.sign(), t_min));
             y.push(r.dev_um[i]);
             run_of.push(k);
         }
@@ -335,19 +329,17 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
         sol = solve(&params, &samples, &y, &shape)?;
     }
 
-    // Contributions of each term, per sample.
+    // Contributions of each term, per sample, from the final design.
     let contribution = |term: Term| -> Vec<f64> {
-        samples
-            .iter()
-            .map(|s| {
-                sol.params
-                    .iter()
-                    .zip(&sol.coef)
-                    .filter(|(p, _)| p.term() == term)
-                    .map(|(p, c)| c * basis(*p, s, &shape))
-                    .sum()
-            })
-            .collect()
+        let mut out = vec![0.0; samples.len()];
+        for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
+            if p.term() == term {
+                for (o, x) in out.iter_mut().zip(&sol.columns[j]) {
+                    *o += c * x;
+                }
+            }
+        }
+        out
     };
     let per_run_pv = |v: &[f64]| -> f64 {
         (0..runs.len())

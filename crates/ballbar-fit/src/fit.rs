@@ -32,6 +32,8 @@ pub(crate) struct Solution {
     pub rms: f64,
     pub condition: f64,
     pub dropped: Vec<Param>,
+    /// The design's columns (unscaled), for contributions.
+    pub columns: Vec<Vec<f64>>,
 }
 
 pub(crate) fn design(params: &[Param], samples: &[Sample], shape: &Shape) -> Mat<f64> {
@@ -85,7 +87,9 @@ pub(crate) fn solve(
         let sv =
             rk.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
         let (smax, smin) = sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
+        let columns = (0..k).map(|j| (0..n).map(|i| x[(i, j)]).collect()).collect();
         return Ok(Solution {
+            columns,
             params,
             coef,
             std_err,
@@ -112,6 +116,7 @@ fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
 
 /// Residual sum of squares left when the columns of `params` are fitted to
 /// `y` (small normal equations; only used to rank scan candidates).
+#[allow(dead_code)] // kept as the control for the scan's closed form
 fn rss_after(params: &[Param], samples: &[Sample], y: &[f64], shape: &Shape) -> f64 {
     let k = params.len();
     let mut ata = vec![0.0; k * k];
@@ -200,15 +205,38 @@ pub(crate) fn scan_pitch(
     let mut peaks: Vec<usize> =
         (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]).collect();
     peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
-    peaks.truncate(3);
-    let params: Vec<Param> = dirs
-        .iter()
-        .flat_map(|&d| [false, true].map(|cos| Param::Cyclic { axis, d, cos }))
-        .collect();
-    let cost = |p: f64| {
-        let mut sh = *shape;
-        sh.pitch_mm[axis as usize] = p;
-        rss_after(&params, samples, y, &sh)
+    peaks.truncate(2);
+    // The cyclic columns of one run are zero on the other, so the residual
+    // after fitting them is a 2×2 problem per run; one sin_cos per sample.
+    let cost = |p: f64| -> f64 {
+        let k = std::f64::consts::TAU / p;
+        let mut total = 0.0;
+        for &d in dirs {
+            let (mut ss, mut sc, mut cc, mut ys, mut yc, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for (smp, &v) in samples.iter().zip(y) {
+                if (smp.d > 0.0) != (d > 0) {
+                    continue;
+                }
+                let (proj, x) =
+                    if axis == 0 { (smp.cos, r * smp.cos) } else { (smp.sin, r * smp.sin) };
+                let (sn, cs) = (k * x).sin_cos();
+                let (a, b) = (proj * sn, proj * cs);
+                ss += a * a;
+                sc += a * b;
+                cc += b * b;
+                ys += v * a;
+                yc += v * b;
+                yy += v * v;
+            }
+            let det = ss * cc - sc * sc;
+            let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
+                (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
+            } else {
+                0.0
+            };
+            total += yy - explained;
+        }
+        total
     };
     peaks
         .into_iter()
@@ -218,7 +246,7 @@ pub(crate) fn scan_pitch(
             let g = 0.5 * (5f64.sqrt() - 1.0);
             let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
             let (mut f1, mut f2) = (cost(x1), cost(x2));
-            for _ in 0..16 {
+            for _ in 0..12 {
                 if f1 < f2 {
                     b = x2;
                     x2 = x1;
@@ -239,7 +267,10 @@ pub(crate) fn scan_pitch(
         .map(|(p, _)| p.clamp(lo, hi))
 }
 
-/// Chooses the spike decay (rad) from a grid by the RSS of the whole model.
+/// Chooses the spike decay (rad) from a grid by the residual the whole
+/// model leaves. The rest of the model is factored once (QR); for each
+/// width only the spike columns are projected out of it and fitted to
+/// what is left, so the search costs one QR plus a few dot products.
 pub(crate) fn scan_spike_width(
     params: &[Param],
     samples: &[Sample],
@@ -247,12 +278,45 @@ pub(crate) fn scan_spike_width(
     shape: &Shape,
     widths_rad: &[f64],
 ) -> Result<f64, FitError> {
-    let mut best = (shape.spike_width_rad, f64::MAX);
+    let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
+    let rest: Vec<Param> = params.iter().copied().filter(|p| !is_spike(p)).collect();
+    let spikes: Vec<Param> = params.iter().copied().filter(is_spike).collect();
+    if spikes.is_empty() || widths_rad.len() < 2 {
+        return Ok(widths_rad.first().copied().unwrap_or(shape.spike_width_rad));
+    }
+    let n = samples.len();
+    let x0 = design(&rest, samples, shape);
+    let q = x0.qr().compute_thin_Q();
+    let k = q.ncols();
+    let project_out = |v: &mut [f64]| {
+        for j in 0..k {
+            let c: f64 = (0..n).map(|i| q[(i, j)] * v[i]).sum();
+            for (i, x) in v.iter_mut().enumerate() {
+                *x -= c * q[(i, j)];
+            }
+        }
+    };
+    let mut r0 = y.to_vec();
+    project_out(&mut r0);
+    let mut best = (widths_rad[0], f64::MAX);
     for &w in widths_rad {
         let sh = Shape { spike_width_rad: w, ..*shape };
-        let s = solve(params, samples, y, &sh)?;
-        if s.rms < best.1 {
-            best = (w, s.rms);
+        let cols: Vec<Vec<f64>> = spikes
+            .iter()
+            .map(|p| {
+                let mut c: Vec<f64> = samples.iter().map(|s| basis(*p, s, &sh)).collect();
+                project_out(&mut c);
+                c
+            })
+            .collect();
+        let m = cols.len();
+        let a = Mat::from_fn(n, m, |i, j| cols[j][i]);
+        let rhs = Mat::from_fn(n, 1, |i, _| r0[i]);
+        let sol = a.qr().solve_lstsq(&rhs);
+        let fitted = &a * &sol;
+        let rss: f64 = (0..n).map(|i| (r0[i] - fitted[(i, 0)]).powi(2)).sum();
+        if rss < best.1 {
+            best = (w, rss);
         }
     }
     Ok(best.0)

@@ -221,6 +221,27 @@ pub(crate) struct Sample {
     pub sin: f64,
     pub d: f64,
     pub t_min: f64,
+    /// cos 2θ, sin 2θ, sin 3θ, cos 3θ, sin 4θ, computed once.
+    pub h: [f64; 5],
+}
+
+impl Sample {
+    pub(crate) fn new(theta: f64, d: f64, t_min: f64) -> Sample {
+        Sample {
+            theta,
+            cos: theta.cos(),
+            sin: theta.sin(),
+            d,
+            t_min,
+            h: [
+                (2.0 * theta).cos(),
+                (2.0 * theta).sin(),
+                (3.0 * theta).sin(),
+                (3.0 * theta).cos(),
+                (4.0 * theta).sin(),
+            ],
+        }
+    }
 }
 
 /// Values that some basis functions need besides the sample.
@@ -286,12 +307,12 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::Radius { d } => run(d),
         Param::CentreA { d } => s.cos * run(d),
         Param::CentreB { d } => s.sin * run(d),
-        Param::Cos2 => (2.0 * s.theta).cos(),
-        Param::Sin2 => (2.0 * s.theta).sin(),
-        Param::DirSin2 => s.d * (2.0 * s.theta).sin(),
-        Param::StraightA => -(3.0 * s.theta).sin() / 4.0,
-        Param::StraightB => (3.0 * s.theta).cos() / 4.0,
-        Param::Sin4 => (4.0 * s.theta).sin(),
+        Param::Cos2 => s.h[0],
+        Param::Sin2 => s.h[1],
+        Param::DirSin2 => s.d * s.h[1],
+        Param::StraightA => -s.h[2] / 4.0,
+        Param::StraightB => s.h[3] / 4.0,
+        Param::Sin4 => s.h[4],
         Param::Backlash { axis: 0, end } => {
             let side = if s.cos != 0.0 && (s.cos > 0.0) == (end > 0) { 1.0 } else { 0.0 };
             backlash_error(s, 0, end, shape) * s.cos * side
