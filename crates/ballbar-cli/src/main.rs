@@ -4,8 +4,12 @@
 //! usage. Errors are one line on stderr: `error: FILE: what (where)`.
 //! Output to a closed pipe ends quietly with 0.
 
+mod drive;
+mod export;
+mod files;
 mod info;
 mod output;
+mod simulate;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -26,6 +30,98 @@ struct Cli {
 enum Command {
     /// Print a test file's metadata and per-run sample counts.
     Info(InfoArgs),
+    /// Simulate a circular test from a named scenario and write it.
+    Simulate(SimulateArgs),
+    /// The paper's feed drive: derived parameters, movement cycle.
+    Drive {
+        #[command(subcommand)]
+        command: DriveCommand,
+    },
+    /// Convert a test file to another format.
+    Export(ExportArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum DriveCommand {
+    /// The derived quantities of the paper's eqs. (2)–(22).
+    Params {
+        /// Damping ratio ξ for the position gain Kp (eq. 22).
+        #[arg(long, default_value_t = 0.707)]
+        xi: f64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+        format: ReportFormat,
+    },
+    /// The paper's movement cycle (Fig. 9/10) without friction: reversal lag,
+    /// following error, and the overshoot of a 0.1 mm step.
+    Reversal {
+        /// Position gain Kp, DAC codes per count (default: Kp for ξ = 0.707).
+        #[arg(long)]
+        kp: Option<f64>,
+        /// Derivative gain Kd, DAC codes·s per count (eq. 23).
+        #[arg(long, default_value_t = 0.0)]
+        kd: f64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+        format: ReportFormat,
+        /// Write the reference and slide position against time as SVG.
+        #[arg(long, value_name = "OUT.svg")]
+        plot: Option<PathBuf>,
+        /// Replace the plot file if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+struct SimulateArgs {
+    /// List the scenarios and exit.
+    #[arg(long, conflicts_with_all = ["scenario", "output"])]
+    list: bool,
+    /// Scenario name (see --list).
+    #[arg(long, required_unless_present = "list")]
+    scenario: Option<String>,
+    /// Seed of the measurement noise (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output file: .b5r, .csv or .json.
+    #[arg(short = 'o', long = "output", value_name = "OUT", required_unless_present = "list")]
+    output: Option<PathBuf>,
+    /// Replace the output file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Output formats of `export`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum ExportFormat {
+    /// Renishaw .b5r.
+    B5r,
+    /// CSV (docs/formats.md).
+    Csv,
+    /// JSON.
+    Json,
+}
+
+#[derive(Debug, Args)]
+struct ExportArgs {
+    /// Test file to convert.
+    file: PathBuf,
+    /// Target format.
+    #[arg(long, value_enum)]
+    to: ExportFormat,
+    /// Output file.
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
+    output: PathBuf,
+    /// Replace the output file if it exists.
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    csv: CsvArgs,
+}
+
+fn overwrite(force: bool) -> files::Overwrite {
+    if force { files::Overwrite::Allow } else { files::Overwrite::Refuse }
 }
 
 /// Output format of a report.
@@ -129,6 +225,25 @@ fn main() -> ExitCode {
     let mut out = Out::stdout();
     let result = match cli.command {
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, &mut out),
+        Command::Simulate(a) if a.list => simulate::list(&mut out),
+        Command::Simulate(a) => match (a.scenario.as_deref(), a.output.as_deref()) {
+            (Some(name), Some(o)) => simulate::run(name, a.seed, o, overwrite(a.force)),
+            _ => Err(input(anyhow::anyhow!("--scenario and -o are required"))),
+        },
+        Command::Drive { command: DriveCommand::Params { xi, format } } => {
+            drive::params(xi, format, &mut out)
+        }
+        Command::Drive { command: DriveCommand::Reversal { kp, kd, format, plot, force } } => {
+            drive::reversal(kp, kd, format, plot.as_deref(), overwrite(force), &mut out)
+        }
+        Command::Export(a) => {
+            let to = match a.to {
+                ExportFormat::B5r => ballbar_data::Format::B5r,
+                ExportFormat::Csv => ballbar_data::Format::Csv,
+                ExportFormat::Json => ballbar_data::Format::Json,
+            };
+            export::run(&a.file, to, &a.output, overwrite(a.force), &a.csv)
+        }
     };
     match result.and_then(|()| out.flush().map_err(Failure::from)) {
         Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
