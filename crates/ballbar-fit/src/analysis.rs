@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{Solution, scan_pitch, scan_spike_width, solve};
+use crate::fit::{Columns, Solution, Stats, scan_pitch, scan_spike_width, solve};
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
 use crate::model::{Param, Recipe, Sample, Shape, Term, basis, recipe};
 
@@ -287,10 +287,11 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     let is_cyc = |p: &Param| matches!(p, Param::Cyclic { .. });
     let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
     let base: Vec<Param> = params.iter().copied().filter(|p| !is_cyc(p) && !is_spike(p)).collect();
-    let mut base_sol = solve(&base, &samples, &y, &shape)?;
+    let mut cache = Columns::default();
+    let mut base_sol = solve(&base, &samples, &y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
-        base_sol = solve(&base, &samples, &y, &shape)?;
+        base_sol = solve(&base, &samples, &y, &shape, &mut cache, Stats::Fast)?;
         update_backlash(&base_sol, &mut shape);
     }
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
@@ -320,13 +321,14 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     // 3. Spike decay.
     if params.iter().any(is_spike) {
         let widths: Vec<f64> = config.spike_widths_deg.iter().map(|w| w.to_radians()).collect();
-        shape.spike_width_rad = scan_spike_width(&params, &samples, &y, &shape, &widths)?;
+        shape.spike_width_rad =
+            scan_spike_width(&params, &samples, &y, &shape, &widths, &mut cache)?;
     }
     // 4. The whole model, and a last refinement of the take-up zone.
-    let mut sol = solve(&params, &samples, &y, &shape)?;
+    let mut sol = solve(&params, &samples, &y, &shape, &mut cache, Stats::Full)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
-        sol = solve(&params, &samples, &y, &shape)?;
+        sol = solve(&params, &samples, &y, &shape, &mut cache, Stats::Full)?;
     }
 
     // Contributions of each term, per sample, from the final design.
@@ -410,7 +412,8 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
             influence_um: Some(per_run_pv(&c)),
             share_percent: None,
             rank: None,
-            circular_deviation_without_um: Some(circ_without(&c)),
+            // What-if only for the machine errors that are ranked.
+            circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c)),
         });
     }
     // Ranking and shares among the ranked terms.

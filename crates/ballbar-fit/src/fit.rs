@@ -22,6 +22,15 @@ use faer::prelude::*;
 use crate::error::FitError;
 use crate::model::{Param, Sample, Shape, basis};
 
+/// Whether a solve also computes standard errors and the condition number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Stats {
+    /// Coefficients and residual only (intermediate solves).
+    Fast,
+    /// Also standard errors and condition (the final solve).
+    Full,
+}
+
 /// The numeric result of one linear solve.
 #[derive(Clone, Debug)]
 pub(crate) struct Solution {
@@ -36,8 +45,52 @@ pub(crate) struct Solution {
     pub columns: Vec<Vec<f64>>,
 }
 
-pub(crate) fn design(params: &[Param], samples: &[Sample], shape: &Shape) -> Mat<f64> {
-    Mat::from_fn(samples.len(), params.len(), |i, j| basis(params[j], &samples[i], shape))
+/// One column of the design.
+pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
+    samples.iter().map(|s| basis(p, s, shape)).collect()
+}
+
+/// Design columns kept across the solves of one analysis: a column is
+/// computed again only when the shape constant it depends on changed.
+#[derive(Debug, Default)]
+pub(crate) struct Columns {
+    cols: Vec<(Param, [f64; 2], Vec<f64>)>,
+}
+
+impl Columns {
+    /// The shape constants a column depends on.
+    fn key(p: Param, shape: &Shape) -> [f64; 2] {
+        match p {
+            Param::Backlash { axis, end } => {
+                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0]
+            }
+            Param::Spike { .. } => [shape.spike_width_rad, 0.0],
+            Param::Cyclic { axis, .. } => [shape.pitch_mm[axis as usize], shape.radius_mm],
+            _ => [0.0, 0.0],
+        }
+    }
+
+    /// The columns of `params` under `shape`.
+    pub(crate) fn get(
+        &mut self,
+        params: &[Param],
+        samples: &[Sample],
+        shape: &Shape,
+    ) -> Vec<Vec<f64>> {
+        params
+            .iter()
+            .map(|&p| {
+                let key = Columns::key(p, shape);
+                if let Some((_, _, c)) = self.cols.iter().find(|(q, k, _)| *q == p && k == &key) {
+                    return c.clone();
+                }
+                let c = column(p, samples, shape);
+                self.cols.retain(|(q, _, _)| *q != p);
+                self.cols.push((p, key, c.clone()));
+                c
+            })
+            .collect()
+    }
 }
 
 /// Least squares by QR; drops columns that are numerically dependent.
@@ -46,16 +99,19 @@ pub(crate) fn solve(
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
+    cache: &mut Columns,
+    stats: Stats,
 ) -> Result<Solution, FitError> {
     let mut params = params.to_vec();
     let mut dropped = Vec::new();
+    let mut cols = cache.get(&params, samples, shape);
     loop {
         let n = samples.len();
         let k = params.len();
         if n <= k {
             return Err(FitError::TooFewSamples { samples: n, parameters: k });
         }
-        let x = design(&params, samples, shape);
+        let x = Mat::from_fn(n, k, |i, j| cols[j][i]);
         // Scale columns to unit norm so that the rank test and the condition
         // number speak of shapes, not of units.
         let norms: Vec<f64> = (0..k).map(|j| x.col(j).norm_l2().max(f64::MIN_POSITIVE)).collect();
@@ -65,6 +121,7 @@ pub(crate) fn solve(
         let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
         if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
             dropped.push(params.remove(bad));
+            cols.remove(bad);
             continue;
         }
         let rhs = Mat::from_fn(n, 1, |i, _| y[i]);
@@ -75,27 +132,33 @@ pub(crate) fn solve(
         let residual: Vec<f64> = (0..n).map(|i| y[i] - fitted[(i, 0)]).collect();
         let rss: f64 = residual.iter().map(|v| v * v).sum();
         let sigma2 = rss / (n - k) as f64;
-        // (RᵀR)⁻¹ = R⁻¹R⁻ᵀ: the row norms of R⁻¹ give the variances.
-        let rinv = upper_inverse(r);
-        let std_err = (0..k)
-            .map(|j| {
-                let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
-                (sigma2 * row).sqrt() / norms[j]
-            })
-            .collect();
-        let rk = Mat::from_fn(k, k, |i, j| r[(i, j)]);
-        let sv =
-            rk.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
-        let (smax, smin) = sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
-        let columns = (0..k).map(|j| (0..n).map(|i| x[(i, j)]).collect()).collect();
+        let (std_err, condition) = if stats == Stats::Full {
+            // (RᵀR)⁻¹ = R⁻¹R⁻ᵀ: the row norms of R⁻¹ give the variances.
+            let rinv = upper_inverse(r);
+            let std_err = (0..k)
+                .map(|j| {
+                    let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
+                    (sigma2 * row).sqrt() / norms[j]
+                })
+                .collect();
+            let rk = Mat::from_fn(k, k, |i, j| r[(i, j)]);
+            let sv = rk
+                .singular_values()
+                .map_err(|_| FitError::Numerical { what: "singular values" })?;
+            let (smax, smin) =
+                sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
+            (std_err, smax / smin.max(f64::MIN_POSITIVE))
+        } else {
+            (vec![f64::NAN; k], f64::NAN)
+        };
         return Ok(Solution {
-            columns,
+            columns: cols,
             params,
             coef,
             std_err,
             rms: (rss / n as f64).sqrt(),
             residual,
-            condition: smax / smin.max(f64::MIN_POSITIVE),
+            condition,
             dropped,
         });
     }
@@ -277,6 +340,7 @@ pub(crate) fn scan_spike_width(
     y: &[f64],
     shape: &Shape,
     widths_rad: &[f64],
+    cache: &mut Columns,
 ) -> Result<f64, FitError> {
     let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
     let rest: Vec<Param> = params.iter().copied().filter(|p| !is_spike(p)).collect();
@@ -285,7 +349,8 @@ pub(crate) fn scan_spike_width(
         return Ok(widths_rad.first().copied().unwrap_or(shape.spike_width_rad));
     }
     let n = samples.len();
-    let x0 = design(&rest, samples, shape);
+    let c0 = cache.get(&rest, samples, shape);
+    let x0 = Mat::from_fn(n, rest.len(), |i, j| c0[j][i]);
     let q = x0.qr().compute_thin_Q();
     let k = q.ncols();
     let project_out = |v: &mut [f64]| {

@@ -81,7 +81,8 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
         a -= step[0];
         b -= step[1];
         r -= step[2];
-        if step.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-10 {
+        // Converged to well below the 0.01 µm the readings resolve.
+        if step.iter().map(|v| v.abs()).fold(0.0, f64::max) < 1e-7 {
             break;
         }
     }
