@@ -81,7 +81,11 @@ impl Columns {
             .iter()
             .map(|&p| {
                 let key = Columns::key(p, shape);
-                if let Some((_, _, c)) = self.cols.iter().find(|(q, k, _)| *q == p && k == &key) {
+                if let Some((_, _, c)) = self
+                    .cols
+                    .iter()
+                    .find(|(q, k, _)| *q == p && k.map(f64::to_bits) == key.map(f64::to_bits))
+                {
                     return c.clone();
                 }
                 let c = column(p, samples, shape);
