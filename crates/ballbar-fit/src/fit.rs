@@ -273,6 +273,7 @@ pub(crate) fn scan_pitch(
         (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]).collect();
     peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
     peaks.truncate(2);
+    // Two peaks: the strongest and its nearest rival (aliases of one pitch).
     // The cyclic columns of one run are zero on the other, so the residual
     // after fitting them is a 2×2 problem per run; one sin_cos per sample.
     let cost = |p: f64| -> f64 {
@@ -313,7 +314,7 @@ pub(crate) fn scan_pitch(
             let g = 0.5 * (5f64.sqrt() - 1.0);
             let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
             let (mut f1, mut f2) = (cost(x1), cost(x2));
-            for _ in 0..12 {
+            for _ in 0..10 {
                 if f1 < f2 {
                     b = x2;
                     x2 = x1;
