@@ -310,26 +310,8 @@ pub(crate) fn scan_pitch(
         .into_iter()
         .map(|k| {
             // Golden section between the neighbouring bins.
-            let (mut a, mut b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
-            let g = 0.5 * (5f64.sqrt() - 1.0);
-            let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-            let (mut f1, mut f2) = (cost(x1), cost(x2));
-            for _ in 0..10 {
-                if f1 < f2 {
-                    b = x2;
-                    x2 = x1;
-                    f2 = f1;
-                    x1 = b - g * (b - a);
-                    f1 = cost(x1);
-                } else {
-                    a = x1;
-                    x1 = x2;
-                    f1 = f2;
-                    x2 = a + g * (b - a);
-                    f2 = cost(x2);
-                }
-            }
-            if f1 < f2 { (x1, f1) } else { (x2, f2) }
+            let (a, b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
+            crate::search::golden_min(&cost, a, b, 10)
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(p, _)| p.clamp(lo, hi))

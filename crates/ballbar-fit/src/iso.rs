@@ -258,29 +258,8 @@ fn minimum_zone(theta: &[f64], resid: &[f64]) -> f64 {
         hi - lo
     };
     let span = resid.iter().map(|r| r.abs()).fold(0.0, f64::max).max(1e-6);
-    let golden = |f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64| -> (f64, f64) {
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
-        let (mut f1, mut f2) = (f(x1), f(x2));
-        for _ in 0..60 {
-            if f1 < f2 {
-                hi = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = hi - g * (hi - lo);
-                f1 = f(x1);
-            } else {
-                lo = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = lo + g * (hi - lo);
-                f2 = f(x2);
-            }
-        }
-        if f1 < f2 { (x1, f1) } else { (x2, f2) }
-    };
-    let inner = |a: f64| golden(&|b| zone(a, b), -span, span).1;
-    golden(&inner, -span, span).1
+    let inner = |a: f64| crate::search::golden_min(&|b| zone(a, b), -span, span, 60).1;
+    crate::search::golden_min(&inner, -span, span, 60).1
 }
 
 fn feed(test: &Test, run: &RunPoints) -> Option<f64> {

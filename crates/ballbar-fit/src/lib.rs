@@ -29,6 +29,7 @@ mod fit;
 mod iso;
 mod model;
 mod renishaw;
+mod search;
 
 pub use analysis::{
     Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
