@@ -2,7 +2,7 @@
 //! 0.1 µm noise, seeded), each recovered within 5 % + 0.3 µm (or the unit
 //! equivalent), with near zero reported for the errors not injected.
 
-use ballbar_data::TestPlane;
+use ballbar_data::{Test, TestPlane};
 use ballbar_fit::{Analysis, AnalysisConfig, ErrorValues, Term, analyse};
 use ballbar_sim::{
     AxisErrors, CircularTest, CyclicError, Machine, MachineErrors, modern_axis, simulate,
@@ -250,5 +250,29 @@ proptest! {
         near("scale B", e.scale_error_b_ppm, scale_b, 3.0);
         near("cyclic A", e.cyclic_a_fwd.map(|c| c.amplitude_um), amp, 0.3);
         near("pitch A", e.cyclic_pitch_a_mm, pitch, 0.02 * pitch);
+    }
+}
+
+#[test]
+fn minimum_zone_is_never_wider_than_least_squares() {
+    // A tri-lobe of ±3 µm: both evaluations give 6 µm; with a centring error
+    // and noise on top the minimum zone stays at or below the LSQ value.
+    let mut t = Test::new(100.0, 1000.0, ballbar_data::Plane::new(TestPlane::Xy));
+    let n = 1440;
+    for d in [ballbar_data::Direction::Ccw, ballbar_data::Direction::Cw] {
+        let readings: Vec<f64> = (0..n)
+            .map(|k| {
+                let th = ((k as f64 + 0.5) * 360.0 / n as f64).to_radians() * d.sign();
+                (3.0 * (3.0 * th).sin() + 0.7 * (5.0 * th).cos()) / 1000.0
+            })
+            .collect();
+        t.runs.push(ballbar_data::Run::from_arc(d, readings).unwrap());
+    }
+    let config = AnalysisConfig { minimum_zone: true, ..AnalysisConfig::default() };
+    let a = analyse(&t, &config).unwrap();
+    for r in &a.iso230_4.runs {
+        let mz = r.minimum_zone_deviation_um.unwrap();
+        assert!(mz <= r.circular_deviation_um + 1e-9, "{mz} > {}", r.circular_deviation_um);
+        assert!(mz > 6.0 && mz < r.circular_deviation_um + 1e-9, "{mz}");
     }
 }
