@@ -644,8 +644,9 @@ impl Run {
     ///
     /// Overshoot readings get the same rule extended (`k < 0` or `k ≥ n`).
     pub fn angle_of_deg(&self, i: usize, arc: ArcSpec) -> f64 {
-        if let Some(a) = &self.angles_deg {
-            return a[i];
+        // Explicit angles cover every reading; past them the rule extends.
+        if let Some(a) = self.angles_deg.as_ref().and_then(|a| a.get(i)) {
+            return *a;
         }
         let n = self.arc_len().max(1) as f64;
         let k = i as f64 - self.start_index as f64;
@@ -658,7 +659,7 @@ impl Run {
 
     fn time_of_s(&self, i: usize) -> Option<f64> {
         match (&self.times_s, self.sample_rate_hz) {
-            (Some(t), _) => Some(t[i]),
+            (Some(t), _) => t.get(i).copied(),
             (None, Some(hz)) if hz > 0.0 => Some(i as f64 / hz),
             _ => None,
         }
