@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{Columns, Solution, Stats, scan_pitch, scan_spike_width, solve};
+use crate::fit::{Base, Columns, Solution, Stats, scan_pitch, scan_spike_width, solve_with};
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
 use crate::model::{Param, Recipe, Sample, Shape, Term, basis, recipe};
 
@@ -282,16 +282,21 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
             }
         }
     };
-    // 1. Base model (no cyclic, no spikes), once more with the take-up zone
-    //    of the lost motion it found (b shapes its own basis).
+    // 1. The geometry-only columns, factored once; then with the backlash
+    //    steps, once more with the take-up zone of the lost motion they found
+    //    (b shapes its own basis).
     let is_cyc = |p: &Param| matches!(p, Param::Cyclic { .. });
     let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
-    let base: Vec<Param> = params.iter().copied().filter(|p| !is_cyc(p) && !is_spike(p)).collect();
+    let is_bl = |p: &Param| matches!(p, Param::Backlash { .. });
+    let geometry: Vec<Param> =
+        params.iter().copied().filter(|p| !is_cyc(p) && !is_spike(p) && !is_bl(p)).collect();
+    let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
+    let base = Base::new(&geometry, &samples, &shape)?;
     let mut cache = Columns::default();
-    let mut base_sol = solve(&base, &samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let mut base_sol = solve_with(&base, &backlash, &samples, &y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
-        base_sol = solve(&base, &samples, &y, &shape, &mut cache, Stats::Fast)?;
+        base_sol = solve_with(&base, &backlash, &samples, &y, &shape, &mut cache, Stats::Fast)?;
         update_backlash(&base_sol, &mut shape);
     }
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
@@ -318,18 +323,20 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
             _ => true,
         })
         .collect();
+    let extra: Vec<Param> =
+        params.iter().copied().filter(|p| is_bl(p) || is_cyc(p) || is_spike(p)).collect();
     // 3. Spike decay.
     if params.iter().any(is_spike) {
         let widths: Vec<f64> = config.spike_widths_deg.iter().map(|w| w.to_radians()).collect();
         shape.spike_width_rad =
-            scan_spike_width(&params, &samples, &y, &shape, &widths, &mut cache)?;
+            scan_spike_width(&base, &extra, &samples, &y, &shape, &widths, &mut cache)?;
     }
     // 4. The whole model, and a last refinement of the take-up zone.
-    let mut sol = solve(&params, &samples, &y, &shape, &mut cache, Stats::Full)?;
+    let mut sol = solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
-        sol = solve(&params, &samples, &y, &shape, &mut cache, Stats::Full)?;
     }
+    sol = solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Full)?;
 
     // Contributions of each term, per sample, from the final design.
     let contribution = |term: Term| -> Vec<f64> {
@@ -343,30 +350,62 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
         }
         out
     };
+    // Sample indices of each run, in order.
+    let run_idx: Vec<Vec<usize>> =
+        (0..runs.len()).map(|k| (0..samples.len()).filter(|&i| run_of[i] == k).collect()).collect();
     let per_run_pv = |v: &[f64]| -> f64 {
-        (0..runs.len())
-            .map(|k| {
-                let it = v.iter().zip(&run_of).filter(|(_, r)| **r == k).map(|(x, _)| *x);
-                let (lo, hi) = it.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        run_idx
+            .iter()
+            .map(|idx| {
+                let (lo, hi) = idx
+                    .iter()
+                    .fold((f64::MAX, f64::MIN), |(lo, hi), &i| (lo.min(v[i]), hi.max(v[i])));
                 hi - lo
             })
             .fold(0.0, f64::max)
     };
-    let circ_without = |v: &[f64]| -> f64 {
-        (0..runs.len())
-            .map(|k| {
-                let mut r = runs[k].clone();
-                let mut j = 0;
-                for (i, &rk) in run_of.iter().enumerate() {
-                    if rk == k {
-                        r.dev_um[j] -= v[i];
-                        j += 1;
+    // What-if: each run's residual from its own geometric circle, less the
+    // term's contribution, re-centred by least squares on [1, cos θ, sin θ].
+    // The large set-up offsets are already in the geometric circle, so the
+    // linear re-centring of the small change is exact to well below 0.001 µm.
+    let geo: Vec<Vec<f64>> =
+        runs.iter().map(|r| lsq_circle(test.nominal_length_mm, &[r]).1.remove(0)).collect();
+    let grams: Vec<Option<[[f64; 3]; 3]>> = run_idx
+        .iter()
+        .map(|idx| {
+            let mut m = [[0.0; 3]; 3];
+            for &i in idx {
+                let b = [1.0, samples[i].cos, samples[i].sin];
+                for p in 0..3 {
+                    for q in 0..3 {
+                        m[p][q] += b[p] * b[q];
                     }
                 }
-                let (_, res) = lsq_circle(test.nominal_length_mm, &[&r]);
-                let res = &res[0];
-                res.iter().copied().fold(f64::MIN, f64::max)
-                    - res.iter().copied().fold(f64::MAX, f64::min)
+            }
+            invert3(m)
+        })
+        .collect();
+    let circ_without = |v: &[f64]| -> f64 {
+        run_idx
+            .iter()
+            .enumerate()
+            .map(|(k, idx)| {
+                let w: Vec<f64> = idx.iter().zip(&geo[k]).map(|(&i, g)| g - v[i]).collect();
+                let mut rhs = [0.0; 3];
+                for (&i, x) in idx.iter().zip(&w) {
+                    rhs[0] += x;
+                    rhs[1] += x * samples[i].cos;
+                    rhs[2] += x * samples[i].sin;
+                }
+                let c = grams[k].map_or([0.0; 3], |g| {
+                    [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
+                });
+                let (lo, hi) =
+                    idx.iter().zip(&w).fold((f64::MAX, f64::MIN), |(lo, hi), (&i, x)| {
+                        let r = x - c[0] - c[1] * samples[i].cos - c[2] * samples[i].sin;
+                        (lo.min(r), hi.max(r))
+                    });
+                hi - lo
             })
             .fold(0.0, f64::max)
     };
@@ -548,4 +587,21 @@ fn error_values(
         cyclic_b_rev: cyclic(1, -1),
         drift_um_per_min: v(Param::Drift),
     }
+}
+
+/// Inverse of a symmetric 3×3 matrix by cofactors (None when singular).
+fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
+    let c =
+        |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let cof = [
+        [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
+        [-c(0, 2, 1, 2), c(0, 2, 0, 2), -c(0, 2, 0, 1)],
+        [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
+    ];
+    let det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2];
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    // The adjugate is the transpose of the cofactors.
+    Some([0, 1, 2].map(|i| [0, 1, 2].map(|j| cof[j][i] / det)))
 }

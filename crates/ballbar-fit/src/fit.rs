@@ -97,66 +97,147 @@ impl Columns {
     }
 }
 
-/// Least squares by QR; drops columns that are numerically dependent.
-pub(crate) fn solve(
-    params: &[Param],
+/// The geometry-only part of the design, factored once (Householder QR of
+/// the unit-norm columns). The shape-dependent columns (backlash with its
+/// take-up zone, cyclic errors, spikes) are added to it block-wise by
+/// [`solve_with`], so the searches and refinements never factor the whole
+/// design again.
+#[derive(Debug)]
+pub(crate) struct Base {
+    params: Vec<Param>,
+    dropped: Vec<Param>,
+    cols: Vec<Vec<f64>>,
+    norms: Vec<f64>,
+    q: Mat<f64>,
+    r: Mat<f64>,
+}
+
+fn unit_norm(cols: &[Vec<f64>]) -> (Mat<f64>, Vec<f64>) {
+    let n = cols.first().map_or(0, Vec::len);
+    let norms: Vec<f64> = cols
+        .iter()
+        .map(|c| c.iter().map(|v| v * v).sum::<f64>().sqrt().max(f64::MIN_POSITIVE))
+        .collect();
+    (Mat::from_fn(n, cols.len(), |i, j| cols[j][i] / norms[j]), norms)
+}
+
+impl Base {
+    /// Factors the columns of `params`, dropping those that are dependent.
+    pub(crate) fn new(
+        params: &[Param],
+        samples: &[Sample],
+        shape: &Shape,
+    ) -> Result<Base, FitError> {
+        let mut params = params.to_vec();
+        let mut cols: Vec<Vec<f64>> = params.iter().map(|&p| column(p, samples, shape)).collect();
+        let mut dropped = Vec::new();
+        loop {
+            let (xs, norms) = unit_norm(&cols);
+            let qr = xs.qr();
+            let r = qr.thin_R();
+            let k = params.len();
+            let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
+            if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
+                dropped.push(params.remove(bad));
+                cols.remove(bad);
+                continue;
+            }
+            let r = Mat::from_fn(k, k, |i, j| r[(i, j)]);
+            return Ok(Base { q: qr.compute_thin_Q(), r, params, dropped, cols, norms });
+        }
+    }
+}
+
+/// Least squares of `y` on the base and the `extra` columns, by block QR:
+/// the extra columns are orthogonalised against the base's Q and factored
+/// on their own; dependent extra columns are dropped and reported.
+pub(crate) fn solve_with(
+    base: &Base,
+    extra: &[Param],
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
     cache: &mut Columns,
     stats: Stats,
 ) -> Result<Solution, FitError> {
-    let mut params = params.to_vec();
-    let mut dropped = Vec::new();
-    let mut cols = cache.get(&params, samples, shape);
+    let n = samples.len();
+    let k0 = base.params.len();
+    let mut extra = extra.to_vec();
+    let mut ecols = cache.get(&extra, samples, shape);
+    let mut dropped = base.dropped.clone();
+    let yv = Mat::from_fn(n, 1, |i, _| y[i]);
+    let z0 = base.q.transpose() * &yv;
+    let y1 = &yv - &base.q * &z0;
     loop {
-        let n = samples.len();
-        let k = params.len();
+        let m = extra.len();
+        let k = k0 + m;
         if n <= k {
             return Err(FitError::TooFewSamples { samples: n, parameters: k });
         }
-        let x = Mat::from_fn(n, k, |i, j| cols[j][i]);
-        // Scale columns to unit norm so that the rank test and the condition
-        // number speak of shapes, not of units.
-        let norms: Vec<f64> = (0..k).map(|j| x.col(j).norm_l2().max(f64::MIN_POSITIVE)).collect();
-        let xs = Mat::from_fn(n, k, |i, j| x[(i, j)] / norms[j]);
-        let qr = xs.qr();
-        let r = qr.thin_R();
-        let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
-        if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
-            dropped.push(params.remove(bad));
-            cols.remove(bad);
-            continue;
+        let (es, enorms) = unit_norm(&ecols);
+        let (c, q1, r1, z1) = if m > 0 {
+            let c = base.q.transpose() * &es;
+            let e1 = &es - &base.q * &c;
+            let qr = e1.qr();
+            let r1 = qr.thin_R();
+            if let Some(bad) = (0..m).find(|&j| r1[(j, j)].abs() <= 1e-9) {
+                dropped.push(extra.remove(bad));
+                ecols.remove(bad);
+                continue;
+            }
+            let r1 = Mat::from_fn(m, m, |i, j| r1[(i, j)]);
+            let q1 = qr.compute_thin_Q();
+            let z1 = q1.transpose() * &y1;
+            (c, q1, r1, z1)
+        } else {
+            (Mat::zeros(k0, 0), Mat::zeros(n, 0), Mat::zeros(0, 0), Mat::zeros(0, 1))
+        };
+        // The whole triangular factor [[R0, C], [0, R1]] and right-hand side.
+        let r = Mat::from_fn(k, k, |i, j| match (i < k0, j < k0) {
+            (true, true) => base.r[(i, j)],
+            (true, false) => c[(i, j - k0)],
+            (false, true) => 0.0,
+            (false, false) => r1[(i - k0, j - k0)],
+        });
+        let z: Vec<f64> =
+            (0..k).map(|i| if i < k0 { z0[(i, 0)] } else { z1[(i - k0, 0)] }).collect();
+        let mut x = vec![0.0; k];
+        for i in (0..k).rev() {
+            let s: f64 = (i + 1..k).map(|j| r[(i, j)] * x[j]).sum();
+            x[i] = (z[i] - s) / r[(i, i)];
         }
-        let rhs = Mat::from_fn(n, 1, |i, _| y[i]);
-        let sol = qr.solve_lstsq(&rhs);
-        let coef_s: Vec<f64> = (0..k).map(|j| sol[(j, 0)]).collect();
-        let coef: Vec<f64> = coef_s.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
-        let fitted = &xs * &sol;
-        let residual: Vec<f64> = (0..n).map(|i| y[i] - fitted[(i, 0)]).collect();
+        let res = if m > 0 { &y1 - &q1 * &z1 } else { y1.clone() };
+        let residual: Vec<f64> = (0..n).map(|i| res[(i, 0)]).collect();
         let rss: f64 = residual.iter().map(|v| v * v).sum();
-        let sigma2 = rss / (n - k) as f64;
+        let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
+        let coef: Vec<f64> = x.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
         let (std_err, condition) = if stats == Stats::Full {
             // (RᵀR)⁻¹ = R⁻¹R⁻ᵀ: the row norms of R⁻¹ give the variances.
-            let rinv = upper_inverse(r);
+            let sigma2 = rss / (n - k) as f64;
+            let rinv = upper_inverse(r.as_ref());
             let std_err = (0..k)
                 .map(|j| {
                     let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
                     (sigma2 * row).sqrt() / norms[j]
                 })
                 .collect();
-            let rk = Mat::from_fn(k, k, |i, j| r[(i, j)]);
-            let sv = rk
-                .singular_values()
-                .map_err(|_| FitError::Numerical { what: "singular values" })?;
+            let sv =
+                r.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
             let (smax, smin) =
                 sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
             (std_err, smax / smin.max(f64::MIN_POSITIVE))
         } else {
             (vec![f64::NAN; k], f64::NAN)
         };
+        let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
+        // The columns go out only with the final solution (for contributions).
+        let columns: Vec<Vec<f64>> = if stats == Stats::Full {
+            base.cols.iter().cloned().chain(ecols).collect()
+        } else {
+            Vec::new()
+        };
         return Ok(Solution {
-            columns: cols,
+            columns,
             params,
             coef,
             std_err,
@@ -318,57 +399,22 @@ pub(crate) fn scan_pitch(
 }
 
 /// Chooses the spike decay (rad) from a grid by the residual the whole
-/// model leaves. The rest of the model is factored once (QR); for each
-/// width only the spike columns are projected out of it and fitted to
-/// what is left, so the search costs one QR plus a few dot products.
+/// model leaves; each candidate only refactors the shape-dependent block.
 pub(crate) fn scan_spike_width(
-    params: &[Param],
+    base: &Base,
+    extra: &[Param],
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
     widths_rad: &[f64],
     cache: &mut Columns,
 ) -> Result<f64, FitError> {
-    let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
-    let rest: Vec<Param> = params.iter().copied().filter(|p| !is_spike(p)).collect();
-    let spikes: Vec<Param> = params.iter().copied().filter(is_spike).collect();
-    if spikes.is_empty() || widths_rad.len() < 2 {
-        return Ok(widths_rad.first().copied().unwrap_or(shape.spike_width_rad));
-    }
-    let n = samples.len();
-    let c0 = cache.get(&rest, samples, shape);
-    let x0 = Mat::from_fn(n, rest.len(), |i, j| c0[j][i]);
-    let q = x0.qr().compute_thin_Q();
-    let k = q.ncols();
-    let project_out = |v: &mut [f64]| {
-        for j in 0..k {
-            let c: f64 = (0..n).map(|i| q[(i, j)] * v[i]).sum();
-            for (i, x) in v.iter_mut().enumerate() {
-                *x -= c * q[(i, j)];
-            }
-        }
-    };
-    let mut r0 = y.to_vec();
-    project_out(&mut r0);
-    let mut best = (widths_rad[0], f64::MAX);
+    let mut best = (shape.spike_width_rad, f64::MAX);
     for &w in widths_rad {
         let sh = Shape { spike_width_rad: w, ..*shape };
-        let cols: Vec<Vec<f64>> = spikes
-            .iter()
-            .map(|p| {
-                let mut c: Vec<f64> = samples.iter().map(|s| basis(*p, s, &sh)).collect();
-                project_out(&mut c);
-                c
-            })
-            .collect();
-        let m = cols.len();
-        let a = Mat::from_fn(n, m, |i, j| cols[j][i]);
-        let rhs = Mat::from_fn(n, 1, |i, _| r0[i]);
-        let sol = a.qr().solve_lstsq(&rhs);
-        let fitted = &a * &sol;
-        let rss: f64 = (0..n).map(|i| (r0[i] - fitted[(i, 0)]).powi(2)).sum();
-        if rss < best.1 {
-            best = (w, rss);
+        let s = solve_with(base, extra, samples, y, &sh, cache, Stats::Fast)?;
+        if s.rms < best.1 {
+            best = (w, s.rms);
         }
     }
     Ok(best.0)
