@@ -3,13 +3,14 @@
 //! Linear in every parameter but two shape constants, which are searched
 //! so that the rest stays linear:
 //!
-//! 1. the base model (everything but cyclic errors and spikes) is solved by
-//!    Householder QR (faer);
-//! 2. the cyclic pitch of each axis is scanned over a log-spaced grid of
-//!    plausible pitches against the base residual, then refined by golden
-//!    section;
+//! 1. the geometry-only columns are factored once by Householder QR (faer);
+//!    the shape-dependent block (backlash with its take-up zone, cyclic
+//!    errors, spikes) is orthogonalised against that Q and factored on its
+//!    own for every candidate (block QR);
+//! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
+//!    base residual over axis position, refined by golden section;
 //! 3. the spike decay φ₀ is chosen on a grid by the residual it leaves;
-//! 4. the whole model is solved once more by QR. Standard errors come from
+//! 4. the whole model is solved once more. Standard errors come from
 //!    `σ²·(RᵀR)⁻¹`, the condition number from the singular values of R with
 //!    unit-norm columns.
 //!
