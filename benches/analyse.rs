@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use ballbar::data::Test;
-use ballbar::fit::{AnalysisConfig, analyse};
+use ballbar::fit::{AnalysisConfig, AnalysisPlan, analyse};
 use ballbar::sim::{AxisErrors, CircularTest, CyclicError, Machine, MachineErrors, simulate};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 
@@ -39,6 +39,13 @@ fn bench(c: &mut Criterion) {
         });
     }
     g.finish();
+    // A batch of same-geometry tests: the plan (recipe and the factored
+    // geometry-only columns) is made once.
+    let t = test_with(1_507);
+    let plan = AnalysisPlan::new(&t, &config).unwrap();
+    c.bench_function("analyse with a plan/1507", |b| {
+        b.iter(|| plan.analyse(black_box(&t)).unwrap())
+    });
 }
 
 criterion_group!(benches, bench);

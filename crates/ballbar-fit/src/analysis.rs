@@ -256,23 +256,116 @@ fn value(sol: &Solution, p: Param) -> Option<f64> {
     sol.params.iter().position(|q| *q == p).map(|i| sol.coef[i])
 }
 
-/// Analyses a test: ISO evaluation and the error-term fit.
-pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
-    config.validate()?;
-    let runs = run_points(test)?;
-    let iso = evaluate(test, &runs, config.minimum_zone)?;
-    let (samples, y, run_of) = samples_of(&runs);
-    let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
-    let arc = test.arc();
-    let Recipe { params, not_identifiable } =
-        recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
-    let radius = test.test_radius_mm;
-    let mut shape = Shape {
-        radius_mm: radius,
+/// A reusable analysis plan: the configuration, the recipe and the
+/// factored geometry-only part of the design for one test geometry (arc,
+/// runs, sample counts and rates, radius). Tests of the same geometry, as a
+/// batch from one machine usually is, are analysed without refactoring it.
+#[derive(Debug)]
+pub struct AnalysisPlan {
+    config: AnalysisConfig,
+    radius_bits: u64,
+    length_bits: u64,
+    feed_bits: u64,
+    samples: Vec<Sample>,
+    run_of: Vec<usize>,
+    dirs: Vec<i8>,
+    params: Vec<Param>,
+    not_identifiable: Vec<(Term, String)>,
+    base: Base,
+}
+
+impl AnalysisPlan {
+    /// Plans the analysis of tests shaped like `test`.
+    ///
+    /// # Errors
+    /// As [`crate::analyse`].
+    pub fn new(test: &Test, config: &AnalysisConfig) -> Result<AnalysisPlan, FitError> {
+        config.validate()?;
+        let runs = run_points(test)?;
+        let (samples, _, run_of) = samples_of(&runs);
+        let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
+        let arc = test.arc();
+        let Recipe { params, not_identifiable } =
+            recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
+        let geometry: Vec<Param> = params.iter().copied().filter(|p| !is_shaped(p)).collect();
+        let base = Base::new(&geometry, &samples, &base_shape(test, config))?;
+        Ok(AnalysisPlan {
+            config: config.clone(),
+            radius_bits: test.test_radius_mm.to_bits(),
+            length_bits: test.nominal_length_mm.to_bits(),
+            feed_bits: test.programmed_feed_mm_per_min.to_bits(),
+            samples,
+            run_of,
+            dirs,
+            params,
+            not_identifiable,
+            base,
+        })
+    }
+
+    /// Analyses a test of the planned geometry.
+    ///
+    /// # Errors
+    /// [`FitError::PlanMismatch`] for a test of another geometry, else as
+    /// [`crate::analyse`].
+    pub fn analyse(&self, test: &Test) -> Result<Analysis, FitError> {
+        let runs = run_points(test)?;
+        let (samples, y, _) = samples_of(&runs);
+        let same = test.test_radius_mm.to_bits() == self.radius_bits
+            && test.nominal_length_mm.to_bits() == self.length_bits
+            && test.programmed_feed_mm_per_min.to_bits() == self.feed_bits
+            && samples.len() == self.samples.len()
+            && samples.iter().zip(&self.samples).all(|(a, b)| {
+                a.theta.to_bits() == b.theta.to_bits()
+                    && a.t_min.to_bits() == b.t_min.to_bits()
+                    && a.d.to_bits() == b.d.to_bits()
+            });
+        if !same {
+            return Err(FitError::PlanMismatch);
+        }
+        fit_planned(self, test, &runs, &y)
+    }
+}
+
+/// Columns whose shape depends on constants found from the data.
+fn is_shaped(p: &Param) -> bool {
+    matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
+}
+
+fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
+    Shape {
+        radius_mm: test.test_radius_mm,
         spike_width_rad: config.spike_widths_deg.first().copied().unwrap_or(2.0).to_radians(),
         pitch_mm: [config.pitch_range_mm.0; 2],
         backlash_um: [[0.0; 2]; 2],
-    };
+    }
+}
+
+/// Analyses a test: ISO evaluation and the error-term fit.
+pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
+    let plan = AnalysisPlan::new(test, config)?;
+    let runs = run_points(test)?;
+    let (_, y, _) = samples_of(&runs);
+    fit_planned(&plan, test, &runs, &y)
+}
+
+fn fit_planned(
+    plan: &AnalysisPlan,
+    test: &Test,
+    runs: &[RunPoints],
+    y: &[f64],
+) -> Result<Analysis, FitError> {
+    let config = &plan.config;
+    let iso = evaluate(test, runs, config.minimum_zone)?;
+    let samples: &[Sample] = &plan.samples;
+    let run_of: &[usize] = &plan.run_of;
+    let dirs: &[i8] = &plan.dirs;
+    let params = plan.params.clone();
+    let not_identifiable = &plan.not_identifiable;
+    let arc = test.arc();
+    let radius = test.test_radius_mm;
+    let mut shape = base_shape(test, config);
+    let y = y.to_vec();
 
     let update_backlash = |sol: &Solution, shape: &mut Shape| {
         for axis in 0..2u8 {
@@ -288,15 +381,13 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     let is_cyc = |p: &Param| matches!(p, Param::Cyclic { .. });
     let is_spike = |p: &Param| matches!(p, Param::Spike { .. });
     let is_bl = |p: &Param| matches!(p, Param::Backlash { .. });
-    let geometry: Vec<Param> =
-        params.iter().copied().filter(|p| !is_cyc(p) && !is_spike(p) && !is_bl(p)).collect();
     let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
-    let base = Base::new(&geometry, &samples, &shape)?;
+    let base = &plan.base;
     let mut cache = Columns::default();
-    let mut base_sol = solve_with(&base, &backlash, &samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let mut base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
-        base_sol = solve_with(&base, &backlash, &samples, &y, &shape, &mut cache, Stats::Fast)?;
+        base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
         update_backlash(&base_sol, &mut shape);
     }
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
@@ -310,7 +401,7 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     for axis in 0..2u8 {
         if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
             pitches[axis as usize] =
-                scan_pitch(axis, &dirs, &samples, &base_sol.residual, &shape, range, &mut planner);
+                scan_pitch(axis, dirs, samples, &base_sol.residual, &shape, range, &mut planner);
         }
         if let Some(p) = pitches[axis as usize] {
             shape.pitch_mm[axis as usize] = p;
@@ -329,14 +420,14 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     if params.iter().any(is_spike) {
         let widths: Vec<f64> = config.spike_widths_deg.iter().map(|w| w.to_radians()).collect();
         shape.spike_width_rad =
-            scan_spike_width(&base, &extra, &samples, &y, &shape, &widths, &mut cache)?;
+            scan_spike_width(base, &extra, samples, &y, &shape, &widths, &mut cache)?;
     }
     // 4. The whole model, and a last refinement of the take-up zone.
-    let mut sol = solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let mut sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Fast)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
     }
-    sol = solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Full)?;
+    sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
 
     // Contributions of each term, per sample, from the final design.
     let contribution = |term: Term| -> Vec<f64> {
@@ -470,7 +561,7 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
             (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
     }
 
-    let errors = error_values(test, &sol, &runs, &samples, &run_of, &shape, pitches);
+    let errors = error_values(test, &sol, runs, samples, run_of, &shape, pitches);
     let fitted: Vec<f64> = y.iter().zip(&sol.residual).map(|(a, r)| a - r).collect();
     let model_trace = runs
         .iter()
@@ -480,7 +571,7 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
             angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),
             model_um: fitted
                 .iter()
-                .zip(&run_of)
+                .zip(run_of)
                 .filter(|(_, rk)| **rk == k)
                 .map(|(v, _)| *v)
                 .collect(),

@@ -25,6 +25,10 @@ pub enum FitError {
         /// What it should be.
         expected: &'static str,
     },
+    /// The test's geometry (arc, runs, sample counts, rates, radius or
+    /// feed) is not the one the plan was made for.
+    #[error("the test's geometry differs from the one the analysis plan was made for")]
+    PlanMismatch,
     /// A numerical routine failed.
     #[error("numerical failure in {what}")]
     Numerical {

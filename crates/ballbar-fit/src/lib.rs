@@ -32,7 +32,8 @@ mod renishaw;
 mod search;
 
 pub use analysis::{
-    Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
+    Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,
+    TermReport,
 };
 pub use config::AnalysisConfig;
 pub use error::FitError;

@@ -276,3 +276,24 @@ fn minimum_zone_is_never_wider_than_least_squares() {
         assert!(mz > 6.0 && mz < r.circular_deviation_um + 1e-9, "{mz}");
     }
 }
+
+#[test]
+fn a_plan_serves_tests_of_the_same_geometry_and_refuses_others() {
+    use ballbar_fit::{AnalysisPlan, FitError};
+    let make = |seed, sq| {
+        let m = Machine {
+            errors: MachineErrors { squareness_um_per_m: sq, noise_um: 0.1, ..Default::default() },
+            ..Machine::ideal()
+        };
+        simulate(&m, &CircularTest { seed, ..CircularTest::default() }).unwrap()
+    };
+    let (a, b) = (make(1, 10.0), make(2, -20.0));
+    let plan = AnalysisPlan::new(&a, &AnalysisConfig::default()).unwrap();
+    for t in [&a, &b] {
+        assert_eq!(plan.analyse(t).unwrap(), analyse(t, &AnalysisConfig::default()).unwrap());
+    }
+    let other =
+        simulate(&Machine::ideal(), &CircularTest { radius_mm: 150.0, ..CircularTest::default() })
+            .unwrap();
+    assert!(matches!(plan.analyse(&other), Err(FitError::PlanMismatch)));
+}
