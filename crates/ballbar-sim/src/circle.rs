@@ -306,29 +306,25 @@ pub fn simulate(machine: &Machine, test: &CircularTest) -> Result<Test, SimError
         let mut axes = [make(&machine.a, u0), make(&machine.b, w0)];
         let mut plays = [Play::default(), Play::default()];
         let errs = [&machine.errors.a, &machine.errors.b];
-        // The controller period: the slower servo's; ideal axes follow the
-        // continuous reference at every sub-step.
-        let period = [&machine.a, &machine.b]
-            .iter()
-            .filter_map(|d| match d {
-                AxisDrive::Servo(s) => Some(s.params.sampling_period_s),
-                AxisDrive::Ideal => None,
-            })
-            .fold(test.step_s, f64::max);
-        let periods: Vec<f64> = [&machine.a, &machine.b]
-            .iter()
-            .map(|d| match d {
-                AxisDrive::Servo(s) => s.params.sampling_period_s,
-                AxisDrive::Ideal => period,
-            })
-            .collect();
-        // One time grid for both axes: the finest sub-step that divides both
-        // controller periods into whole sub-steps.
-        let base = periods.iter().copied().fold(f64::MAX, f64::min);
+        // One time grid for both axes: whole sub-steps of at most `step_s`
+        // in the shorter controller period; a servo samples every
+        // round(T/h) sub-steps (exact when the periods are multiples), an
+        // ideal axis follows the continuous reference at every sub-step.
+        let period = |d: &AxisDrive| match d {
+            AxisDrive::Servo(s) => Some(s.params.sampling_period_s),
+            AxisDrive::Ideal => None,
+        };
+        let base = [&machine.a, &machine.b]
+            .into_iter()
+            .filter_map(period)
+            .reduce(f64::min)
+            .unwrap_or(test.step_s);
         let n_sub = (base / test.step_s).ceil().max(1.0) as usize;
         let h = base / n_sub as f64;
-        let ticks_every: Vec<usize> =
-            periods.iter().map(|p| (p / h).round().max(1.0) as usize).collect();
+        let ticks_every: Vec<usize> = [&machine.a, &machine.b]
+            .into_iter()
+            .map(|d| period(d).map_or(1, |p| (p / h).round().max(1.0) as usize))
+            .collect();
 
         let table = |axes: &[AxisRun; 2], plays: &mut [Play; 2]| -> (f64, f64) {
             (

@@ -423,7 +423,8 @@ impl AxisSim {
         self.u_volts = code * self.kc;
     }
 
-    /// Speed the drive tends to at rest, rad/s, and the torque it applies.
+    /// The torque the drive applies at rest, N·m: the load that would hold
+    /// the velocity loop at zero speed, `K1·U/K2`.
     fn drive_torque_nm(&self) -> f64 {
         self.k1 * self.u_volts / self.k2
     }

@@ -7,15 +7,10 @@ use std::cell::Cell;
 use crate::error::ErrorKind;
 use crate::xml::is_xml_char;
 
-thread_local! {
-    /// The first character met that XML 1.0 cannot hold, while writing.
-    static UNWRITABLE: Cell<Option<char>> = const { Cell::new(None) };
-}
-
 /// Escapes markup characters, and writes control characters as character
 /// references so that a reader's end-of-line and attribute normalisation
 /// cannot change them.
-fn escape(s: &str) -> Cow<'_, str> {
+fn escape<'a>(s: &'a str, unwritable: &Cell<Option<char>>) -> Cow<'a, str> {
     let needs =
         |c: char| matches!(c, '<' | '>' | '&' | '"' | '\'') || (c.is_control() && c != '\n');
     if !s.contains(needs) {
@@ -29,9 +24,7 @@ fn escape(s: &str) -> Cow<'_, str> {
             '&' => out.push_str("&amp;"),
             '"' => out.push_str("&quot;"),
             '\'' => out.push_str("&apos;"),
-            c if !is_xml_char(c) => {
-                UNWRITABLE.with(|u| u.set(u.get().or(Some(c))));
-            }
+            c if !is_xml_char(c) => unwritable.set(unwritable.get().or(Some(c))),
             c if c.is_control() && c != '\n' => out.push_str(&format!("&#x{:X};", c as u32)),
             c => out.push(c),
         }
@@ -40,8 +33,8 @@ fn escape(s: &str) -> Cow<'_, str> {
 }
 
 /// In attributes a literal newline is normalised to a space by readers.
-fn escape_attr(s: &str) -> Cow<'_, str> {
-    match escape(s) {
+fn escape_attr<'a>(s: &'a str, unwritable: &Cell<Option<char>>) -> Cow<'a, str> {
+    match escape(s, unwritable) {
         Cow::Borrowed(b) if !b.contains('\n') => Cow::Borrowed(b),
         other => Cow::Owned(other.replace('\n', "&#xA;")),
     }
@@ -79,6 +72,8 @@ fn bool_text(b: bool) -> &'static str {
 struct W {
     out: String,
     depth: usize,
+    /// The first character met that XML 1.0 cannot hold.
+    unwritable: Cell<Option<char>>,
 }
 
 impl W {
@@ -95,7 +90,7 @@ impl W {
             self.out.push(' ');
             self.out.push_str(k);
             self.out.push_str("=\"");
-            self.out.push_str(&escape_attr(v));
+            self.out.push_str(&escape_attr(v, &self.unwritable));
             self.out.push('"');
         }
     }
@@ -120,7 +115,7 @@ impl W {
         self.indent();
         self.tag(name, attrs);
         self.out.push('>');
-        self.out.push_str(&escape(text));
+        self.out.push_str(&escape(text, &self.unwritable));
         self.out.push_str("</");
         self.out.push_str(name);
         self.out.push_str(">\n");
@@ -163,9 +158,8 @@ impl W {
 /// character XML 1.0 cannot represent (C0 controls other than tab, LF, CR).
 pub(crate) fn write_string(test: &Test) -> Result<String, Error> {
     test.validate()?;
-    UNWRITABLE.with(|u| u.set(None));
     let signed = test.software.title.contains("Ballbar 20");
-    let mut w = W { out: String::with_capacity(4096), depth: 0 };
+    let mut w = W { out: String::with_capacity(4096), depth: 0, unwritable: Cell::new(None) };
     w.out.push('\u{feff}');
     w.out.push_str("<?xml version=\"1.0\" encoding=\"utf-8\" standalone=\"yes\"?>\n");
     w.open("TEST_DOCUMENT", &[]);
@@ -308,7 +302,7 @@ pub(crate) fn write_string(test: &Test) -> Result<String, Error> {
         w.close("ANALYSIS");
     }
     w.close("TEST_DOCUMENT");
-    if let Some(c) = UNWRITABLE.with(|u| u.take()) {
+    if let Some(c) = w.unwritable.get() {
         return Err(ErrorKind::InvalidValue {
             what: "text: XML 1.0 cannot hold the character",
             text: format!("U+{:04X}", c as u32),
