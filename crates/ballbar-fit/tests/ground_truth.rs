@@ -182,14 +182,7 @@ fn all_together_and_on_a_partial_arc() {
 
     // 220° in ZX: squareness and A's backlash still; scale and straightness
     // are marked as not identifiable instead of given as numbers.
-    let mut partial = CircularTest {
-        plane: TestPlane::Zx,
-        start_angle_deg: -20.0,
-        end_angle_deg: 200.0,
-        overshoot_angle_deg: 2.0,
-        ..CircularTest::default()
-    };
-    partial.sample_rate_hz = partial.renishaw_rate_hz();
+    let partial = CircularTest::zx_220();
     let m = Machine {
         errors: MachineErrors {
             squareness_um_per_m: -30.0,

@@ -76,6 +76,20 @@ impl Default for CircularTest {
 }
 
 impl CircularTest {
+    /// The usual partial-arc test of a vertical plane: ZX, 220° from −20° to
+    /// 200°, 2° overshoot, Renishaw's nominal rate; otherwise the default.
+    pub fn zx_220() -> CircularTest {
+        let mut t = CircularTest {
+            plane: TestPlane::Zx,
+            start_angle_deg: -20.0,
+            end_angle_deg: 200.0,
+            overshoot_angle_deg: 2.0,
+            ..CircularTest::default()
+        };
+        t.sample_rate_hz = t.renishaw_rate_hz();
+        t
+    }
+
     /// The data arc in degrees (0 meaning 360).
     pub fn arc_deg(&self) -> f64 {
         ballbar_data::ArcSpec {

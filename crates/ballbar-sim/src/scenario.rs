@@ -15,7 +15,6 @@
 //! Healthy-machine scenarios use [`modern_axis`] drives, 45° overshoot,
 //! Renishaw's nominal sampling and 0.05 µm noise, with one error each.
 
-use ballbar_data::TestPlane;
 use serde::Serialize;
 
 use crate::circle::CircularTest;
@@ -88,14 +87,7 @@ pub fn scenarios() -> Vec<Scenario> {
     let s = |name, description, machine, test| Scenario { name, description, machine, test };
     let cyclic =
         |pitch_mm, amplitude_um| vec![CyclicError { pitch_mm, amplitude_um, phase_deg: 30.0 }];
-    let mut partial = CircularTest {
-        plane: TestPlane::Zx,
-        start_angle_deg: -20.0,
-        end_angle_deg: 200.0,
-        overshoot_angle_deg: 2.0,
-        ..CircularTest::default()
-    };
-    partial.sample_rate_hz = partial.renishaw_rate_hz();
+    let partial = CircularTest::zx_220();
     vec![
         s(
             "paper-initial",

@@ -236,14 +236,7 @@ fn same_seed_same_bits_and_partial_arcs() {
     let c = simulate(&m, &CircularTest { seed: 8, ..cfg.clone() }).unwrap();
     assert_ne!(a.runs[0].readings_mm(), c.runs[0].readings_mm());
 
-    let mut partial = CircularTest {
-        plane: ballbar_data::TestPlane::Zx,
-        start_angle_deg: -20.0,
-        end_angle_deg: 200.0,
-        overshoot_angle_deg: 2.0,
-        ..CircularTest::default()
-    };
-    partial.sample_rate_hz = partial.renishaw_rate_hz();
+    let partial = CircularTest::zx_220();
     let t = simulate(
         &Machine {
             errors: MachineErrors { squareness_um_per_m: 30.0, ..Default::default() },
