@@ -290,3 +290,31 @@ fn a_plan_serves_tests_of_the_same_geometry_and_refuses_others() {
             .unwrap();
     assert!(matches!(plan.analyse(&other), Err(FitError::PlanMismatch)));
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Any valid test is analysed or refused with an error, never a panic.
+    #[test]
+    fn analysis_never_panics(
+        n in 0usize..400,
+        start in -360.0f64..360.0,
+        span in prop_oneof![Just(0.0), 1.0f64..359.0],
+        radius in 1.0f64..500.0,
+        feed in prop_oneof![Just(0.0), 1.0f64..5000.0],
+        both in any::<bool>(),
+        amp in 0.0f64..0.05,
+        seed in 0u64..1000,
+    ) {
+        let mut t = Test::new(radius, feed, ballbar_data::Plane::new(TestPlane::Xy));
+        t.start_angle_deg = start;
+        t.end_angle_deg = start + span;
+        let dirs: &[ballbar_data::Direction] = if both { &ballbar_data::Direction::ALL } else { &[ballbar_data::Direction::Cw] };
+        for (k, &d) in dirs.iter().enumerate() {
+            let readings: Vec<f64> = (0..n).map(|i| amp * (((i as u64 * 2654435761 + seed + k as u64) % 1000) as f64 / 500.0 - 1.0)).collect();
+            let run = ballbar_data::Run::from_arc(d, readings).unwrap().with_sample_rate_hz(Some(50.0));
+            t.runs.push(run);
+        }
+        let _ = analyse(&t, &AnalysisConfig::default());
+    }
+}
