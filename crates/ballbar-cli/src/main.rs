@@ -171,7 +171,6 @@ pub(crate) enum Failure {
     /// Bad input or usage: exit 2.
     Input(anyhow::Error),
     /// The analysis cannot be done: exit 1.
-    #[allow(dead_code)]
     Analysis(anyhow::Error),
     /// Standard output was closed: exit 0 quietly.
     BrokenPipe,

@@ -18,7 +18,6 @@
 //! identifiable and the fit is repeated without them.
 
 use faer::Mat;
-use faer::prelude::*;
 
 use crate::error::FitError;
 use crate::model::{Param, Sample, Shape, basis};
@@ -261,43 +260,6 @@ fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
         }
     }
     inv
-}
-
-/// Residual sum of squares left when the columns of `params` are fitted to
-/// `y` (small normal equations; only used to rank scan candidates).
-#[allow(dead_code)] // kept as the control for the scan's closed form
-fn rss_after(params: &[Param], samples: &[Sample], y: &[f64], shape: &Shape) -> f64 {
-    let k = params.len();
-    let mut ata = vec![0.0; k * k];
-    let mut aty = vec![0.0; k];
-    let mut yy = 0.0;
-    let mut row = vec![0.0; k];
-    for (s, &v) in samples.iter().zip(y) {
-        for (j, p) in params.iter().enumerate() {
-            row[j] = basis(*p, s, shape);
-        }
-        for a in 0..k {
-            aty[a] += row[a] * v;
-            for b in 0..=a {
-                ata[a * k + b] += row[a] * row[b];
-            }
-        }
-        yy += v * v;
-    }
-    for a in 0..k {
-        for b in 0..a {
-            ata[b * k + a] = ata[a * k + b];
-        }
-    }
-    let m = Mat::from_fn(k, k, |i, j| ata[i * k + j]);
-    let rhs = Mat::from_fn(k, 1, |i, _| aty[i]);
-    // A tiny ridge keeps a degenerate candidate from blowing up.
-    let ridge = 1e-12 * (0..k).map(|i| ata[i * k + i]).fold(0.0, f64::max);
-    let m = Mat::from_fn(k, k, |i, j| m[(i, j)] + if i == j { ridge } else { 0.0 });
-    let Ok(ch) = m.llt(faer::Side::Lower) else { return yy };
-    let x = ch.solve(&rhs);
-    let explained: f64 = (0..k).map(|i| x[(i, 0)] * aty[i]).sum();
-    yy - explained
 }
 
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.

@@ -5,7 +5,6 @@ use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{Analysis, CyclicValues};
-use crate::model::Term;
 
 /// One result under a Renishaw feature name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -74,7 +73,6 @@ impl Out {
 pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
     let mut o = Out(Vec::new());
     let iso = &a.iso230_4;
-    let nominal = test.test_radius_mm;
     for r in &iso.runs {
         let d = Some(r.direction);
         o.push(
@@ -300,13 +298,19 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
             b.calculated_feed_mm_per_min,
         );
     }
-    diagnostics(&mut o, test, a, nominal);
+    diagnostics(&mut o, a, diagnostics_version(test));
     o.0
 }
 
-fn diagnostics(o: &mut Out, test: &Test, a: &Analysis, _nominal: f64) {
+/// The diagnostics block's version as the test's software writes it:
+/// 2.1 from Ballbar 20, 2.0 from Ballbar 5 and everything else.
+fn diagnostics_version(test: &Test) -> &'static str {
+    if test.software.title.contains("Ballbar 20") { "2.1" } else { "2.0" }
+}
+
+fn diagnostics(o: &mut Out, a: &Analysis, version: &str) {
     let blk = "RENISHAW_DIAGNOSTICS";
-    let ver = Some("2.0");
+    let ver = Some(version);
     let e = &a.fit.errors;
     let um = || Unit::LengthUm;
     let mut p = |name: &str, unit: Unit, v: Option<f64>| o.push(blk, ver, None, name, unit, v);
@@ -370,7 +374,6 @@ fn diagnostics(o: &mut Out, test: &Test, a: &Analysis, _nominal: f64) {
         p(&format!("{stem}_PERC"), Unit::Percent, t.share_percent);
         p(&format!("{stem}_IC"), um(), t.influence_um);
     }
-    let _ = (test, Term::Radius);
 }
 
 fn convert(value: f64, from: &str, to: &Unit) -> Option<f64> {
@@ -398,10 +401,13 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
         }
     }
     for a in &test.vendor.analyses {
-        // Ballbar 20 writes its diagnostics as version 2.1; ours are listed
-        // under 2.0, so the diagnostics block is matched by name.
-        let ours_version =
-            if a.name == "RENISHAW_DIAGNOSTICS" { Some("2.0") } else { a.version.as_deref() };
+        // Ours are listed under the version the test's software writes; a
+        // diagnostics block of another version is still matched by name.
+        let ours_version = if a.name == "RENISHAW_DIAGNOSTICS" {
+            Some(diagnostics_version(test))
+        } else {
+            a.version.as_deref()
+        };
         for f in &a.features {
             stored.push((&a.name, ours_version, a.version.as_deref(), None, f));
         }
