@@ -18,7 +18,7 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
 use crate::drive::AxisSim;
-use crate::error::SimError;
+use crate::error::{Must, SimError, check};
 use crate::machine::{AxisDrive, AxisErrors, Machine};
 
 /// The test to run: plane, geometry, feed, arcs, sampling.
@@ -106,35 +106,24 @@ impl CircularTest {
     }
 
     fn validate(&self) -> Result<(), SimError> {
-        for (name, v) in [
-            ("radius_mm", self.radius_mm),
-            ("feed_mm_per_min", self.feed_mm_per_min),
-            ("sample_rate_hz", self.sample_rate_hz),
-            ("acceleration_mm_per_s2", self.acceleration_mm_per_s2),
-            ("step_s", self.step_s),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a positive number",
-                });
-            }
-        }
-        for (name, v) in [
-            ("start_angle_deg", self.start_angle_deg),
-            ("end_angle_deg", self.end_angle_deg),
-            ("overshoot_angle_deg", self.overshoot_angle_deg),
-            ("pause_s", self.pause_s),
-        ] {
-            if !v.is_finite() || ((name == "overshoot_angle_deg" || name == "pause_s") && v < 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a finite number ≥ 0",
-                });
-            }
-        }
+        check(
+            Must::Positive,
+            &[
+                ("radius_mm", self.radius_mm),
+                ("feed_mm_per_min", self.feed_mm_per_min),
+                ("sample_rate_hz", self.sample_rate_hz),
+                ("acceleration_mm_per_s2", self.acceleration_mm_per_s2),
+                ("step_s", self.step_s),
+            ],
+        )?;
+        check(
+            Must::Finite,
+            &[("start_angle_deg", self.start_angle_deg), ("end_angle_deg", self.end_angle_deg)],
+        )?;
+        check(
+            Must::NonNegative,
+            &[("overshoot_angle_deg", self.overshoot_angle_deg), ("pause_s", self.pause_s)],
+        )?;
         for (i, d) in self.directions.iter().enumerate() {
             if self.directions[..i].contains(d) {
                 return Err(SimError::InvalidParameter {

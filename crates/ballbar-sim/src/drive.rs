@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::SimError;
+use crate::error::{Must, SimError, check};
 
 /// Table 1 of the paper: the experimental feed-drive parameters, plus the
 /// amplifier gain and DAC data the text gives.
@@ -233,30 +233,14 @@ impl DriveParameters {
             ("dac_voltage_v", self.dac_voltage_v),
             ("sampling_period_s", self.sampling_period_s),
         ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a positive number",
-                });
-            }
-        }
+        check(Must::Positive, &positive)?;
         let non_negative = [
             ("velocity_constant_v_s_per_rad", self.velocity_constant_v_s_per_rad),
             ("viscous_friction_nm_s_per_rad", self.viscous_friction_nm_s_per_rad),
             ("tachometer_gain_v_s_per_rad", self.tachometer_gain_v_s_per_rad),
             ("cutting_force_n", self.cutting_force_n),
         ];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a number ≥ 0",
-                });
-            }
-        }
+        check(Must::NonNegative, &non_negative)?;
         if !(1..=32).contains(&self.dac_bits) {
             return Err(SimError::InvalidParameter {
                 name: "dac_bits",
@@ -336,15 +320,7 @@ impl ServoAxis {
             ("static_nm", self.friction.static_nm),
             ("load_force_n", self.load_force_n),
         ];
-        for (name, v) in checks {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a number ≥ 0",
-                });
-            }
-        }
+        check(Must::NonNegative, &checks)?;
         Ok(())
     }
 }
@@ -566,20 +542,15 @@ pub struct CycleResult {
 /// [`SimError::InvalidParameter`] for bad drive or cycle values.
 pub fn movement_cycle(axis: &ServoAxis, cycle: &MovementCycle) -> Result<CycleResult, SimError> {
     axis.validate()?;
-    for (name, v) in [
-        ("stroke_mm", cycle.stroke_mm),
-        ("feed_mm_per_min", cycle.feed_mm_per_min),
-        ("acceleration_mm_per_s2", cycle.acceleration_mm_per_s2),
-        ("step_s", cycle.step_s),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(SimError::InvalidParameter {
-                name,
-                value: v,
-                expected: "a positive number",
-            });
-        }
-    }
+    check(
+        Must::Positive,
+        &[
+            ("stroke_mm", cycle.stroke_mm),
+            ("feed_mm_per_min", cycle.feed_mm_per_min),
+            ("acceleration_mm_per_s2", cycle.acceleration_mm_per_s2),
+            ("step_s", cycle.step_s),
+        ],
+    )?;
     let v = cycle.feed_mm_per_min / 60.0;
     let a = cycle.acceleration_mm_per_s2;
     let t_stroke = stroke_duration_s(cycle.stroke_mm, v, a);
@@ -669,16 +640,10 @@ pub fn step_response(
     sub_step_s: f64,
 ) -> Result<StepResponse, SimError> {
     axis.validate()?;
-    for (name, v) in [("step_mm", step_mm), ("duration_s", duration_s), ("sub_step_s", sub_step_s)]
-    {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(SimError::InvalidParameter {
-                name,
-                value: v,
-                expected: "a positive number",
-            });
-        }
-    }
+    check(
+        Must::Positive,
+        &[("step_mm", step_mm), ("duration_s", duration_s), ("sub_step_s", sub_step_s)],
+    )?;
     let mut sim = AxisSim::new(axis, 0.0);
     let period = sim.period_s();
     let n_sub = (period / sub_step_s).ceil().max(1.0) as usize;

@@ -26,7 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::drive::{DriveParameters, ServoAxis};
-use crate::error::SimError;
+use crate::error::{Must, SimError, check};
 
 /// How an axis follows its reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -178,28 +178,15 @@ impl Machine {
                 }
             }
         }
-        for (name, v) in finite {
-            if !v.is_finite() {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a finite number",
-                });
-            }
-        }
-        for (name, v) in [
-            ("noise_um", e.noise_um),
-            ("backlash_pos_um", e.a.backlash_pos_um.min(e.b.backlash_pos_um)),
-            ("backlash_neg_um", e.a.backlash_neg_um.min(e.b.backlash_neg_um)),
-        ] {
-            if v < 0.0 {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "a number ≥ 0",
-                });
-            }
-        }
+        check(Must::Finite, &finite)?;
+        check(
+            Must::NonNegative,
+            &[
+                ("noise_um", e.noise_um),
+                ("backlash_pos_um", e.a.backlash_pos_um.min(e.b.backlash_pos_um)),
+                ("backlash_neg_um", e.a.backlash_neg_um.min(e.b.backlash_neg_um)),
+            ],
+        )?;
         Ok(())
     }
 }
