@@ -73,8 +73,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).map_or(0, |a| a.features.len());
     let compared = cmp.iter().filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS").count();
     println!(
-        "\n{compared} of {stored} stored diagnostics compared; spike decay {:.1}°, condition {:.1}, residual RMS {:.3} µm.",
-        a.fit.spike_width_deg, a.fit.condition_number, a.fit.residual_rms_um
+        "\n{compared} of {stored} stored diagnostics compared; spike shapes {}, condition {:.1}, residual RMS {:.3} µm.",
+        shapes(&a.fit.spike_shape),
+        a.fit.condition_number,
+        a.fit.residual_rms_um
     );
     let rank: Vec<String> = a
         .fit
@@ -85,4 +87,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     println!("Our ranking: {}.", rank.join(", "));
     Ok(())
+}
+
+fn shapes(s: &[ballbar_fit::SpikeShape; 2]) -> String {
+    let one = |s: &ballbar_fit::SpikeShape| match s {
+        ballbar_fit::SpikeShape::Decay { width_deg } => format!("decay {width_deg:.1}°"),
+        ballbar_fit::SpikeShape::Stick { breakaway_deg } => format!("stick to {breakaway_deg:.1}°"),
+    };
+    format!("A {}, B {}", one(&s[0]), one(&s[1]))
 }

@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{Base, Columns, Solution, Stats, scan_pitch, scan_spike_width, solve_with};
+use crate::fit::{Base, Columns, Solution, Stats, scan_pitch, scan_spike_shape, solve_with};
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
-use crate::model::{Param, Recipe, Sample, Shape, Term, basis, recipe};
+use crate::model::{Param, Recipe, Sample, Shape, SpikeShape, Term, basis, recipe};
 
 /// A fitted parameter with its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -176,8 +176,8 @@ pub struct FitReport {
     pub residual_rms_um: f64,
     /// Condition number of the design with unit-norm columns.
     pub condition_number: f64,
-    /// The spike decay φ₀ found, degrees.
-    pub spike_width_deg: f64,
+    /// The spike shape found for each axis (A, B).
+    pub spike_shape: [SpikeShape; 2],
     /// Samples fitted (both runs).
     pub samples: usize,
     /// The fitted trace of each run.
@@ -335,7 +335,9 @@ fn is_shaped(p: &Param) -> bool {
 fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
     Shape {
         radius_mm: test.test_radius_mm,
-        spike_width_rad: config.spike_widths_deg.first().copied().unwrap_or(2.0).to_radians(),
+        spike: [SpikeShape::Decay {
+            width_deg: config.spike_widths_deg.first().copied().unwrap_or(2.0),
+        }; 2],
         pitch_mm: [config.pitch_range_mm.0; 2],
         backlash_um: [[0.0; 2]; 2],
     }
@@ -416,11 +418,18 @@ fn fit_planned(
         .collect();
     let extra: Vec<Param> =
         params.iter().copied().filter(|p| is_bl(p) || is_cyc(p) || is_spike(p)).collect();
-    // 3. Spike decay.
+    // 3. Spike shapes.
     if params.iter().any(is_spike) {
-        let widths: Vec<f64> = config.spike_widths_deg.iter().map(|w| w.to_radians()).collect();
-        shape.spike_width_rad =
-            scan_spike_width(base, &extra, samples, &y, &shape, &widths, &mut cache)?;
+        shape.spike = scan_spike_shape(
+            base,
+            &extra,
+            samples,
+            &y,
+            &shape,
+            &config.spike_widths_deg,
+            &config.spike_breakaways_deg,
+            &mut cache,
+        )?;
     }
     // 4. The whole model, and a last refinement of the take-up zone.
     let mut sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Fast)?;
@@ -592,7 +601,7 @@ fn fit_planned(
             errors,
             residual_rms_um: sol.rms,
             condition_number: sol.condition,
-            spike_width_deg: shape.spike_width_rad.to_degrees(),
+            spike_shape: shape.spike,
             samples: samples.len(),
             model_trace,
         },
@@ -634,6 +643,18 @@ fn error_values(
             peak_to_valley_um: hi - lo,
         })
     };
+    // A stick's unit is its value at the breakaway, which lies between
+    // samples: its height is the largest value the samples reach.
+    let spike = |axis: u8, end: i8| -> Option<f64> {
+        let p = Param::Spike { axis, end };
+        let h = v(p)?;
+        Some(match shape.spike[axis as usize] {
+            SpikeShape::Decay { .. } => h,
+            SpikeShape::Stick { .. } => {
+                h * samples.iter().map(|smp| basis(p, smp, shape)).fold(0.0, f64::max)
+            }
+        })
+    };
     ErrorValues {
         centre_offset_a_um: mean(per_run(&|d| Param::CentreA { d })),
         centre_offset_b_um: mean(per_run(&|d| Param::CentreB { d })),
@@ -658,10 +679,10 @@ fn error_values(
         backlash_b_neg_um: v(Param::Backlash { axis: 1, end: -1 }),
         lateral_play_a_um: v(Param::LateralPlay { axis: 0 }),
         lateral_play_b_um: v(Param::LateralPlay { axis: 1 }),
-        reversal_spikes_a_pos_um: v(Param::Spike { axis: 0, end: 1 }),
-        reversal_spikes_a_neg_um: v(Param::Spike { axis: 0, end: -1 }),
-        reversal_spikes_b_pos_um: v(Param::Spike { axis: 1, end: 1 }),
-        reversal_spikes_b_neg_um: v(Param::Spike { axis: 1, end: -1 }),
+        reversal_spikes_a_pos_um: spike(0, 1),
+        reversal_spikes_a_neg_um: spike(0, -1),
+        reversal_spikes_b_pos_um: spike(1, 1),
+        reversal_spikes_b_neg_um: spike(1, -1),
         cyclic_pitch_a_mm: pitches[0].filter(|_| {
             v(Param::Cyclic { axis: 0, d: 1, cos: false })
                 .or(v(Param::Cyclic { axis: 0, d: -1, cos: false }))

@@ -18,6 +18,11 @@ pub struct AnalysisConfig {
     /// short transients, and wider shapes trade off against the backlash
     /// steps at the same reversals).
     pub spike_widths_deg: Vec<f64>,
+    /// Breakaway angles φ_b tried for stick spikes, degrees (default 0.5,
+    /// 1, 2, 3, 4, 6: static friction holds an axis past its reversal for
+    /// a fraction of a degree on a well-tuned drive and several degrees on
+    /// a slow one, as in the paper's Fig. 2). Empty: decays only.
+    pub spike_breakaways_deg: Vec<f64>,
     /// Also compute the minimum-zone circular deviation (default false).
     pub minimum_zone: bool,
 }
@@ -28,6 +33,7 @@ impl Default for AnalysisConfig {
             exclude: Vec::new(),
             pitch_range_mm: (2.0, 50.0),
             spike_widths_deg: vec![0.5, 1.0, 1.5, 2.0],
+            spike_breakaways_deg: vec![0.5, 1.0, 2.0, 3.0, 4.0, 6.0],
             minimum_zone: false,
         }
     }
@@ -54,6 +60,13 @@ impl AnalysisConfig {
                 name: "spike_widths_deg",
                 value: f64::NAN,
                 expected: "positive degrees",
+            });
+        }
+        if self.spike_breakaways_deg.iter().any(|b| !(b.is_finite() && *b > 0.0 && *b < 90.0)) {
+            return Err(FitError::InvalidConfig {
+                name: "spike_breakaways_deg",
+                value: f64::NAN,
+                expected: "degrees between 0 and 90",
             });
         }
         Ok(())

@@ -9,7 +9,9 @@
 //!    own for every candidate (block QR);
 //! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
 //!    base residual over axis position, refined by golden section;
-//! 3. the spike decay φ₀ is chosen on a grid by the residual it leaves;
+//! 3. the spike shape is chosen on a grid by the residual it leaves: the
+//!    decay φ₀ for both axes together, then for each axis in turn a stick
+//!    with its breakaway φ_b if one leaves less;
 //! 4. the whole model is solved once more. Standard errors come from
 //!    `σ²·(RᵀR)⁻¹`, the condition number from the singular values of R with
 //!    unit-norm columns.
@@ -20,7 +22,7 @@
 use faer::Mat;
 
 use crate::error::FitError;
-use crate::model::{Param, Sample, Shape, basis};
+use crate::model::{Param, Sample, Shape, SpikeShape, basis};
 
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -64,7 +66,8 @@ impl Columns {
             Param::Backlash { axis, end } => {
                 [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0]
             }
-            Param::Spike { .. } => [shape.spike_width_rad, 0.0],
+            Param::Spike { axis, end } => shape.spike[axis as usize]
+                .key(shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }]),
             Param::Cyclic { axis, .. } => [shape.pitch_mm[axis as usize], shape.radius_mm],
             _ => [0.0, 0.0],
         }
@@ -361,23 +364,70 @@ pub(crate) fn scan_pitch(
         .map(|(p, _)| p.clamp(lo, hi))
 }
 
-/// Chooses the spike decay (rad) from a grid by the residual the whole
-/// model leaves; each candidate only refactors the shape-dependent block.
-pub(crate) fn scan_spike_width(
+/// Chooses the spike shapes by the residual the whole model leaves: one
+/// decay for both axes from `widths_deg`, then for each axis with spikes in
+/// turn the best of that and a stick breaking away at each of
+/// `breakaways_deg`. Each candidate only refactors the shape-dependent block.
+#[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
+pub(crate) fn scan_spike_shape(
     base: &Base,
     extra: &[Param],
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
-    widths_rad: &[f64],
+    widths_deg: &[f64],
+    breakaways_deg: &[f64],
     cache: &mut Columns,
-) -> Result<f64, FitError> {
-    let mut best = (shape.spike_width_rad, f64::MAX);
-    for &w in widths_rad {
-        let sh = Shape { spike_width_rad: w, ..*shape };
-        let s = solve_with(base, extra, samples, y, &sh, cache, Stats::Fast)?;
-        if s.rms < best.1 {
-            best = (w, s.rms);
+) -> Result<[SpikeShape; 2], FitError> {
+    let rms = |spike: [SpikeShape; 2], cache: &mut Columns| {
+        let sh = Shape { spike, ..*shape };
+        solve_with(base, extra, samples, y, &sh, cache, Stats::Fast).map(|s| s.rms)
+    };
+    let mut best = (shape.spike, f64::MAX);
+    for &w in widths_deg {
+        let c = [SpikeShape::Decay { width_deg: w }; 2];
+        let r = rms(c, cache)?;
+        if r < best.1 {
+            best = (c, r);
+        }
+    }
+    for axis in 0..2usize {
+        if !extra.iter().any(|p| matches!(p, Param::Spike { axis: a, .. } if *a as usize == axis)) {
+            continue;
+        }
+        let mut grid_best = None;
+        for (k, &b) in breakaways_deg.iter().enumerate() {
+            let mut c = best.0;
+            c[axis] = SpikeShape::Stick { breakaway_deg: b };
+            let r = rms(c, cache)?;
+            if r < best.1 {
+                best = (c, r);
+                grid_best = Some(k);
+            }
+        }
+        // The breakaway between the grid's neighbours, by golden section:
+        // a slow drive's stick ends at a sample the grid rarely hits, and a
+        // breakaway one sample early leaves most of the spike unfitted.
+        if let Some(k) = grid_best {
+            let b = breakaways_deg[k];
+            let lo = if k > 0 { breakaways_deg[k - 1] } else { 0.5 * b };
+            let hi = breakaways_deg.get(k + 1).copied().unwrap_or(1.5 * b);
+            let cell = std::cell::RefCell::new(std::mem::take(cache));
+            let at = |b: f64| {
+                let mut c = best.0;
+                c[axis] = SpikeShape::Stick { breakaway_deg: b };
+                c
+            };
+            let (b_best, r) = crate::search::golden_min(
+                &|b| rms(at(b), &mut cell.borrow_mut()).unwrap_or(f64::MAX),
+                lo,
+                hi,
+                10,
+            );
+            *cache = cell.into_inner();
+            if r < best.1 {
+                best = (at(b_best), r);
+            }
         }
     }
     Ok(best.0)

@@ -38,7 +38,7 @@ pub use analysis::{
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
-pub use model::{Param, Recipe, Term};
+pub use model::{Param, Recipe, SpikeShape, Term};
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
 
 /// Analyses a test: the ISO evaluation and the error-term fit.

@@ -17,7 +17,7 @@
 //! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]`, with the take-up zone | µm |
 //! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]`, with the take-up zone | µm |
 //! | lateral play A, B | `½·d·|cos θ|`, `½·d·|sin θ|` | µm |
-//! | reversal spike A at 0° / 180°, B at 90° / 270° | `exp(−φ/φ₀)`, `φ = (d·(θ − θⱼ)) mod 2π` | µm (outward +) |
+//! | reversal spike A at 0° / 180°, B at 90° / 270° | `exp(−φ/φ₀)` (decay) or `(R(1 − cos φ) − b)₊/(R(1 − cos φ_b) − b)·[φ < φ_b]` (stick, b the lost motion), `φ = (d·(θ − θⱼ)) mod 2π` | µm (outward +) |
 //! | cyclic A (run r) | `cos θ·sin(2π·R cos θ/p)`, `cos θ·cos(…)`, `[run = r]` | µm |
 //! | cyclic B (run r) | `sin θ·sin(2π·R sin θ/p)`, `sin θ·cos(…)`, `[run = r]` | µm |
 //! | drift | `t` | µm/min |
@@ -28,8 +28,12 @@
 //! previous iteration of the fit (two refinements; exact geometry, no
 //! small-angle step).
 //!
-//! The spike decay φ₀ and the cyclic pitches p are found by searches that
-//! keep the rest linear (`fit.rs`).
+//! A spike is one of two shapes, chosen per axis by the residual it leaves:
+//! a decay, the servo's transient that starts at the reversal, or a stick,
+//! the axis held by static friction while the other moves on (the radial
+//! error grows as `R·(1 − cos φ)`) until it breaks away at `φ_b`. The
+//! decay φ₀, the breakaway φ_b and the cyclic pitches p are found by
+//! searches that keep the rest linear (`fit.rs`).
 
 use serde::{Deserialize, Serialize};
 
@@ -244,11 +248,59 @@ impl Sample {
     }
 }
 
+/// The shape of an axis's reversal spikes (`docs/fit.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SpikeShape {
+    /// `exp(−φ/φ₀)`: a transient that peaks at the reversal and decays.
+    Decay {
+        /// φ₀, degrees of travel past the reversal.
+        width_deg: f64,
+    },
+    /// `(R·(1 − cos φ) − b)₊ / (R·(1 − cos φ_b) − b)` up to `φ_b`, then
+    /// nothing: the axis, once its lost motion `b` is taken up, sticks
+    /// and breaks away at `φ_b`.
+    Stick {
+        /// φ_b, degrees of travel past the reversal.
+        breakaway_deg: f64,
+    },
+}
+
+impl SpikeShape {
+    /// The shape's value per unit of spike height at `phi` rad past the
+    /// reversal (`0 ≤ φ < 2π`). A stick starts where the take-up of the
+    /// lost motion `b_um` ends, since until then the backlash step already
+    /// holds the table; from there the error grows as `R·(1 − cos φ) − b`.
+    fn at(self, phi: f64, radius_um: f64, b_um: f64) -> f64 {
+        match self {
+            SpikeShape::Decay { width_deg } => (-phi / width_deg.to_radians()).exp(),
+            SpikeShape::Stick { breakaway_deg } => {
+                let top = radius_um * (1.0 - breakaway_deg.to_radians().cos()) - b_um;
+                if phi < breakaway_deg.to_radians() && top > 0.0 {
+                    (radius_um * (1.0 - phi.cos()) - b_um).max(0.0) / top
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Bits that identify the column of this shape at a reversal with lost
+    /// motion `b_um`, for the column cache.
+    pub(crate) fn key(self, b_um: f64) -> [f64; 2] {
+        match self {
+            SpikeShape::Decay { width_deg } => [width_deg, -1.0],
+            SpikeShape::Stick { breakaway_deg } => [breakaway_deg, b_um],
+        }
+    }
+}
+
 /// Values that some basis functions need besides the sample.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Shape {
     pub radius_mm: f64,
-    pub spike_width_rad: f64,
+    /// The spike shape of each axis.
+    pub spike: [SpikeShape; 2],
     pub pitch_mm: [f64; 2],
     /// Lost motion (µm) at each reversal `[axis][end: 0 = +, 1 = −]` from the
     /// previous iteration, which shapes the take-up zone of the backlash step.
@@ -326,7 +378,8 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::Spike { axis, end } => {
             let at = reversal_angle(axis, end);
             let phi = (s.d * (s.theta - at)).rem_euclid(std::f64::consts::TAU);
-            (-phi / shape.spike_width_rad).exp()
+            let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+            shape.spike[axis as usize].at(phi, shape.radius_mm * 1000.0, b)
         }
         Param::Cyclic { axis, d, cos } => {
             let (proj, pos) = if axis == 0 {
