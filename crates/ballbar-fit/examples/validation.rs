@@ -73,10 +73,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).map_or(0, |a| a.features.len());
     let compared = cmp.iter().filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS").count();
     println!(
-        "\n{compared} of {stored} stored diagnostics compared; spike shapes {}, condition {:.1}, residual RMS {:.3} µm.",
+        "\n{compared} of {stored} stored diagnostics compared; spike shapes {}, condition {:.1}, residual RMS {:.3} µm; servo lag {:.3}°.",
         shapes(&a.fit.spike_shape),
         a.fit.condition_number,
-        a.fit.residual_rms_um
+        a.fit.residual_rms_um,
+        a.fit.lag_deg
     );
     let rank: Vec<String> = a
         .fit

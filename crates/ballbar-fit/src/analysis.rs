@@ -178,6 +178,9 @@ pub struct FitReport {
     pub condition_number: f64,
     /// The spike shape found for each axis (A, B).
     pub spike_shape: [SpikeShape; 2],
+    /// The servo lag found, as degrees of travel (0 when the search is off
+    /// or finds none).
+    pub lag_deg: f64,
     /// Samples fitted (both runs).
     pub samples: usize,
     /// The fitted trace of each run.
@@ -340,6 +343,7 @@ fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
         }; 2],
         pitch_mm: [config.pitch_range_mm.0; 2],
         backlash_um: [[0.0; 2]; 2],
+        lag_rad: 0.0,
     }
 }
 
@@ -418,7 +422,24 @@ fn fit_planned(
         .collect();
     let extra: Vec<Param> =
         params.iter().copied().filter(|p| is_bl(p) || is_cyc(p) || is_spike(p)).collect();
-    // 3. Spike shapes.
+    // 3. The servo lag angle, by golden section on the residual, when a
+    //    cyclic error is fitted: a servo axis is one lag behind its command,
+    //    which shifts the phase of a cyclic error by 2π·v·T/p.
+    if config.max_lag_deg > 0.0 && extra.iter().any(is_cyc) {
+        let cell = std::cell::RefCell::new(std::mem::take(&mut cache));
+        let rms = |lag_deg: f64| {
+            let sh = Shape { lag_rad: lag_deg.to_radians(), ..shape };
+            solve_with(base, &extra, samples, &y, &sh, &mut cell.borrow_mut(), Stats::Fast)
+                .map_or(f64::MAX, |s| s.rms)
+        };
+        let at_zero = rms(0.0);
+        let (lag, r) = crate::search::golden_min(&rms, 0.0, config.max_lag_deg, 12);
+        if r < at_zero {
+            shape.lag_rad = lag.to_radians();
+        }
+        cache = cell.into_inner();
+    }
+    // 4. Spike shapes.
     if params.iter().any(is_spike) {
         shape.spike = scan_spike_shape(
             base,
@@ -431,7 +452,7 @@ fn fit_planned(
             &mut cache,
         )?;
     }
-    // 4. The whole model, and a last refinement of the take-up zone.
+    // 5. The whole model, and a last refinement of the take-up zone.
     let mut sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Fast)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
@@ -602,6 +623,7 @@ fn fit_planned(
             residual_rms_um: sol.rms,
             condition_number: sol.condition,
             spike_shape: shape.spike,
+            lag_deg: shape.lag_rad.to_degrees(),
             samples: samples.len(),
             model_trace,
         },

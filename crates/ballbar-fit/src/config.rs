@@ -23,6 +23,10 @@ pub struct AnalysisConfig {
     /// a fraction of a degree on a well-tuned drive and several degrees on
     /// a slow one, as in the paper's Fig. 2). Empty: decays only.
     pub spike_breakaways_deg: Vec<f64>,
+    /// Largest servo lag searched, degrees of travel (default 1°: a
+    /// position loop of Kv = 10 1/s at 10 mm/s on R = 50 mm lags 1.1°;
+    /// faster loops, slower feeds and larger radii lag less). 0: off.
+    pub max_lag_deg: f64,
     /// Also compute the minimum-zone circular deviation (default false).
     pub minimum_zone: bool,
 }
@@ -34,6 +38,7 @@ impl Default for AnalysisConfig {
             pitch_range_mm: (2.0, 50.0),
             spike_widths_deg: vec![0.5, 1.0, 1.5, 2.0],
             spike_breakaways_deg: vec![0.5, 1.0, 2.0, 3.0, 4.0, 6.0],
+            max_lag_deg: 1.0,
             minimum_zone: false,
         }
     }
@@ -60,6 +65,13 @@ impl AnalysisConfig {
                 name: "spike_widths_deg",
                 value: f64::NAN,
                 expected: "positive degrees",
+            });
+        }
+        if !(self.max_lag_deg.is_finite() && (0.0..90.0).contains(&self.max_lag_deg)) {
+            return Err(FitError::InvalidConfig {
+                name: "max_lag_deg",
+                value: self.max_lag_deg,
+                expected: "degrees in [0, 90)",
             });
         }
         if self.spike_breakaways_deg.iter().any(|b| !(b.is_finite() && *b > 0.0 && *b < 90.0)) {

@@ -56,20 +56,24 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
 /// computed again only when the shape constant it depends on changed.
 #[derive(Debug, Default)]
 pub(crate) struct Columns {
-    cols: Vec<(Param, [f64; 2], Vec<f64>)>,
+    cols: Vec<(Param, [f64; 3], Vec<f64>)>,
 }
 
 impl Columns {
     /// The shape constants a column depends on.
-    fn key(p: Param, shape: &Shape) -> [f64; 2] {
+    fn key(p: Param, shape: &Shape) -> [f64; 3] {
+        let lag = shape.lag_rad;
         match p {
             Param::Backlash { axis, end } => {
-                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0]
+                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0, lag]
             }
-            Param::Spike { axis, end } => shape.spike[axis as usize]
-                .key(shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }]),
-            Param::Cyclic { axis, .. } => [shape.pitch_mm[axis as usize], shape.radius_mm],
-            _ => [0.0, 0.0],
+            Param::Spike { axis, end } => {
+                let [a, b] = shape.spike[axis as usize]
+                    .key(shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }]);
+                [a, b, lag]
+            }
+            Param::Cyclic { axis, .. } => [shape.pitch_mm[axis as usize], shape.radius_mm, lag],
+            _ => [0.0; 3],
         }
     }
 

@@ -301,6 +301,12 @@ pub(crate) struct Shape {
     pub radius_mm: f64,
     /// The spike shape of each axis.
     pub spike: [SpikeShape; 2],
+    /// The servo lag as an angle of travel, rad: the table is where the
+    /// command was `φ_lag` earlier, so a cyclic error, bound to the axis
+    /// position, is seen at `θ − d·φ_lag`. (The reversal terms are left at
+    /// the commanded angle, as Renishaw's are: on the shared file lagging
+    /// them too moved A's backlash further from Renishaw's value.)
+    pub lag_rad: f64,
     pub pitch_mm: [f64; 2],
     /// Lost motion (µm) at each reversal `[axis][end: 0 = +, 1 = −]` from the
     /// previous iteration, which shapes the take-up zone of the backlash step.
@@ -355,6 +361,16 @@ pub(crate) fn reversal_angle(axis: u8, end: i8) -> f64 {
 /// The basis function of a parameter at a sample.
 pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     let run = |d: i8| if (d > 0) == (s.d > 0.0) { 1.0 } else { 0.0 };
+    // The cyclic terms see the sample where the table actually is (the
+    // harmonics they do not use are left as they are).
+    let lagged;
+    let s = if shape.lag_rad != 0.0 && matches!(p, Param::Cyclic { .. }) {
+        let theta = s.theta - s.d * shape.lag_rad;
+        lagged = Sample { theta, cos: theta.cos(), sin: theta.sin(), ..*s };
+        &lagged
+    } else {
+        s
+    };
     match p {
         Param::Radius { d } => run(d),
         Param::CentreA { d } => s.cos * run(d),
