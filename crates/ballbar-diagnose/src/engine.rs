@@ -1,0 +1,214 @@
+//! The engine: the context the rules read, their observations, and
+//! [`diagnose`], which turns observations into ranked findings.
+
+use ballbar_data::{Direction, Test};
+use ballbar_fit::{Analysis, Param, Term};
+use serde::{Deserialize, Serialize};
+
+use crate::finding::{Finding, Remedy, WhatIf};
+use crate::rules::RULES;
+use crate::tolerance::Tolerances;
+use crate::tune::Tuning;
+
+/// What a rule sees: the analysis, the test's geometry and names, the
+/// tolerances and, when given, a servo tuning result for its remedies.
+#[derive(Debug)]
+pub struct Context<'a> {
+    /// The analysis.
+    pub analysis: &'a Analysis,
+    /// The tolerances.
+    pub tolerances: &'a Tolerances,
+    /// A tuning result for the reversal-spike remedy, when one was run.
+    pub tuning: Option<&'a Tuning>,
+    /// Axis names (A, B), e.g. `X`, `Y`.
+    pub axis_names: [String; 2],
+    /// Test radius, mm.
+    pub radius_mm: f64,
+    /// Programmed feed, mm/min.
+    pub feed_mm_per_min: f64,
+    /// Duration of the runs together, minutes (from their sample rates;
+    /// 0 when unknown).
+    pub test_minutes: f64,
+    /// True for a 360° data arc.
+    pub full_circle: bool,
+}
+
+impl<'a> Context<'a> {
+    /// The context of `analysis`, an analysis of `test`.
+    pub fn new(
+        test: &Test,
+        analysis: &'a Analysis,
+        tolerances: &'a Tolerances,
+        tuning: Option<&'a Tuning>,
+    ) -> Context<'a> {
+        let test_minutes: f64 = test
+            .runs
+            .iter()
+            .filter_map(|r| {
+                Some(r.arc_len() as f64 / r.sample_rate_hz().filter(|h| *h > 0.0)? / 60.0)
+            })
+            .sum();
+        Context {
+            analysis,
+            tolerances,
+            tuning,
+            axis_names: [test.plane.a_axis_name.clone(), test.plane.b_axis_name.clone()],
+            radius_mm: test.test_radius_mm,
+            feed_mm_per_min: test.programmed_feed_mm_per_min,
+            test_minutes,
+            full_circle: test.arc().is_full_circle(),
+        }
+    }
+
+    /// The name of axis 0 (A) or 1 (B).
+    pub fn axis_name(&self, axis: usize) -> &str {
+        &self.axis_names[axis.min(1)]
+    }
+
+    /// The standard error of a fitted parameter.
+    pub fn std_err(&self, p: Param) -> Option<f64> {
+        self.analysis
+            .fit
+            .parameters
+            .iter()
+            .find(|q| q.param == p)
+            .map(|q| q.std_err)
+            .filter(|s| s.is_finite())
+    }
+
+    /// Each run's residual (measured − model) as (θ in degrees, µm).
+    pub fn residuals(&self) -> Vec<(Direction, Vec<(f64, f64)>)> {
+        self.analysis
+            .fit
+            .model_trace
+            .iter()
+            .map(|t| {
+                let r = t
+                    .angle_deg
+                    .iter()
+                    .zip(t.measured_um.iter().zip(&t.model_um))
+                    .map(|(&a, (&m, &f))| (a.rem_euclid(360.0), m - f))
+                    .collect();
+                (t.direction, r)
+            })
+            .collect()
+    }
+
+    /// The largest per-run ISO circular deviation, µm.
+    pub fn circular_deviation_um(&self) -> f64 {
+        self.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+    }
+}
+
+/// What a rule saw in one place (an axis, or the whole test).
+#[derive(Clone, Debug)]
+pub struct Observation {
+    /// Axis 0 (A) or 1 (B), for per-axis errors.
+    pub axis: Option<usize>,
+    /// The measured values.
+    pub values: Vec<crate::finding::Measured>,
+    /// The size compared with the rule's threshold, in its unit.
+    pub magnitude: f64,
+    /// The fitted term behind it, for influence, share and what-if.
+    pub term: Option<Term>,
+    /// Causes in another order than the rule's, when the data say so.
+    pub causes: Option<Vec<String>>,
+    /// Remedies with numbers.
+    pub remedies: Vec<Remedy>,
+    /// A note added to the signature (e.g. what the pitch says).
+    pub note: Option<String>,
+}
+
+/// A remedy with its number.
+pub(crate) fn remedy(action: String, value: Option<f64>, unit: &str) -> Remedy {
+    Remedy {
+        action,
+        value: value.filter(|v| v.is_finite()),
+        unit: (!unit.is_empty() && value.is_some()).then(|| unit.to_string()),
+    }
+}
+
+/// The findings of one test, ranked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// Every finding, ranked: those exceeding their threshold first, then
+    /// by share of circularity, then by how far past the threshold.
+    pub findings: Vec<Finding>,
+}
+
+impl Diagnosis {
+    /// The findings that exceed their threshold, in rank order.
+    pub fn exceeding(&self) -> impl Iterator<Item = &Finding> {
+        self.findings.iter().filter(|f| f.exceeds)
+    }
+
+    /// The first finding of a rule (and axis, when given).
+    pub fn find(&self, rule: &str, axis: Option<&str>) -> Option<&Finding> {
+        self.findings
+            .iter()
+            .find(|f| f.rule == rule && (axis.is_none() || f.axis.as_deref() == axis))
+    }
+}
+
+/// Runs every rule on an analysis of `test` and ranks the findings.
+///
+/// Never fails: a rule that cannot see its error (a term the arc cannot
+/// identify, say) gives no finding.
+pub fn diagnose(
+    test: &Test,
+    analysis: &Analysis,
+    tolerances: &Tolerances,
+    tuning: Option<&Tuning>,
+) -> Diagnosis {
+    let cx = Context::new(test, analysis, tolerances, tuning);
+    let before = cx.circular_deviation_um();
+    let mut findings = Vec::new();
+    for rule in RULES {
+        let threshold = (rule.threshold)(tolerances);
+        for o in (rule.evaluate)(&cx) {
+            if !o.magnitude.is_finite() {
+                continue;
+            }
+            let report = o.term.and_then(|t| analysis.fit.term(t));
+            let axis = o.axis.map(|a| cx.axis_name(a).to_string());
+            let signature = match &o.note {
+                Some(n) => format!("{}; {n}", rule.signature),
+                None => rule.signature.to_string(),
+            };
+            findings.push(Finding {
+                rule: rule.id.to_string(),
+                title: match &axis {
+                    Some(a) => format!("{} {a}", rule.title),
+                    None => rule.title.to_string(),
+                },
+                category: rule.category,
+                axis,
+                values: o.values,
+                magnitude: o.magnitude,
+                threshold,
+                threshold_unit: rule.threshold_unit.to_string(),
+                exceeds: o.magnitude > threshold,
+                influence_um: report.and_then(|r| r.influence_um),
+                share_percent: report.and_then(|r| r.share_percent),
+                signature,
+                causes: o
+                    .causes
+                    .unwrap_or_else(|| rule.causes.iter().map(|c| c.to_string()).collect()),
+                remedies: o.remedies,
+                what_if: report.and_then(|r| r.circular_deviation_without_um).map(|after| WhatIf {
+                    circular_deviation_before_um: before,
+                    circular_deviation_after_um: after,
+                }),
+            });
+        }
+    }
+    let ratio =
+        |f: &Finding| if f.threshold > 0.0 { f.magnitude / f.threshold } else { f.magnitude };
+    findings.sort_by(|a, b| {
+        b.exceeds
+            .cmp(&a.exceeds)
+            .then(b.share_percent.unwrap_or(0.0).total_cmp(&a.share_percent.unwrap_or(0.0)))
+            .then(ratio(b).total_cmp(&ratio(a)))
+    });
+    Diagnosis { findings }
+}

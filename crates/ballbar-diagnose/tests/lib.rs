@@ -1,0 +1,9 @@
+//! Tests of the diagnostics engine: each rule on a test with its error
+//! alone, the tuning search, the paper's loop end to end, and the generated
+//! documentation.
+
+mod docs;
+mod paper_loop;
+mod rules;
+mod support;
+mod tune;
