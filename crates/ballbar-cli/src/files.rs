@@ -17,6 +17,15 @@ pub(crate) enum Overwrite {
 
 /// Writes `text` to `path`, refusing to replace a file unless allowed.
 pub(crate) fn write_new(path: &Path, text: &str, overwrite: Overwrite) -> Result<(), Failure> {
+    write_new_bytes(path, text.as_bytes(), overwrite)
+}
+
+/// Writes `bytes` to `path`, refusing to replace a file unless allowed.
+pub(crate) fn write_new_bytes(
+    path: &Path,
+    bytes: &[u8],
+    overwrite: Overwrite,
+) -> Result<(), Failure> {
     let write = || -> anyhow::Result<()> {
         if overwrite == Overwrite::Refuse && path.exists() {
             bail!("{}: the file exists (give --force to replace it)", path.display());
@@ -25,7 +34,7 @@ pub(crate) fn write_new(path: &Path, text: &str, overwrite: Overwrite) -> Result
             std::fs::create_dir_all(dir)
                 .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
         }
-        std::fs::write(path, text).with_context(|| format!("{}: cannot write", path.display()))
+        std::fs::write(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
     };
     write().map_err(input)
 }

@@ -4,12 +4,19 @@
 //! usage. Errors are one line on stderr: `error: FILE: what (where)`.
 //! Output to a closed pipe ends quietly with 0.
 
+mod analyse;
+mod batch;
+mod compare;
+mod demo;
 mod drive;
 mod export;
 mod files;
 mod info;
 mod output;
+mod plot;
+mod plot_cmd;
 mod simulate;
+mod tune;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -28,8 +35,42 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run the paper's whole loop on its simulated machine: analyse, find
+    /// causes and remedies, tune by simulation, apply the remedies, re-test.
+    Demo {
+        /// Folder for the plots and simulated tests (default: ballbar-demo,
+        /// or ballbar-demo-2, … if that exists).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Replace files that exist in the folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Print a test file's metadata and per-run sample counts.
     Info(InfoArgs),
+    /// ISO 230-4 evaluation, fitted error terms and ranked findings with
+    /// causes and remedies.
+    Analyse(AnalyseArgs),
+    /// The polar plot of a test (or deviation against angle).
+    Plot(PlotArgs),
+    /// Search the position controller's (Kp, Kd) for the smallest simulated
+    /// reversal spike within overshoot and oscillation limits.
+    Tune {
+        /// JSON with any of the tuning options (docs/cli.md): `params` (the
+        /// drive, as `ballbar drive params` names them), `friction`,
+        /// `current`, `kp_grid`, `kd_grid`, `max_overshoot_percent`,
+        /// `max_crossings`, `radius_mm`, `feed_mm_per_min`. Default: the
+        /// paper's Table 1 drive and X-axis friction.
+        #[arg(long, value_name = "FILE")]
+        drive: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+        format: ReportFormat,
+    },
+    /// Analyse many tests in parallel and write one summary row per test.
+    Batch(BatchArgs),
+    /// What changed between two tests, with an overlay plot.
+    Compare(CompareArgs),
     /// Simulate a circular test from a named scenario and write it.
     Simulate(SimulateArgs),
     /// The paper's feed drive: derived parameters, movement cycle.
@@ -155,6 +196,107 @@ impl CsvArgs {
 }
 
 #[derive(Debug, Args)]
+struct AnalyseArgs {
+    /// Test files: .b5r, CSV or JSON.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Output format: a terminal report, or JSON (one object per file, an
+    /// array for several).
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    format: ReportFormat,
+    /// Also write the polar plot (one FILE only): .svg or .png.
+    #[arg(long, value_name = "OUT.svg|OUT.png")]
+    plot: Option<PathBuf>,
+    /// JSON thresholds and screw leads (docs/diagnostics.md).
+    #[arg(long, value_name = "FILE")]
+    tolerances: Option<PathBuf>,
+    /// Replace the plot file if it exists.
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    csv: CsvArgs,
+}
+
+/// Kinds of plot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum PlotKind {
+    /// Radial deviation around the nominal circle, magnified.
+    Polar,
+    /// Radial deviation against angle.
+    Linear,
+}
+
+#[derive(Debug, Args)]
+struct PlotArgs {
+    /// Test file.
+    file: PathBuf,
+    /// Output: .svg or .png.
+    #[arg(short = 'o', long = "output", value_name = "OUT.svg|OUT.png")]
+    output: PathBuf,
+    /// Draw the fitted model trace too (dashed).
+    #[arg(long)]
+    model: bool,
+    /// Radial scale in µm per division (default: a round value that fits
+    /// the data).
+    #[arg(long, value_name = "UM_PER_DIV")]
+    scale: Option<f64>,
+    /// Polar plot or deviation against angle.
+    #[arg(long, value_enum, default_value_t = PlotKind::Polar)]
+    kind: PlotKind,
+    /// JSON thresholds for the findings in the box.
+    #[arg(long, value_name = "FILE")]
+    tolerances: Option<PathBuf>,
+    /// Replace the output file if it exists.
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    csv: CsvArgs,
+}
+
+#[derive(Debug, Args)]
+struct BatchArgs {
+    /// Test files, or folders whose .b5r, .csv and .json files are all taken.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Summary CSV (default: standard output).
+    #[arg(short = 'o', long = "output", value_name = "SUMMARY.csv")]
+    output: Option<PathBuf>,
+    /// Parallel jobs (default: one per core).
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
+    /// JSON thresholds and screw leads.
+    #[arg(long, value_name = "FILE")]
+    tolerances: Option<PathBuf>,
+    /// Replace the summary file if it exists.
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    csv: CsvArgs,
+}
+
+#[derive(Debug, Args)]
+struct CompareArgs {
+    /// The earlier test.
+    before: PathBuf,
+    /// The later test.
+    after: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    format: ReportFormat,
+    /// Write an overlay of both polar plots: .svg or .png.
+    #[arg(long, value_name = "OUT.svg|OUT.png")]
+    plot: Option<PathBuf>,
+    /// JSON thresholds and screw leads.
+    #[arg(long, value_name = "FILE")]
+    tolerances: Option<PathBuf>,
+    /// Replace the plot file if it exists.
+    #[arg(long)]
+    force: bool,
+    #[command(flatten)]
+    csv: CsvArgs,
+}
+
+#[derive(Debug, Args)]
 struct InfoArgs {
     /// Test file: Renishaw .b5r, CSV (see docs/formats.md) or JSON.
     file: PathBuf,
@@ -198,7 +340,7 @@ pub(crate) fn read_test(
     ballbar_data::read_path(path, &csv.options()).map_err(input)
 }
 
-fn one_line(e: &anyhow::Error) -> String {
+pub(crate) fn one_line(e: &anyhow::Error) -> String {
     // Context chains are joined so that the message stays on one line.
     let text = format!("{e:#}");
     text.lines().map(str::trim).collect::<Vec<_>>().join(" ")
@@ -223,7 +365,47 @@ fn main() -> ExitCode {
     };
     let mut out = Out::stdout();
     let result = match cli.command {
+        Command::Demo { out: dir, force } => demo::run(dir.as_deref(), overwrite(force), &mut out),
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, &mut out),
+        Command::Analyse(a) => analyse::run(
+            &a.files,
+            a.format,
+            a.plot.as_deref(),
+            a.tolerances.as_deref(),
+            overwrite(a.force),
+            &a.csv,
+            &mut out,
+        ),
+        Command::Plot(a) => plot_cmd::run(
+            &a.file,
+            &a.output,
+            a.kind,
+            a.model,
+            a.scale,
+            a.tolerances.as_deref(),
+            overwrite(a.force),
+            &a.csv,
+        ),
+        Command::Tune { drive, format } => tune::run(drive.as_deref(), format, &mut out),
+        Command::Batch(a) => batch::run(
+            &a.inputs,
+            a.output.as_deref(),
+            a.jobs,
+            a.tolerances.as_deref(),
+            overwrite(a.force),
+            &a.csv,
+            &mut out,
+        ),
+        Command::Compare(a) => compare::run(
+            &a.before,
+            &a.after,
+            a.format,
+            a.plot.as_deref(),
+            a.tolerances.as_deref(),
+            overwrite(a.force),
+            &a.csv,
+            &mut out,
+        ),
         Command::Simulate(a) if a.list => simulate::list(&mut out),
         Command::Simulate(a) => match (a.scenario.as_deref(), a.output.as_deref()) {
             (Some(name), Some(o)) => simulate::run(name, a.seed, o, overwrite(a.force)),

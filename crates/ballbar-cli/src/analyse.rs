@@ -1,0 +1,258 @@
+//! `ballbar analyse FILE...`: the ISO evaluation, the fitted error terms and
+//! the ranked findings, as a terminal report or JSON (`docs/cli.md`).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::anyhow;
+use ballbar_data::Test;
+use ballbar_diagnose::{Diagnosis, Tolerances, Tuning};
+use ballbar_fit::{Analysis, AnalysisConfig};
+use serde_json::json;
+
+use crate::files::Overwrite;
+use crate::plot::{CCW_COLOUR, CW_COLOUR, Plot, info_lines, titles, traces, write_plot};
+use crate::{CsvArgs, Failure, ReportFormat, input, read_test};
+
+/// A test with its analysis and diagnosis.
+pub(crate) struct Analysed {
+    pub file: PathBuf,
+    pub test: Test,
+    pub analysis: Analysis,
+    pub diagnosis: Diagnosis,
+}
+
+/// Reads the tolerance file, if one is given.
+pub(crate) fn tolerances(path: Option<&Path>) -> Result<Tolerances, Failure> {
+    let Some(p) = path else { return Ok(Tolerances::default()) };
+    let text = std::fs::read_to_string(p).map_err(|e| input(anyhow!("{}: {e}", p.display())))?;
+    Tolerances::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
+}
+
+/// Analyses and diagnoses a test already read.
+pub(crate) fn analysed(
+    file: &Path,
+    test: Test,
+    tol: &Tolerances,
+    tuning: Option<&Tuning>,
+) -> Result<Analysed, Failure> {
+    let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default())
+        .map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
+    let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, tol, tuning);
+    Ok(Analysed { file: file.to_path_buf(), test, analysis, diagnosis })
+}
+
+/// Reads, analyses and diagnoses one file.
+pub(crate) fn analyse_file(
+    file: &Path,
+    csv: &CsvArgs,
+    tol: &Tolerances,
+) -> Result<Analysed, Failure> {
+    let test = read_test(file, csv)?;
+    analysed(file, test, tol, None)
+}
+
+/// The JSON object of one file (`docs/cli.md`).
+pub(crate) fn json_of(a: &Analysed) -> serde_json::Value {
+    let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
+    let vendor = ballbar_fit::vendor_comparison(&a.test, &renishaw);
+    json!({
+        "file": a.file.display().to_string(),
+        "machine": a.test.machine,
+        "date_started": a.test.date_started.map(|d| d.to_string()),
+        "plane": a.test.plane.test_plane.as_str(),
+        "axis_names": [a.test.plane.a_axis_name, a.test.plane.b_axis_name],
+        "iso230_4": a.analysis.iso230_4,
+        "fit": a.analysis.fit,
+        "findings": a.diagnosis.findings,
+        "renishaw": renishaw,
+        "vendor_comparison": vendor,
+    })
+}
+
+/// The polar (or linear) plot of an analysed test.
+pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Plot {
+    let (title, subtitle) =
+        titles(&a.test, &a.file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default());
+    Plot {
+        title,
+        subtitle,
+        axis_names: [a.test.plane.a_axis_name.clone(), a.test.plane.b_axis_name.clone()],
+        view: a.test.plane.view,
+        start_angle_deg: a.test.start_angle_deg,
+        arc_deg: a.test.arc().span_deg(),
+        scale_um_per_div: scale,
+        traces: traces(&a.analysis, model, [CCW_COLOUR, CW_COLOUR], ""),
+        info: info_lines(&a.analysis, &a.diagnosis),
+    }
+}
+
+#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
+pub(crate) fn run(
+    files: &[PathBuf],
+    format: ReportFormat,
+    plot: Option<&Path>,
+    tolerance_file: Option<&Path>,
+    overwrite: Overwrite,
+    csv: &CsvArgs,
+    out: &mut impl Write,
+) -> Result<(), Failure> {
+    if plot.is_some() && files.len() != 1 {
+        return Err(input(anyhow!("--plot needs exactly one FILE ({} given)", files.len())));
+    }
+    let tol = tolerances(tolerance_file)?;
+    let mut reports = Vec::new();
+    for f in files {
+        reports.push(analyse_file(f, csv, &tol)?);
+    }
+    if let (Some(p), Some(a)) = (plot, reports.first()) {
+        write_plot(p, &plot_of(a, true, None).polar_svg(), overwrite)?;
+    }
+    match format {
+        ReportFormat::Json => {
+            let v: Vec<serde_json::Value> = reports.iter().map(json_of).collect();
+            let v = if v.len() == 1 {
+                v.into_iter().next().unwrap_or_default()
+            } else {
+                serde_json::Value::Array(v)
+            };
+            writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
+        }
+        ReportFormat::Text => {
+            for (i, a) in reports.iter().enumerate() {
+                if i > 0 {
+                    writeln!(out)?;
+                }
+                text(a, out)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "—".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// The terminal report.
+pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
+    let t = &a.test;
+    let iso = &a.analysis.iso230_4;
+    let (title, subtitle) = titles(t, &a.file.display().to_string());
+    writeln!(out, "{title}")?;
+    writeln!(out, "{subtitle}")?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "ISO 230-4                          {}",
+        iso.runs.iter().map(|r| format!("{:>12}", r.direction.to_string())).collect::<String>()
+    )?;
+    let row = |out: &mut dyn Write,
+               name: &str,
+               f: &dyn Fn(&ballbar_fit::RunEvaluation) -> String|
+     -> std::io::Result<()> {
+        writeln!(
+            out,
+            "  {name:<33}{}",
+            iso.runs.iter().map(|r| format!("{:>12}", f(r))).collect::<String>()
+        )
+    };
+    row(out, "circular deviation G   µm", &|r| format!("{:.2}", r.circular_deviation_um))?;
+    row(out, "max radial deviation   µm", &|r| format!("{:+.2}", r.radial.max_um))?;
+    row(out, "  at                   °", &|r| format!("{:.1}", r.radial.max_location_deg))?;
+    row(out, "min radial deviation   µm", &|r| format!("{:+.2}", r.radial.min_um))?;
+    row(out, "  at                   °", &|r| format!("{:.1}", r.radial.min_location_deg))?;
+    row(out, "best-fit radius        mm", &|r| format!("{:.4}", r.circle.radius_mm))?;
+    row(out, "centre A / B           µm", &|r| {
+        format!("{:+.1}/{:+.1}", r.circle.centre_a_um, r.circle.centre_b_um)
+    })?;
+    row(out, "calculated feed        mm/min", &|r| opt(r.calculated_feed_mm_per_min, 1))?;
+    if let Some(b) = &iso.bidirectional {
+        writeln!(
+            out,
+            "  bidirectional circular deviation {:.2} µm",
+            b.bidirectional_circular_deviation_um
+        )?;
+        writeln!(
+            out,
+            "  circular hysteresis (1996)       {:.2} µm at {:.1}°",
+            b.circular_hysteresis_um, b.circular_hysteresis_location_deg
+        )?;
+        writeln!(
+            out,
+            "  mean bidirectional radial (2005) {:+.2} µm",
+            b.mean_bidirectional_radial_deviation_um
+        )?;
+    }
+    writeln!(out)?;
+    let over: Vec<_> = a.diagnosis.exceeding().collect();
+    writeln!(
+        out,
+        "Findings over their thresholds ({}), largest share of circularity first",
+        over.len()
+    )?;
+    if over.is_empty() {
+        writeln!(out, "  none: every error is within its tolerance")?;
+    }
+    for (i, f) in over.iter().enumerate() {
+        let share =
+            f.share_percent.map(|p| format!(", {p:.0} % of circularity")).unwrap_or_default();
+        writeln!(
+            out,
+            "{:>3}. {}: {:.2} {} (threshold {} {}){share}",
+            i + 1,
+            f.title,
+            f.magnitude,
+            f.threshold_unit,
+            f.threshold,
+            f.threshold_unit
+        )?;
+        let vals: Vec<String> = f
+            .values
+            .iter()
+            .map(|v| match v.std_err {
+                Some(se) => format!("{} {:.3} ± {:.3} {}", v.name, v.value, se, v.unit),
+                None => format!("{} {:.3} {}", v.name, v.value, v.unit),
+            })
+            .collect();
+        writeln!(out, "       values:    {}", vals.join("; "))?;
+        writeln!(out, "       signature: {}", f.signature)?;
+        for (k, c) in f.causes.iter().enumerate() {
+            writeln!(out, "       {} {c}", if k == 0 { "causes:   " } else { "          " })?;
+        }
+        for r in &f.remedies {
+            writeln!(out, "       remedy:    {}", r.action)?;
+        }
+        if let Some(w) = &f.what_if {
+            writeln!(
+                out,
+                "       what-if:   circularity {:.1} µm → {:.1} µm with it removed",
+                w.circular_deviation_before_um, w.circular_deviation_after_um
+            )?;
+        }
+    }
+    let within: Vec<String> = a
+        .diagnosis
+        .findings
+        .iter()
+        .filter(|f| !f.exceeds)
+        .map(|f| format!("{} {:.2} {}", f.title, f.magnitude, f.threshold_unit))
+        .collect();
+    writeln!(out, "Within tolerance: {}", within.join(", "))?;
+    writeln!(out)?;
+    let fit = &a.analysis.fit;
+    writeln!(
+        out,
+        "Fit: {} samples, residual RMS {:.3} µm, condition {:.1}; ranking {}",
+        fit.samples,
+        fit.residual_rms_um,
+        fit.condition_number,
+        fit.ranking()
+            .iter()
+            .take(5)
+            .map(|t| format!("{:?} {:.0} %", t.term, t.share_percent.unwrap_or(0.0)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )?;
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! `ballbar compare BEFORE AFTER`: what changed between two tests, with an
+//! overlay plot (the paper's before/after measurements).
+
+use std::io::Write;
+use std::path::Path;
+
+use ballbar_fit::Term;
+use serde_json::json;
+
+use crate::analyse::{Analysed, analyse_file, plot_of, tolerances};
+use crate::files::Overwrite;
+use crate::plot::{BEFORE_CCW, BEFORE_CW, traces, write_plot};
+use crate::{CsvArgs, Failure, ReportFormat, input};
+
+fn circularity(a: &Analysed) -> f64 {
+    a.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+}
+
+fn influence(a: &Analysed, t: Term) -> Option<f64> {
+    a.analysis.fit.term(t).and_then(|r| r.influence_um)
+}
+
+#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
+pub(crate) fn run(
+    before: &Path,
+    after: &Path,
+    format: ReportFormat,
+    plot: Option<&Path>,
+    tolerance_file: Option<&Path>,
+    overwrite: Overwrite,
+    csv: &CsvArgs,
+    out: &mut impl Write,
+) -> Result<(), Failure> {
+    let tol = tolerances(tolerance_file)?;
+    let b = analyse_file(before, csv, &tol)?;
+    let a = analyse_file(after, csv, &tol)?;
+    if let Some(p) = plot {
+        let mut pl = plot_of(&a, false, None);
+        let mut old = traces(&b.analysis, false, [BEFORE_CCW, BEFORE_CW], "before: ");
+        for t in &mut pl.traces {
+            t.label = format!("after: {}", t.label);
+        }
+        old.append(&mut pl.traces);
+        pl.traces = old;
+        pl.info = vec![
+            format!("Circularity before: {:.1} µm", circularity(&b)),
+            format!("Circularity after: {:.1} µm", circularity(&a)),
+        ];
+        write_plot(p, &pl.polar_svg(), overwrite)?;
+    }
+    let runs: Vec<_> = b
+        .analysis
+        .iso230_4
+        .runs
+        .iter()
+        .filter_map(|rb| {
+            let ra = a.analysis.iso230_4.run(rb.direction)?;
+            Some(json!({
+                "run": rb.direction.to_string(),
+                "circular_deviation_before_um": rb.circular_deviation_um,
+                "circular_deviation_after_um": ra.circular_deviation_um,
+                "change_um": ra.circular_deviation_um - rb.circular_deviation_um,
+            }))
+        })
+        .collect();
+    let terms: Vec<_> = Term::ALL
+        .iter()
+        .filter_map(|&t| {
+            let (x, y) = (influence(&b, t)?, influence(&a, t)?);
+            Some(json!({"term": t, "influence_before_um": x, "influence_after_um": y, "change_um": y - x}))
+        })
+        .collect();
+    let exceeding = |x: &Analysed| -> Vec<String> {
+        x.diagnosis.exceeding().map(|f| f.title.clone()).collect()
+    };
+    let fixed: Vec<String> =
+        exceeding(&b).into_iter().filter(|t| !exceeding(&a).contains(t)).collect();
+    let new: Vec<String> =
+        exceeding(&a).into_iter().filter(|t| !exceeding(&b).contains(t)).collect();
+    let bidi = |x: &Analysed| {
+        x.analysis.iso230_4.bidirectional.as_ref().map(|v| v.bidirectional_circular_deviation_um)
+    };
+    let v = json!({
+        "before": before.display().to_string(),
+        "after": after.display().to_string(),
+        "circularity_before_um": circularity(&b),
+        "circularity_after_um": circularity(&a),
+        "bidirectional_before_um": bidi(&b),
+        "bidirectional_after_um": bidi(&a),
+        "runs": runs,
+        "terms": terms,
+        "findings_resolved": fixed,
+        "findings_new": new,
+    });
+    if format == ReportFormat::Json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
+        return Ok(());
+    }
+    writeln!(out, "before: {}\nafter:  {}", before.display(), after.display())?;
+    writeln!(
+        out,
+        "  circularity (largest run)   {:>9.2} → {:>9.2} µm",
+        circularity(&b),
+        circularity(&a)
+    )?;
+    if let (Some(x), Some(y)) = (bidi(&b), bidi(&a)) {
+        writeln!(out, "  bidirectional               {x:>9.2} → {y:>9.2} µm")?;
+    }
+    writeln!(out, "  influence on circularity (µm):")?;
+    for t in Term::ALL {
+        if let (Some(x), Some(y)) = (influence(&b, t), influence(&a, t))
+            && x.max(y) >= 0.05
+        {
+            writeln!(out, "    {:<18} {x:>9.2} → {y:>9.2}  ({:+.2})", format!("{t:?}"), y - x)?;
+        }
+    }
+    writeln!(
+        out,
+        "  over threshold before, not after: {}",
+        if fixed.is_empty() { "—".into() } else { fixed.join(", ") }
+    )?;
+    writeln!(
+        out,
+        "  over threshold after, not before: {}",
+        if new.is_empty() { "—".into() } else { new.join(", ") }
+    )?;
+    Ok(())
+}
