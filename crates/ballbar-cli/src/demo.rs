@@ -52,7 +52,10 @@ struct Step {
     analysed: Analysed,
 }
 
+/// The findings over their thresholds; for the first `detail` of them the
+/// causes (once per rule), remedies and what-if.
 fn findings(a: &Analysed, out: &mut impl Write, detail: usize) -> std::io::Result<()> {
+    let mut seen: Vec<&str> = Vec::new();
     for (i, f) in a.diagnosis.exceeding().enumerate() {
         let share =
             f.share_percent.map(|p| format!(", {p:.0} % of circularity")).unwrap_or_default();
@@ -64,23 +67,24 @@ fn findings(a: &Analysed, out: &mut impl Write, detail: usize) -> std::io::Resul
             f.magnitude,
             f.threshold_unit
         )?;
-        if i < detail {
-            if let Some(c) = f.causes.first() {
-                writeln!(out, "       cause:   {c}")?;
+        if i >= detail {
+            continue;
+        }
+        if !seen.contains(&f.rule.as_str()) {
+            seen.push(&f.rule);
+            for (k, c) in f.causes.iter().enumerate() {
+                writeln!(out, "       {} {c}", if k == 0 { "causes: " } else { "        " })?;
             }
-            for c in f.causes.iter().skip(1) {
-                writeln!(out, "                {c}")?;
-            }
-            for r in &f.remedies {
-                writeln!(out, "       remedy:  {}", r.action)?;
-            }
-            if let Some(w) = &f.what_if {
-                writeln!(
-                    out,
-                    "       what-if: circularity {:.1} → {:.1} µm with it removed",
-                    w.circular_deviation_before_um, w.circular_deviation_after_um
-                )?;
-            }
+        }
+        for r in &f.remedies {
+            writeln!(out, "       remedy:  {}", r.action)?;
+        }
+        if let Some(w) = &f.what_if {
+            writeln!(
+                out,
+                "       what-if: circularity {:.1} → {:.1} µm with it removed",
+                w.circular_deviation_before_um, w.circular_deviation_after_um
+            )?;
         }
     }
     Ok(())
