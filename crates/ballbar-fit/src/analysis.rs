@@ -7,9 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{Base, Columns, Solution, Stats, scan_pitch, scan_spike_shape, solve_with};
+use crate::fit::{
+    Base, Columns, Fixed, Solution, Stats, column, scan_pitch, scan_spike_shape, solve_with,
+};
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
-use crate::model::{Param, Recipe, Sample, Shape, SpikeShape, Term, basis, recipe};
+use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, basis, recipe};
 
 /// A fitted parameter with its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -343,7 +345,7 @@ fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
         }; 2],
         pitch_mm: [config.pitch_range_mm.0; 2],
         backlash_um: [[0.0; 2]; 2],
-        lag_rad: 0.0,
+        lag: Lag::new(0.0),
     }
 }
 
@@ -426,18 +428,18 @@ fn fit_planned(
     //    cyclic error is fitted: a servo axis is one lag behind its command,
     //    which shifts the phase of a cyclic error by 2π·v·T/p.
     if config.max_lag_deg > 0.0 && extra.iter().any(is_cyc) {
-        let cell = std::cell::RefCell::new(std::mem::take(&mut cache));
-        let rms = |lag_deg: f64| {
-            let sh = Shape { lag_rad: lag_deg.to_radians(), ..shape };
-            solve_with(base, &extra, samples, &y, &sh, &mut cell.borrow_mut(), Stats::Fast)
-                .map_or(f64::MAX, |s| s.rms)
+        let cyclic: Vec<Param> = extra.iter().copied().filter(is_cyc).collect();
+        let others: Vec<Param> = extra.iter().copied().filter(|p| !is_cyc(p)).collect();
+        let fixed = Fixed::new(base, &others, samples, &y, &shape, &mut cache);
+        let rss = |lag_deg: f64| {
+            let sh = Shape { lag: Lag::new(lag_deg.to_radians()), ..shape };
+            fixed.rss_with(cyclic.iter().map(|&p| column(p, samples, &sh)).collect())
         };
-        let at_zero = rms(0.0);
-        let (lag, r) = crate::search::golden_min(&rms, 0.0, config.max_lag_deg, 12);
+        let at_zero = rss(0.0);
+        let (lag, r) = crate::search::golden_min(&rss, 0.0, config.max_lag_deg, 9);
         if r < at_zero {
-            shape.lag_rad = lag.to_radians();
+            shape.lag = Lag::new(lag.to_radians());
         }
-        cache = cell.into_inner();
     }
     // 4. Spike shapes.
     if params.iter().any(is_spike) {
@@ -623,7 +625,7 @@ fn fit_planned(
             residual_rms_um: sol.rms,
             condition_number: sol.condition,
             spike_shape: shape.spike,
-            lag_deg: shape.lag_rad.to_degrees(),
+            lag_deg: shape.lag.rad.to_degrees(),
             samples: samples.len(),
             model_trace,
         },

@@ -9,9 +9,12 @@
 //!    own for every candidate (block QR);
 //! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
 //!    base residual over axis position, refined by golden section;
-//! 3. the spike shape is chosen on a grid by the residual it leaves: the
-//!    decay φ₀ for both axes together, then for each axis in turn a stick
-//!    with its breakaway φ_b if one leaves less;
+//! 3. the servo lag of the cyclic terms by golden section, and the spike
+//!    shape on a grid by the residual it leaves: the decay φ₀ for both axes
+//!    together, then for each axis in turn a stick with its breakaway φ_b if
+//!    one leaves less. These searches hold the other columns fixed
+//!    ([`Fixed`]), so a candidate costs the orthogonalisation of its own
+//!    few columns, not a new factorisation;
 //! 4. the whole model is solved once more. Standard errors come from
 //!    `σ²·(RᵀR)⁻¹`, the condition number from the singular values of R with
 //!    unit-norm columns.
@@ -62,7 +65,7 @@ pub(crate) struct Columns {
 impl Columns {
     /// The shape constants a column depends on.
     fn key(p: Param, shape: &Shape) -> [f64; 3] {
-        let lag = shape.lag_rad;
+        let lag = shape.lag.rad;
         match p {
             Param::Backlash { axis, end } => {
                 [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0, lag]
@@ -269,6 +272,145 @@ fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
     inv
 }
 
+/// The model with some columns held fixed, for searches that change only a
+/// few columns at a time: an orthonormal basis Q of the fixed columns (the
+/// base's Q and the fixed shaped columns by block QR, stored by rows) and
+/// the residual r of `y` on it. A candidate block V adds
+/// `bᵀ·G⁻¹·b` to the explained sum of squares, with `b = Vᵀr` and
+/// `G = VᵀV − (QᵀV)ᵀ(QᵀV)`; every product runs over the rows where V is not
+/// zero, so a spike column near its reversal costs its few samples, not n.
+#[derive(Debug)]
+pub(crate) struct Fixed {
+    /// Q by rows: row i is `rows[i·k..(i + 1)·k]`.
+    rows: Vec<f64>,
+    k: usize,
+    residual: Vec<f64>,
+    rss: f64,
+}
+
+impl Fixed {
+    /// The base and the `fixed` shaped columns under `shape`.
+    pub(crate) fn new(
+        base: &Base,
+        fixed: &[Param],
+        samples: &[Sample],
+        y: &[f64],
+        shape: &Shape,
+        cache: &mut Columns,
+    ) -> Fixed {
+        let n = samples.len();
+        let mut ecols = cache.get(fixed, samples, shape);
+        // Orthogonalise the fixed block against the base (twice) and factor
+        // it, dropping dependent columns as the solve does.
+        let q1 = loop {
+            if ecols.is_empty() {
+                break Mat::<f64>::zeros(n, 0);
+            }
+            let (es, _) = unit_norm(&ecols);
+            let e1 = &es - &base.q * (base.q.transpose() * &es);
+            let e1 = &e1 - &base.q * (base.q.transpose() * &e1);
+            let qr = e1.qr();
+            let r1 = qr.thin_R();
+            match (0..ecols.len()).find(|&j| r1[(j, j)].abs() <= 1e-9) {
+                Some(bad) => {
+                    ecols.remove(bad);
+                }
+                None => break qr.compute_thin_Q(),
+            }
+        };
+        let (k0, k1) = (base.q.ncols(), q1.ncols());
+        let k = k0 + k1;
+        let mut rows = vec![0.0; n * k];
+        for i in 0..n {
+            for j in 0..k0 {
+                rows[i * k + j] = base.q[(i, j)];
+            }
+            for j in 0..k1 {
+                rows[i * k + k0 + j] = q1[(i, j)];
+            }
+        }
+        let mut qty = vec![0.0; k];
+        for (i, &yi) in y.iter().enumerate() {
+            for (c, q) in qty.iter_mut().zip(&rows[i * k..(i + 1) * k]) {
+                *c += q * yi;
+            }
+        }
+        let residual: Vec<f64> = (0..n)
+            .map(|i| {
+                y[i] - rows[i * k..(i + 1) * k].iter().zip(&qty).map(|(q, c)| q * c).sum::<f64>()
+            })
+            .collect();
+        let rss = residual.iter().map(|r| r * r).sum();
+        Fixed { rows, k, residual, rss }
+    }
+
+    /// The residual sum of squares with `cols` added to the fixed model.
+    /// A column within 1e-6 (relative) of the span of the others adds
+    /// nothing, as a dependent column in the solve.
+    pub(crate) fn rss_with(&self, cols: Vec<Vec<f64>>) -> f64 {
+        let (k, m) = (self.k, cols.len());
+        let support: Vec<Vec<usize>> =
+            cols.iter().map(|c| (0..c.len()).filter(|&i| c[i] != 0.0).collect()).collect();
+        // C = QᵀV (k × m, column-major), b = Vᵀr, G = VᵀV − CᵀC.
+        let mut cmat = vec![0.0; k * m];
+        let mut b = vec![0.0; m];
+        for (j, (col, sup)) in cols.iter().zip(&support).enumerate() {
+            let cj = &mut cmat[j * k..(j + 1) * k];
+            for &i in sup {
+                let v = col[i];
+                b[j] += v * self.residual[i];
+                for (c, q) in cj.iter_mut().zip(&self.rows[i * k..(i + 1) * k]) {
+                    *c += v * q;
+                }
+            }
+        }
+        let mut g = vec![0.0; m * m];
+        for a in 0..m {
+            for c in 0..=a {
+                let (short, other) =
+                    if support[a].len() <= support[c].len() { (a, c) } else { (c, a) };
+                let vv: f64 = support[short].iter().map(|&i| cols[short][i] * cols[other][i]).sum();
+                let cc: f64 = (0..k).map(|t| cmat[a * k + t] * cmat[c * k + t]).sum();
+                g[a * m + c] = vv - cc;
+                g[c * m + a] = vv - cc;
+            }
+        }
+        // Cholesky of G, skipping dependent columns; the explained sum is
+        // |L⁻¹b|².
+        let mut l = vec![0.0; m * m];
+        let mut keep = vec![false; m];
+        let mut z = vec![0.0; m];
+        let mut explained = 0.0;
+        for j in 0..m {
+            let scale: f64 = support[j].iter().map(|&i| cols[j][i] * cols[j][i]).sum();
+            let mut d = g[j * m + j];
+            for t in (0..j).filter(|&t| keep[t]) {
+                d -= l[j * m + t] * l[j * m + t];
+            }
+            if !(d > 1e-12 * scale) {
+                continue;
+            }
+            let djj = d.sqrt();
+            l[j * m + j] = djj;
+            keep[j] = true;
+            for r in j + 1..m {
+                let mut s = g[r * m + j];
+                for t in (0..j).filter(|&t| keep[t]) {
+                    s -= l[r * m + t] * l[j * m + t];
+                }
+                l[r * m + j] = s / djj;
+            }
+            let mut s = b[j];
+            for t in (0..j).filter(|&t| keep[t]) {
+                s -= l[j * m + t] * z[t];
+            }
+            z[j] = s / djj;
+            explained += z[j] * z[j];
+        }
+        (self.rss - explained).max(0.0)
+    }
+}
+
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.
 ///
 /// The cyclic term is `proj(θ)·sin(2π·x/p + φ)` with `x` the axis position,
@@ -371,7 +513,8 @@ pub(crate) fn scan_pitch(
 /// Chooses the spike shapes by the residual the whole model leaves: one
 /// decay for both axes from `widths_deg`, then for each axis with spikes in
 /// turn the best of that and a stick breaking away at each of
-/// `breakaways_deg`. Each candidate only refactors the shape-dependent block.
+/// `breakaways_deg`, refined between the grid's neighbours. Every candidate
+/// only orthogonalises its own spike columns against the rest ([`Fixed`]).
 #[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
 pub(crate) fn scan_spike_shape(
     base: &Base,
@@ -383,29 +526,50 @@ pub(crate) fn scan_spike_shape(
     breakaways_deg: &[f64],
     cache: &mut Columns,
 ) -> Result<[SpikeShape; 2], FitError> {
-    let rms = |spike: [SpikeShape; 2], cache: &mut Columns| {
+    let spikes_of = |axis: Option<u8>| -> Vec<Param> {
+        extra
+            .iter()
+            .copied()
+            .filter(|p| matches!(p, Param::Spike { axis: a, .. } if axis.is_none_or(|x| x == *a)))
+            .collect()
+    };
+    let others = |varying: &[Param]| -> Vec<Param> {
+        extra.iter().copied().filter(|p| !varying.contains(p)).collect()
+    };
+    let all = spikes_of(None);
+    let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
+    let cols = |ps: &[Param], spike: [SpikeShape; 2]| -> Vec<Vec<f64>> {
         let sh = Shape { spike, ..*shape };
-        solve_with(base, extra, samples, y, &sh, cache, Stats::Fast).map(|s| s.rms)
+        ps.iter().map(|&p| column(p, samples, &sh)).collect()
     };
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = rms(c, cache)?;
+        let r = fixed.rss_with(cols(&all, c));
         if r < best.1 {
             best = (c, r);
         }
     }
     for axis in 0..2usize {
-        if !extra.iter().any(|p| matches!(p, Param::Spike { axis: a, .. } if *a as usize == axis)) {
+        let mine = spikes_of(Some(axis as u8));
+        if mine.is_empty() {
             continue;
         }
+        // The other axis's spikes at their current best shape stay fixed.
+        let sh = Shape { spike: best.0, ..*shape };
+        let fixed = Fixed::new(base, &others(&mine), samples, y, &sh, cache);
+        let start = best.0;
+        let at = |b: f64| {
+            let mut c = start;
+            c[axis] = SpikeShape::Stick { breakaway_deg: b };
+            c
+        };
+        let rss = |b: f64| fixed.rss_with(cols(&mine, at(b)));
         let mut grid_best = None;
         for (k, &b) in breakaways_deg.iter().enumerate() {
-            let mut c = best.0;
-            c[axis] = SpikeShape::Stick { breakaway_deg: b };
-            let r = rms(c, cache)?;
+            let r = rss(b);
             if r < best.1 {
-                best = (c, r);
+                best = (at(b), r);
                 grid_best = Some(k);
             }
         }
@@ -416,19 +580,7 @@ pub(crate) fn scan_spike_shape(
             let b = breakaways_deg[k];
             let lo = if k > 0 { breakaways_deg[k - 1] } else { 0.5 * b };
             let hi = breakaways_deg.get(k + 1).copied().unwrap_or(1.5 * b);
-            let cell = std::cell::RefCell::new(std::mem::take(cache));
-            let at = |b: f64| {
-                let mut c = best.0;
-                c[axis] = SpikeShape::Stick { breakaway_deg: b };
-                c
-            };
-            let (b_best, r) = crate::search::golden_min(
-                &|b| rms(at(b), &mut cell.borrow_mut()).unwrap_or(f64::MAX),
-                lo,
-                hi,
-                10,
-            );
-            *cache = cell.into_inner();
+            let (b_best, r) = crate::search::golden_min(&rss, lo, hi, 7);
             if r < best.1 {
                 best = (at(b_best), r);
             }

@@ -275,12 +275,12 @@ impl SpikeShape {
         match self {
             SpikeShape::Decay { width_deg } => (-phi / width_deg.to_radians()).exp(),
             SpikeShape::Stick { breakaway_deg } => {
-                let top = radius_um * (1.0 - breakaway_deg.to_radians().cos()) - b_um;
-                if phi < breakaway_deg.to_radians() && top > 0.0 {
-                    (radius_um * (1.0 - phi.cos()) - b_um).max(0.0) / top
-                } else {
-                    0.0
+                let b = breakaway_deg.to_radians();
+                if phi >= b {
+                    return 0.0;
                 }
+                let top = radius_um * (1.0 - b.cos()) - b_um;
+                if top > 0.0 { (radius_um * (1.0 - phi.cos()) - b_um).max(0.0) / top } else { 0.0 }
             }
         }
     }
@@ -295,6 +295,22 @@ impl SpikeShape {
     }
 }
 
+/// The servo lag angle with its sine and cosine, so that the lagged
+/// position comes from the angle-addition formulas without trigonometry
+/// per sample.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lag {
+    pub rad: f64,
+    cos: f64,
+    sin: f64,
+}
+
+impl Lag {
+    pub(crate) fn new(rad: f64) -> Lag {
+        Lag { rad, cos: rad.cos(), sin: rad.sin() }
+    }
+}
+
 /// Values that some basis functions need besides the sample.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Shape {
@@ -306,7 +322,7 @@ pub(crate) struct Shape {
     /// position, is seen at `θ − d·φ_lag`. (The reversal terms are left at
     /// the commanded angle, as Renishaw's are: on the shared file lagging
     /// them too moved A's backlash further from Renishaw's value.)
-    pub lag_rad: f64,
+    pub lag: Lag,
     pub pitch_mm: [f64; 2],
     /// Lost motion (µm) at each reversal `[axis][end: 0 = +, 1 = −]` from the
     /// previous iteration, which shapes the take-up zone of the backlash step.
@@ -364,9 +380,15 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     // The cyclic terms see the sample where the table actually is (the
     // harmonics they do not use are left as they are).
     let lagged;
-    let s = if shape.lag_rad != 0.0 && matches!(p, Param::Cyclic { .. }) {
-        let theta = s.theta - s.d * shape.lag_rad;
-        lagged = Sample { theta, cos: theta.cos(), sin: theta.sin(), ..*s };
+    let s = if shape.lag.rad != 0.0 && matches!(p, Param::Cyclic { .. }) {
+        // cos(θ − dφ), sin(θ − dφ) by angle addition (d = ±1).
+        let (c, sn) = (shape.lag.cos, s.d * shape.lag.sin);
+        lagged = Sample {
+            theta: s.theta - s.d * shape.lag.rad,
+            cos: s.cos * c + s.sin * sn,
+            sin: s.sin * c - s.cos * sn,
+            ..*s
+        };
         &lagged
     } else {
         s
@@ -398,13 +420,17 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
             shape.spike[axis as usize].at(phi, shape.radius_mm * 1000.0, b)
         }
         Param::Cyclic { axis, d, cos } => {
+            // Zero on the other run; skip its trigonometry.
+            if run(d) == 0.0 {
+                return 0.0;
+            }
             let (proj, pos) = if axis == 0 {
                 (s.cos, shape.radius_mm * s.cos)
             } else {
                 (s.sin, shape.radius_mm * s.sin)
             };
             let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis as usize];
-            proj * if cos { arg.cos() } else { arg.sin() } * run(d)
+            proj * if cos { arg.cos() } else { arg.sin() }
         }
         Param::Drift => s.t_min,
     }
