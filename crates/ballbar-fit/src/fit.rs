@@ -387,7 +387,7 @@ impl Fixed {
             for t in (0..j).filter(|&t| keep[t]) {
                 d -= l[j * m + t] * l[j * m + t];
             }
-            if !(d > 1e-12 * scale) {
+            if d.is_nan() || d <= 1e-12 * scale {
                 continue;
             }
             let djj = d.sqrt();
