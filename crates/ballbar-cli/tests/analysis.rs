@@ -121,6 +121,12 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
     assert!(sq["difference"].as_f64().unwrap().abs() < 2.0, "{sq}");
     let text = stdout_of(ballbar().arg("analyse").arg(&p));
     assert!(text.contains("Squareness"), "{text}");
+    // Its polar plot renders, with the axis names the file gives.
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("real.svg");
+    stdout_of(ballbar().arg("plot").arg(&p).arg("-o").arg(&svg).arg("--model"));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("+X"));
+    assert!(coloured_pixels_of_svg(&svg) > 2000);
 }
 
 #[test]

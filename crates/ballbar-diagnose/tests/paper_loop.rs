@@ -50,12 +50,17 @@ fn the_papers_loop_finds_each_error_and_each_remedy_removes_it() {
         assert!(f.causes.iter().any(|c| c.contains("encoder mountings may be eccentric")));
         assert!(f.remedies[0].action.contains("mechanical adjustment of the encoder mounting"));
     }
-    // FIXME: the target is 10 %; the fit reads both 11–13 % high (the
-    // simulated drive's own steps are 62 and 42 µm, see the note).
+    // The machine's backlash is the injected lost motion plus the step the
+    // friction itself leaves at each reversal (a P-only position loop must
+    // wind up a following error before static friction lets go, a dead
+    // band): the same machine simulated without lost motion shows it.
+    let (_, d_friction) = diagnosed(&simulated("paper-backlash-compensated"), &tol, Some(tuning));
     for (axis, lost) in [("X", 60.0), ("Y", 40.0)] {
+        let dead_band = finding(&d_friction, "backlash", Some(axis)).magnitude;
+        assert!(dead_band < 6.0, "{axis}: friction step {dead_band}");
         let f = finding(&d0, "backlash", Some(axis));
         assert!(f.exceeds);
-        within(f.remedies[0].value.unwrap(), lost, 0.15, "backlash to enter");
+        within(f.remedies[0].value.unwrap(), lost + dead_band, 0.10, "backlash to enter");
         assert!(f.remedies[0].action.contains("backlash compensation"));
     }
     // The X spike rides on the lost motion: the axis stands still from the
