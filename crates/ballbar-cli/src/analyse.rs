@@ -10,9 +10,8 @@ use ballbar_diagnose::{Diagnosis, Tolerances, Tuning};
 use ballbar_fit::{Analysis, AnalysisConfig};
 use serde_json::json;
 
-use crate::files::Overwrite;
 use crate::plot::{CCW_COLOUR, CW_COLOUR, Plot, info_lines, titles, traces, write_plot};
-use crate::{CsvArgs, Failure, ReportFormat, input, read_test};
+use crate::{AnalysisOpts, CsvArgs, Failure, ReportFormat, input, overwrite, read_test};
 
 /// A test with its analysis and diagnosis.
 pub(crate) struct Analysed {
@@ -20,6 +19,51 @@ pub(crate) struct Analysed {
     pub test: Test,
     pub analysis: Analysis,
     pub diagnosis: Diagnosis,
+}
+
+impl Analysed {
+    /// The largest per-run ISO circular deviation, µm.
+    pub(crate) fn circularity_um(&self) -> f64 {
+        self.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+    }
+}
+
+/// The detail of a finding under its title line: values and signature
+/// (`full`), causes (`causes`), remedies and what-if.
+pub(crate) fn finding_detail(
+    f: &ballbar_diagnose::Finding,
+    full: bool,
+    causes: bool,
+    out: &mut impl Write,
+) -> std::io::Result<()> {
+    if full {
+        let vals: Vec<String> = f
+            .values
+            .iter()
+            .map(|v| match v.std_err {
+                Some(se) => format!("{} {:.3} ± {:.3} {}", v.name, v.value, se, v.unit),
+                None => format!("{} {:.3} {}", v.name, v.value, v.unit),
+            })
+            .collect();
+        writeln!(out, "       values:    {}", vals.join("; "))?;
+        writeln!(out, "       signature: {}", f.signature)?;
+    }
+    if causes {
+        for (k, c) in f.causes.iter().enumerate() {
+            writeln!(out, "       {} {c}", if k == 0 { "causes:   " } else { "          " })?;
+        }
+    }
+    for r in &f.remedies {
+        writeln!(out, "       remedy:    {}", r.action)?;
+    }
+    if let Some(w) = &f.what_if {
+        writeln!(
+            out,
+            "       what-if:   circularity {:.1} µm → {:.1} µm with it removed",
+            w.circular_deviation_before_um, w.circular_deviation_after_um
+        )?;
+    }
+    Ok(())
 }
 
 /// Reads the tolerance file, if one is given.
@@ -87,26 +131,23 @@ pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Plot {
     }
 }
 
-#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
 pub(crate) fn run(
     files: &[PathBuf],
     format: ReportFormat,
     plot: Option<&Path>,
-    tolerance_file: Option<&Path>,
-    overwrite: Overwrite,
-    csv: &CsvArgs,
+    opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
     if plot.is_some() && files.len() != 1 {
         return Err(input(anyhow!("--plot needs exactly one FILE ({} given)", files.len())));
     }
-    let tol = tolerances(tolerance_file)?;
+    let tol = tolerances(opts.tolerances.as_deref())?;
     let mut reports = Vec::new();
     for f in files {
-        reports.push(analyse_file(f, csv, &tol)?);
+        reports.push(analyse_file(f, &opts.csv, &tol)?);
     }
     if let (Some(p), Some(a)) = (plot, reports.first()) {
-        write_plot(p, &plot_of(a, true, None).polar_svg(), overwrite)?;
+        write_plot(p, &plot_of(a, true, None).polar_svg(), overwrite(opts.force))?;
     }
     match format {
         ReportFormat::Json => {
@@ -207,29 +248,7 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
             f.threshold,
             f.threshold_unit
         )?;
-        let vals: Vec<String> = f
-            .values
-            .iter()
-            .map(|v| match v.std_err {
-                Some(se) => format!("{} {:.3} ± {:.3} {}", v.name, v.value, se, v.unit),
-                None => format!("{} {:.3} {}", v.name, v.value, v.unit),
-            })
-            .collect();
-        writeln!(out, "       values:    {}", vals.join("; "))?;
-        writeln!(out, "       signature: {}", f.signature)?;
-        for (k, c) in f.causes.iter().enumerate() {
-            writeln!(out, "       {} {c}", if k == 0 { "causes:   " } else { "          " })?;
-        }
-        for r in &f.remedies {
-            writeln!(out, "       remedy:    {}", r.action)?;
-        }
-        if let Some(w) = &f.what_if {
-            writeln!(
-                out,
-                "       what-if:   circularity {:.1} µm → {:.1} µm with it removed",
-                w.circular_deviation_before_um, w.circular_deviation_after_um
-            )?;
-        }
+        finding_detail(f, true, true, out)?;
     }
     let within: Vec<String> = a
         .diagnosis

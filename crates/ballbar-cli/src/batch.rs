@@ -12,7 +12,7 @@ use rayon::prelude::*;
 
 use crate::analyse::{Analysed, analyse_file, tolerances};
 use crate::files::{Overwrite, write_new};
-use crate::{CsvArgs, Failure, input, one_line};
+use crate::{AnalysisOpts, Failure, input, one_line, overwrite};
 
 /// The files to analyse: the given files, and the test files in each
 /// given folder (`.b5r`, `.csv`, `.json`, sorted by name).
@@ -81,18 +81,17 @@ fn row(a: &Analysed) -> Vec<String> {
     ]
 }
 
-#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
 pub(crate) fn run(
     inputs: &[PathBuf],
     output: Option<&Path>,
     jobs: Option<usize>,
-    tolerance_file: Option<&Path>,
-    overwrite: Overwrite,
-    csv: &CsvArgs,
+    opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
     let files = expand(inputs)?;
-    let tol = tolerances(tolerance_file)?;
+    let tol = tolerances(opts.tolerances.as_deref())?;
+    let overwrite = overwrite(opts.force);
+    let csv = &opts.csv;
     if let Some(o) = output.filter(|o| overwrite == Overwrite::Refuse && o.exists()) {
         return Err(input(anyhow!(
             "{}: the file exists (give --force to replace it)",

@@ -8,32 +8,24 @@ use ballbar_fit::Term;
 use serde_json::json;
 
 use crate::analyse::{Analysed, analyse_file, plot_of, tolerances};
-use crate::files::Overwrite;
 use crate::plot::{BEFORE_CCW, BEFORE_CW, traces, write_plot};
-use crate::{CsvArgs, Failure, ReportFormat, input};
-
-fn circularity(a: &Analysed) -> f64 {
-    a.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
-}
+use crate::{AnalysisOpts, Failure, ReportFormat, input, overwrite};
 
 fn influence(a: &Analysed, t: Term) -> Option<f64> {
     a.analysis.fit.term(t).and_then(|r| r.influence_um)
 }
 
-#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
 pub(crate) fn run(
     before: &Path,
     after: &Path,
     format: ReportFormat,
     plot: Option<&Path>,
-    tolerance_file: Option<&Path>,
-    overwrite: Overwrite,
-    csv: &CsvArgs,
+    opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
-    let tol = tolerances(tolerance_file)?;
-    let b = analyse_file(before, csv, &tol)?;
-    let a = analyse_file(after, csv, &tol)?;
+    let tol = tolerances(opts.tolerances.as_deref())?;
+    let b = analyse_file(before, &opts.csv, &tol)?;
+    let a = analyse_file(after, &opts.csv, &tol)?;
     if let Some(p) = plot {
         let mut pl = plot_of(&a, false, None);
         let mut old = traces(&b.analysis, false, [BEFORE_CCW, BEFORE_CW], "before: ");
@@ -43,10 +35,10 @@ pub(crate) fn run(
         old.append(&mut pl.traces);
         pl.traces = old;
         pl.info = vec![
-            format!("Circularity before: {:.1} µm", circularity(&b)),
-            format!("Circularity after: {:.1} µm", circularity(&a)),
+            format!("Circularity before: {:.1} µm", b.circularity_um()),
+            format!("Circularity after: {:.1} µm", a.circularity_um()),
         ];
-        write_plot(p, &pl.polar_svg(), overwrite)?;
+        write_plot(p, &pl.polar_svg(), overwrite(opts.force))?;
     }
     let runs: Vec<_> = b
         .analysis
@@ -83,8 +75,8 @@ pub(crate) fn run(
     let v = json!({
         "before": before.display().to_string(),
         "after": after.display().to_string(),
-        "circularity_before_um": circularity(&b),
-        "circularity_after_um": circularity(&a),
+        "circularity_before_um": b.circularity_um(),
+        "circularity_after_um": a.circularity_um(),
         "bidirectional_before_um": bidi(&b),
         "bidirectional_after_um": bidi(&a),
         "runs": runs,
@@ -100,8 +92,8 @@ pub(crate) fn run(
     writeln!(
         out,
         "  circularity (largest run)   {:>9.2} → {:>9.2} µm",
-        circularity(&b),
-        circularity(&a)
+        b.circularity_um(),
+        a.circularity_um()
     )?;
     if let (Some(x), Some(y)) = (bidi(&b), bidi(&a)) {
         writeln!(out, "  bidirectional               {x:>9.2} → {y:>9.2} µm")?;

@@ -11,7 +11,7 @@ use ballbar_data::Test;
 use ballbar_diagnose::{Tolerances, Tuning};
 use ballbar_sim::{AxisDrive, Controller, DriveParameters, Scenario, scenario, simulate};
 
-use crate::analyse::{Analysed, analysed, plot_of};
+use crate::analyse::{Analysed, analysed, finding_detail, plot_of};
 use crate::files::{Overwrite, write_new};
 use crate::plot::write_plot;
 use crate::{Failure, input};
@@ -33,10 +33,6 @@ fn out_dir(given: Option<&Path>) -> PathBuf {
         })
         .find(|p| !p.exists())
         .unwrap_or_else(|| PathBuf::from("ballbar-demo"))
-}
-
-fn circularity(a: &Analysed) -> f64 {
-    a.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
 }
 
 fn simulated(s: &Scenario) -> Result<Test, Failure> {
@@ -70,22 +66,9 @@ fn findings(a: &Analysed, out: &mut impl Write, detail: usize) -> std::io::Resul
         if i >= detail {
             continue;
         }
-        if !seen.contains(&f.rule.as_str()) {
-            seen.push(&f.rule);
-            for (k, c) in f.causes.iter().enumerate() {
-                writeln!(out, "       {} {c}", if k == 0 { "causes: " } else { "        " })?;
-            }
-        }
-        for r in &f.remedies {
-            writeln!(out, "       remedy:  {}", r.action)?;
-        }
-        if let Some(w) = &f.what_if {
-            writeln!(
-                out,
-                "       what-if: circularity {:.1} → {:.1} µm with it removed",
-                w.circular_deviation_before_um, w.circular_deviation_after_um
-            )?;
-        }
+        let first = !seen.contains(&f.rule.as_str());
+        seen.push(&f.rule);
+        finding_detail(f, false, first, out)?;
     }
     Ok(())
 }
@@ -117,7 +100,7 @@ pub(crate) fn run(
     writeln!(
         out,
         "1. Circular test of the initial machine: circularity {:.1} µm",
-        circularity(&first.analysed)
+        first.analysed.circularity_um()
     )?;
     writeln!(out, "   Findings over their thresholds, with the paper's causes and remedies:")?;
     findings(&first.analysed, out, 5)?;
@@ -136,8 +119,8 @@ pub(crate) fn run(
         ("paper-retuned", "retuned, Kp 25, Kd 0.1 (paper)", "4-retuned-paper"),
     ] {
         let s = run_step(name, label, stem, &tuning)?;
-        let prev = steps.last().map(|p| circularity(&p.analysed)).unwrap_or(f64::NAN);
-        writeln!(out, "   {label}: circularity {prev:.1} → {:.1} µm", circularity(&s.analysed))?;
+        let prev = steps.last().map(|p| p.analysed.circularity_um()).unwrap_or(f64::NAN);
+        writeln!(out, "   {label}: circularity {prev:.1} → {:.1} µm", s.analysed.circularity_um())?;
         findings(&s.analysed, out, 0)?;
         steps.push(s);
     }
@@ -151,7 +134,7 @@ pub(crate) fn run(
     let t = simulated(&best)?;
     let label = format!("retuned, Kp {} Kd {} (search)", tuning.best.kp, tuning.best.kd);
     let a = analysed(Path::new("5-retuned-search.b5r"), t, &tol, Some(&tuning))?;
-    writeln!(out, "   {label}: circularity {:.1} µm", circularity(&a))?;
+    writeln!(out, "   {label}: circularity {:.1} µm", a.circularity_um())?;
     findings(&a, out, 0)?;
     steps.push(Step { label, file_stem: "5-retuned-search".into(), analysed: a });
     writeln!(out)?;
@@ -169,7 +152,7 @@ pub(crate) fn run(
             out,
             "   {:<36} {:>7.1} µm   bidirectional {:>7.1} µm",
             s.label,
-            circularity(&s.analysed),
+            s.analysed.circularity_um(),
             bidi.unwrap_or(f64::NAN)
         )?;
     }

@@ -161,7 +161,7 @@ struct ExportArgs {
     csv: CsvArgs,
 }
 
-fn overwrite(force: bool) -> files::Overwrite {
+pub(crate) fn overwrite(force: bool) -> files::Overwrite {
     if force { files::Overwrite::Allow } else { files::Overwrite::Refuse }
 }
 
@@ -207,14 +207,21 @@ struct AnalyseArgs {
     /// Also write the polar plot (one FILE only): .svg or .png.
     #[arg(long, value_name = "OUT.svg|OUT.png")]
     plot: Option<PathBuf>,
+    #[command(flatten)]
+    opts: AnalysisOpts,
+}
+
+/// Options every analysing subcommand takes.
+#[derive(Debug, Args)]
+pub(crate) struct AnalysisOpts {
     /// JSON thresholds and screw leads (docs/diagnostics.md).
     #[arg(long, value_name = "FILE")]
-    tolerances: Option<PathBuf>,
-    /// Replace the plot file if it exists.
+    pub(crate) tolerances: Option<PathBuf>,
+    /// Replace output files (plot, summary) that exist.
     #[arg(long)]
-    force: bool,
+    pub(crate) force: bool,
     #[command(flatten)]
-    csv: CsvArgs,
+    pub(crate) csv: CsvArgs,
 }
 
 /// Kinds of plot.
@@ -243,14 +250,8 @@ struct PlotArgs {
     /// Polar plot or deviation against angle.
     #[arg(long, value_enum, default_value_t = PlotKind::Polar)]
     kind: PlotKind,
-    /// JSON thresholds for the findings in the box.
-    #[arg(long, value_name = "FILE")]
-    tolerances: Option<PathBuf>,
-    /// Replace the output file if it exists.
-    #[arg(long)]
-    force: bool,
     #[command(flatten)]
-    csv: CsvArgs,
+    opts: AnalysisOpts,
 }
 
 #[derive(Debug, Args)]
@@ -264,14 +265,8 @@ struct BatchArgs {
     /// Parallel jobs (default: one per core).
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// JSON thresholds and screw leads.
-    #[arg(long, value_name = "FILE")]
-    tolerances: Option<PathBuf>,
-    /// Replace the summary file if it exists.
-    #[arg(long)]
-    force: bool,
     #[command(flatten)]
-    csv: CsvArgs,
+    opts: AnalysisOpts,
 }
 
 #[derive(Debug, Args)]
@@ -286,14 +281,8 @@ struct CompareArgs {
     /// Write an overlay of both polar plots: .svg or .png.
     #[arg(long, value_name = "OUT.svg|OUT.png")]
     plot: Option<PathBuf>,
-    /// JSON thresholds and screw leads.
-    #[arg(long, value_name = "FILE")]
-    tolerances: Option<PathBuf>,
-    /// Replace the plot file if it exists.
-    #[arg(long)]
-    force: bool,
     #[command(flatten)]
-    csv: CsvArgs,
+    opts: AnalysisOpts,
 }
 
 #[derive(Debug, Args)]
@@ -367,45 +356,15 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo { out: dir, force } => demo::run(dir.as_deref(), overwrite(force), &mut out),
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, &mut out),
-        Command::Analyse(a) => analyse::run(
-            &a.files,
-            a.format,
-            a.plot.as_deref(),
-            a.tolerances.as_deref(),
-            overwrite(a.force),
-            &a.csv,
-            &mut out,
-        ),
-        Command::Plot(a) => plot_cmd::run(
-            &a.file,
-            &a.output,
-            a.kind,
-            a.model,
-            a.scale,
-            a.tolerances.as_deref(),
-            overwrite(a.force),
-            &a.csv,
-        ),
+        Command::Analyse(a) => {
+            analyse::run(&a.files, a.format, a.plot.as_deref(), &a.opts, &mut out)
+        }
+        Command::Plot(a) => plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, &a.opts),
         Command::Tune { drive, format } => tune::run(drive.as_deref(), format, &mut out),
-        Command::Batch(a) => batch::run(
-            &a.inputs,
-            a.output.as_deref(),
-            a.jobs,
-            a.tolerances.as_deref(),
-            overwrite(a.force),
-            &a.csv,
-            &mut out,
-        ),
-        Command::Compare(a) => compare::run(
-            &a.before,
-            &a.after,
-            a.format,
-            a.plot.as_deref(),
-            a.tolerances.as_deref(),
-            overwrite(a.force),
-            &a.csv,
-            &mut out,
-        ),
+        Command::Batch(a) => batch::run(&a.inputs, a.output.as_deref(), a.jobs, &a.opts, &mut out),
+        Command::Compare(a) => {
+            compare::run(&a.before, &a.after, a.format, a.plot.as_deref(), &a.opts, &mut out)
+        }
         Command::Simulate(a) if a.list => simulate::list(&mut out),
         Command::Simulate(a) => match (a.scenario.as_deref(), a.output.as_deref()) {
             (Some(name), Some(o)) => simulate::run(name, a.seed, o, overwrite(a.force)),

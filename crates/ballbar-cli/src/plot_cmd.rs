@@ -3,30 +3,26 @@
 use std::path::Path;
 
 use crate::analyse::{analyse_file, plot_of, tolerances};
-use crate::files::Overwrite;
 use crate::plot::write_plot;
-use crate::{CsvArgs, Failure, PlotKind, input};
+use crate::{AnalysisOpts, Failure, PlotKind, input, overwrite};
 
-#[allow(clippy::too_many_arguments)] // the subcommand's options, one each
 pub(crate) fn run(
     file: &Path,
     output: &Path,
     kind: PlotKind,
     model: bool,
     scale: Option<f64>,
-    tolerance_file: Option<&Path>,
-    overwrite: Overwrite,
-    csv: &CsvArgs,
+    opts: &AnalysisOpts,
 ) -> Result<(), Failure> {
     if let Some(s) = scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(input(anyhow::anyhow!("--scale {s} is not a positive µm per division")));
     }
-    let tol = tolerances(tolerance_file)?;
-    let a = analyse_file(file, csv, &tol)?;
+    let tol = tolerances(opts.tolerances.as_deref())?;
+    let a = analyse_file(file, &opts.csv, &tol)?;
     let p = plot_of(&a, model, scale);
     let svg = match kind {
         PlotKind::Polar => p.polar_svg(),
         PlotKind::Linear => p.linear_svg(),
     };
-    write_plot(output, &svg, overwrite)
+    write_plot(output, &svg, overwrite(opts.force))
 }

@@ -3,38 +3,17 @@
 
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
+mod support;
 
-fn ballbar() -> Command {
-    Command::cargo_bin("ballbar").expect("the binary is built")
-}
-
-fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures").join(name)
-}
+use support::{ballbar, fails_with, fixture, stdout_of};
 
 fn real_file() -> Option<PathBuf> {
     let d = std::env::var_os("BALLBAR_SHARED_DATA")?;
     Some(PathBuf::from(d).join("renishaw/XY 360deg 100mm 20091029-150241.b5r"))
 }
 
-fn stdout_of(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn json_of(cmd: &mut Command) -> serde_json::Value {
+fn json_of(cmd: &mut assert_cmd::Command) -> serde_json::Value {
     serde_json::from_str(&stdout_of(cmd)).unwrap()
-}
-
-#[track_caller]
-fn fails_with(cmd: &mut Command, code: i32, needle: &str) {
-    let out = cmd.output().unwrap();
-    assert_eq!(out.status.code(), Some(code), "stderr: {}", String::from_utf8_lossy(&out.stderr));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: ") && err.contains(needle), "stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
 }
 
 /// Renders an SVG file and counts the pixels that are not white or grey.

@@ -3,30 +3,9 @@
 
 use std::path::PathBuf;
 
-use assert_cmd::Command;
+mod support;
 
-fn ballbar() -> Command {
-    Command::cargo_bin("ballbar").expect("the binary is built")
-}
-
-fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures").join(name)
-}
-
-fn stdout_of(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8(out.stdout).unwrap()
-}
-
-#[track_caller]
-fn fails_with(cmd: &mut Command, code: i32, needle: &str) {
-    let out = cmd.output().unwrap();
-    assert_eq!(out.status.code(), Some(code), "stderr: {}", String::from_utf8_lossy(&out.stderr));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.starts_with("error: ") && err.contains(needle), "stderr: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-}
+use support::{ballbar, fails_with, fixture, stdout_of};
 
 #[test]
 fn info_on_fixtures_and_bad_input() {
