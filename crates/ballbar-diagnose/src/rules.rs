@@ -261,7 +261,7 @@ pub static RULES: &[Rule] = &[
     },
     Rule {
         id: "bar_length",
-        title: "Bar length",
+        title: "Bar length or global scale",
         category: Category::TestError,
         from_paper: false,
         signature: "a mean radius different from the nominal, all round",
@@ -270,9 +270,12 @@ pub static RULES: &[Rule] = &[
         causes: &[
             "the bar was not calibrated (or the calibrator's length is wrong)",
             "temperature: the bar or machine at another temperature than entered",
+            "with a calibrated bar: both axes scale short or long (the mean of their scale errors), \
+             from their linear compensation or thermal growth",
         ],
         remedies: &[
-            "calibrate the bar in its calibrator; enter the material and machine temperatures",
+            "calibrate the bar in its calibrator; enter the material and machine temperatures; if the bar \
+             was calibrated, laser-calibrate the axes' linear positioning",
         ],
         threshold: |t| t.bar_length_um,
         evaluate: bar_length,
@@ -823,15 +826,20 @@ fn centring(cx: &Context<'_>) -> Vec<Observation> {
 
 fn bar_length(cx: &Context<'_>) -> Vec<Observation> {
     let g = cx.analysis.fit.errors.global_scale_um;
+    let ppm = g / (cx.radius_mm * 1000.0) * 1e6;
     vec![Observation {
         axis: None,
-        values: vec![um("mean_radius_offset_um", g, None)],
+        values: vec![
+            um("mean_radius_offset_um", g, None),
+            measured("global_scale_ppm", ppm, "ppm", None),
+        ],
         magnitude: g.abs(),
         term: None,
         causes: None,
         remedies: vec![remedy(
             format!(
-                "the mean radius is {g:+.1} µm from nominal: calibrate the bar and check the temperatures entered"
+                "the mean radius is {g:+.1} µm ({ppm:+.0} ppm) from nominal: calibrate the bar and check \
+                 the temperatures entered; with a calibrated bar, the axes' linear compensation"
             ),
             Some(g),
             "µm",

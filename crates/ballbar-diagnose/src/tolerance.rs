@@ -29,7 +29,7 @@ pub struct Tolerances {
     pub lateral_play_um: f64,
     /// Stick-slip: stick spike height, µm (default 3).
     pub stick_slip_um: f64,
-    /// Vibration: robust RMS of what the model leaves, µm (default 0.5).
+    /// Vibration: robust RMS of what the model leaves, µm (default 1).
     pub vibration_rms_um: f64,
     /// Master–slave changeover: step at the 45° diagonals, µm (default 2).
     pub changeover_step_um: f64,
@@ -59,7 +59,7 @@ impl Default for Tolerances {
             servo_mismatch_ms: 0.3,
             lateral_play_um: 2.0,
             stick_slip_um: 3.0,
-            vibration_rms_um: 0.5,
+            vibration_rms_um: 1.0,
             changeover_step_um: 2.0,
             centre_offset_um: 200.0,
             bar_length_um: 3.0,

@@ -145,8 +145,14 @@ fn test_errors_and_residual_rules() {
     let f = finding(&d, "centring", None);
     assert!(f.exceeds && (f.magnitude - 50f64.hypot(30.0)).abs() < 1.0, "{}", f.magnitude);
     // Vibration: 1 µm at 12 Hz on both axes.
-    let (_, d) = diagnosed(&simulated("vibration"), &tol(), None);
-    assert!(finding(&d, "vibration", None).exceeds);
+    let (_, d) =
+        diagnosed(&simulated("vibration"), &Tolerances { vibration_rms_um: 0.5, ..tol() }, None);
+    let f = finding(&d, "vibration", None);
+    // A 1 µm sine has an RMS of 0.71 µm.
+    assert!(f.exceeds && (f.magnitude - 0.71).abs() < 0.1, "{}", f.magnitude);
+    let (_, d) =
+        diagnosed(&simulated("healthy"), &Tolerances { vibration_rms_um: 0.5, ..tol() }, None);
+    assert!(!finding(&d, "vibration", None).exceeds);
     // Master–slave changeover: a 3 µm step at each diagonal (sign by octant).
     let step = with_added(&healthy, |th, _| 1.5 * (th.cos().abs() - th.sin().abs()).signum());
     let (_, d) = diagnosed(&step, &tol(), None);
