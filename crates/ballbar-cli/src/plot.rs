@@ -192,23 +192,38 @@ impl Plot {
                 xml(&t.label)
             );
         }
-        // Start point and the direction of each run.
-        let (sx, sy) = g.xy(self.start_angle_deg, 0.0);
-        let _ = writeln!(s, r##"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="#2ca02c"/>"##);
-        let start_label = g.xy(self.start_angle_deg, -0.9 * g.scale_um);
-        let _ = writeln!(
-            s,
-            r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#2ca02c" text-anchor="middle">start</text>"##,
-            start_label.0, start_label.1
-        );
+        // Start point of each run (CCW starts at the start angle, CW at the
+        // end angle; one point for a full circle) and its direction.
+        let arc = if self.arc_deg > 0.0 { self.arc_deg } else { 360.0 };
+        let run_start =
+            |dir: f64| if dir > 0.0 { self.start_angle_deg } else { self.start_angle_deg + arc };
+        let starts: &[f64] = if arc >= 360.0 - 1e-9 { &[1.0] } else { &[1.0, -1.0] };
+        for &dir in starts {
+            let (sx, sy) = g.xy(run_start(dir), 0.0);
+            let _ = writeln!(s, r##"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="#2ca02c"/>"##);
+            let label = g.xy(run_start(dir), -0.9 * g.scale_um);
+            let _ = writeln!(
+                s,
+                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#2ca02c" text-anchor="middle">{}</text>"##,
+                label.0,
+                label.1,
+                if starts.len() == 1 {
+                    "start"
+                } else if dir > 0.0 {
+                    "CCW start"
+                } else {
+                    "CW start"
+                }
+            );
+        }
         for (dir, colour) in [(1.0, CCW_COLOUR), (-1.0, CW_COLOUR)] {
             if !self.traces.iter().any(|t| t.colour == colour) {
                 continue;
             }
-            // An arrow along the nominal circle, just inside it, from the start.
-            let r_dev = -(DIVISIONS as f64 - 0.5) * g.scale_um * if dir > 0.0 { 1.0 } else { 0.85 };
-            let a0 = self.start_angle_deg + dir * 4.0;
-            let a1 = self.start_angle_deg + dir * 22.0;
+            // An arrow just outside the outer ring, from the run's start.
+            let r_dev = (DIVISIONS as f64 + if dir > 0.0 { 0.15 } else { 0.35 }) * g.scale_um;
+            let a0 = run_start(dir) + dir * 4.0;
+            let a1 = run_start(dir) + dir * 22.0;
             let pts: Vec<String> = (0..=12)
                 .map(|k| {
                     let a = a0 + (a1 - a0) * k as f64 / 12.0;
