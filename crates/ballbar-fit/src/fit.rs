@@ -411,6 +411,54 @@ impl Fixed {
     }
 }
 
+/// The residual sum of squares of `y` after fitting one axis's cyclic
+/// error of pitch `pitch_mm` alone, with the servo lag `lag`. The cyclic
+/// columns of one run are zero on the other, so this is a 2×2 problem per
+/// run: one sin_cos per sample, no factorisation. The pitch and lag
+/// searches score their candidates with it on the base residual (the
+/// cyclic columns are nearly orthogonal to the rest of the model).
+pub(crate) fn cyclic_rss(
+    axis: u8,
+    dirs: &[i8],
+    samples: &[Sample],
+    y: &[f64],
+    radius_mm: f64,
+    pitch_mm: f64,
+    lag: crate::model::Lag,
+) -> f64 {
+    let k = std::f64::consts::TAU / pitch_mm;
+    let (lc, ls) = (lag.rad.cos(), lag.rad.sin());
+    let mut total = 0.0;
+    for &d in dirs {
+        let (mut ss, mut sc, mut cc, mut ys, mut yc, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (smp, &v) in samples.iter().zip(y) {
+            if (smp.d > 0.0) != (d > 0) {
+                continue;
+            }
+            // cos(θ − dφ), sin(θ − dφ) by angle addition.
+            let sn_l = smp.d * ls;
+            let (c, s) = (smp.cos * lc + smp.sin * sn_l, smp.sin * lc - smp.cos * sn_l);
+            let proj = if axis == 0 { c } else { s };
+            let (sn, cs) = (k * radius_mm * proj).sin_cos();
+            let (a, b) = (proj * sn, proj * cs);
+            ss += a * a;
+            sc += a * b;
+            cc += b * b;
+            ys += v * a;
+            yc += v * b;
+            yy += v * v;
+        }
+        let det = ss * cc - sc * sc;
+        let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
+            (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
+        } else {
+            0.0
+        };
+        total += yy - explained;
+    }
+    total
+}
+
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.
 ///
 /// The cyclic term is `proj(θ)·sin(2π·x/p + φ)` with `x` the axis position,
@@ -467,44 +515,13 @@ pub(crate) fn scan_pitch(
     peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
-    // The cyclic columns of one run are zero on the other, so the residual
-    // after fitting them is a 2×2 problem per run; one sin_cos per sample.
-    let cost = |p: f64| -> f64 {
-        let k = std::f64::consts::TAU / p;
-        let mut total = 0.0;
-        for &d in dirs {
-            let (mut ss, mut sc, mut cc, mut ys, mut yc, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-            for (smp, &v) in samples.iter().zip(y) {
-                if (smp.d > 0.0) != (d > 0) {
-                    continue;
-                }
-                let (proj, x) =
-                    if axis == 0 { (smp.cos, r * smp.cos) } else { (smp.sin, r * smp.sin) };
-                let (sn, cs) = (k * x).sin_cos();
-                let (a, b) = (proj * sn, proj * cs);
-                ss += a * a;
-                sc += a * b;
-                cc += b * b;
-                ys += v * a;
-                yc += v * b;
-                yy += v * v;
-            }
-            let det = ss * cc - sc * sc;
-            let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
-                (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
-            } else {
-                0.0
-            };
-            total += yy - explained;
-        }
-        total
-    };
+    let cost = |p: f64| cyclic_rss(axis, dirs, samples, y, r, p, shape.lag);
     peaks
         .into_iter()
         .map(|k| {
             // Golden section between the neighbouring bins.
             let (a, b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
-            crate::search::golden_min(&cost, a, b, 10)
+            crate::search::golden_min(&cost, a, b, 7)
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(p, _)| p.clamp(lo, hi))
