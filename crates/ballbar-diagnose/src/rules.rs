@@ -537,11 +537,13 @@ fn squareness(cx: &Context<'_>) -> Vec<Observation> {
         causes: None,
         remedies: vec![remedy(
             format!(
-                "realign {a} and {b} or enter a squareness compensation of {:.1} µm/m ({:.1} arcsec); \
-                 positive: the angle between +{a} and +{b} is {} than 90°",
-                -sq,
-                sq * 0.206_265,
-                if sq > 0.0 { "less" } else { "more" }
+                "the angle between +{a} and +{b} is {} than 90° by {:.1} arcsec: realign {a} and {b}, \
+                 or enter a squareness compensation of {:.1} µm/m (this report's sign, Renishaw's; \
+                 check the CNC's convention)",
+                // Renishaw's sign is −α, with α > 0 an acute angle.
+                if sq > 0.0 { "more" } else { "less" },
+                sq.abs() * 0.206_265,
+                -sq
             ),
             Some(-sq),
             "µm/m",
@@ -633,7 +635,7 @@ fn servo_mismatch(cx: &Context<'_>) -> Vec<Observation> {
                  {lead}) until 1/Kv of both axes agree, e.g. with Kv = 30 1/s on {lead}, {lag} needs \
                  {:.1} 1/s more",
                 ms.abs(),
-                30.0 / (1.0 - 30.0 * ms.abs() * 1e-3) - 30.0
+                30.0 - 1.0 / (1.0 / 30.0 + ms.abs() * 1e-3)
             ),
             Some(ms),
             "ms",
@@ -811,10 +813,12 @@ fn centring(cx: &Context<'_>) -> Vec<Observation> {
         causes: None,
         remedies: vec![remedy(
             format!(
-                "move the pivot by {:.1} µm along {} and {:.1} µm along {} and repeat",
-                -e.centre_offset_a_um,
+                // The offsets are the circle's centre seen from the pivot.
+                "move the pivot by {:+.1} µm along {} and {:+.1} µm along {}, onto the circle's centre, \
+                 and repeat",
+                e.centre_offset_a_um,
                 cx.axis_name(0),
-                -e.centre_offset_b_um,
+                e.centre_offset_b_um,
                 cx.axis_name(1)
             ),
             Some(off),

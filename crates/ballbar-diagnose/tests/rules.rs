@@ -126,11 +126,19 @@ fn geometric_errors_each_found_alone() {
         );
         assert_eq!(exceeding(&d), vec![f.title.clone()], "{scenario}: only its own finding");
     }
+    // Servo mismatch: the scenario's Y lags X by 0.5 ms; at Kv = 30 1/s on X,
+    // Y has 1/(1/30 + 0.0005) = 29.56 1/s.
+    let (_, d) = diagnosed(&simulated("servo-mismatch"), &tol(), None);
+    let a = &finding(&d, "servo_mismatch", None).remedies[0].action;
+    assert!(a.starts_with("Y lags X by 0.50 ms") && a.contains("Y needs 0.4 1/s more"), "{a}");
     // Squareness: the remedy enters the opposite of the measured value.
     let (_, d) = diagnosed(&simulated("squareness"), &tol(), None);
     let f = finding(&d, "squareness", None);
     let sq = value(f, "squareness_um_per_m");
     assert!((f.remedies[0].value.unwrap() + sq).abs() < 1e-9 && (sq.abs() - 40.0).abs() < 1.0);
+    // The scenario tilts B towards +A (α = +40 µm/m, acute): Renishaw's sign
+    // reads −40.
+    assert!(sq < 0.0 && f.remedies[0].action.contains("less than 90°"), "{}", f.remedies[0].action);
 }
 
 #[test]
@@ -144,6 +152,12 @@ fn test_errors_and_residual_rules() {
     );
     let f = finding(&d, "centring", None);
     assert!(f.exceeds && (f.magnitude - 50f64.hypot(30.0)).abs() < 1.0, "{}", f.magnitude);
+    // The pivot sits 50 µm along +X and 30 µm along −Y: it must move back.
+    assert!(
+        f.remedies[0].action.contains("-50.0 µm along X and +30.0 µm along Y"),
+        "{}",
+        f.remedies[0].action
+    );
     // Vibration: 1 µm at 12 Hz on both axes.
     let (_, d) =
         diagnosed(&simulated("vibration"), &Tolerances { vibration_rms_um: 0.5, ..tol() }, None);
