@@ -439,7 +439,7 @@ fn fit_planned(
                 .sum()
         };
         let at_zero = rss(0.0);
-        let (lag, r) = crate::search::golden_min(&rss, 0.0, config.max_lag_deg, 12);
+        let (lag, r) = crate::search::golden_min(&rss, 0.0, config.max_lag_deg, 9);
         if r < at_zero {
             shape.lag = Lag::new(lag.to_radians());
         }

@@ -273,7 +273,12 @@ impl SpikeShape {
     /// holds the table; from there the error grows as `R·(1 − cos φ) − b`.
     fn at(self, phi: f64, radius_um: f64, b_um: f64) -> f64 {
         match self {
-            SpikeShape::Decay { width_deg } => (-phi / width_deg.to_radians()).exp(),
+            // Exactly zero past 36 widths (e^−36 ≈ 2·10⁻¹⁶), so the column is
+            // zero away from its reversal and the searches skip those rows.
+            SpikeShape::Decay { width_deg } => {
+                let x = phi / width_deg.to_radians();
+                if x > 36.0 { 0.0 } else { (-x).exp() }
+            }
             SpikeShape::Stick { breakaway_deg } => {
                 let b = breakaway_deg.to_radians();
                 if phi >= b {
