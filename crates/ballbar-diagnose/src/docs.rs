@@ -47,12 +47,13 @@ pub fn rules_markdown() -> String {
         let _ = writeln!(s, "\n## {} (`{}`)\n", r.title, r.id);
         let _ = writeln!(
             s,
-            "*{}{}.* Threshold: `{}` = {} {} (the magnitude compared is in the same unit).\n",
+            "*{}{}.* Threshold: `{}` = {} {}, compared with {}.\n",
             kind(r.category),
             if r.from_paper { ", from the paper" } else { "" },
             r.threshold_name,
             default,
-            r.threshold_unit
+            r.threshold_unit,
+            r.measure
         );
         let _ = writeln!(s, "**Signature.** {}.\n", r.signature);
         s.push_str("**Possible causes**, most likely first:\n\n");

@@ -27,6 +27,8 @@ pub struct Rule {
     pub signature: &'static str,
     /// The tolerance field that holds its threshold.
     pub threshold_name: &'static str,
+    /// What is compared with the threshold.
+    pub measure: &'static str,
     /// The threshold's unit.
     pub threshold_unit: &'static str,
     /// Possible causes, most likely first.
@@ -49,6 +51,7 @@ pub static RULES: &[Rule] = &[
         signature: "sinusoidal ripple on the trace with a constant period in axis position: \
                     dense where the axis moves fast, sparse near its own reversals; the same CW and CCW",
         threshold_name: "cyclic_error_um",
+        measure: "the largest amplitude over the runs of `A·sin(2πx/p + φ)` along the axis",
         threshold_unit: "µm",
         causes: &[
             "the axis ballscrew thread is defective, causing the axis to move in a sinusoidal manner rather than at a uniform rate",
@@ -70,6 +73,7 @@ pub static RULES: &[Rule] = &[
         signature: "a step at the axis reversals (0°/180° for A, 90°/270° for B), full at the reversal and \
                     fading 90° either side, mirrored between CW and CCW",
         threshold_name: "backlash_um",
+        measure: "the larger magnitude of the two reversals' backlash",
         threshold_unit: "µm",
         causes: &[
             "lost motion in the feed chain: ballscrew end float, worn nut, play in the guideways",
@@ -92,6 +96,7 @@ pub static RULES: &[Rule] = &[
         signature: "short spikes, usually outward, just after each reversal of the axis, pointing in the \
                     direction of motion (mirrored CW/CCW)",
         threshold_name: "reversal_spike_um",
+        measure: "the largest spike height at the axis's reversals",
         threshold_unit: "µm",
         causes: &[
             "an inadequate amount of torque has been applied by the axis drive motor at the axis reversal point, \
@@ -115,6 +120,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "an oval with its major axis at 45° or 135°, the same for CW and CCW, independent of feed",
         threshold_name: "squareness_um_per_m",
+        measure: "|squareness|",
         threshold_unit: "µm/m",
         causes: &[
             "the axes are out of perpendicular: a bent or misaligned axis",
@@ -132,6 +138,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "an oval or peanut shape distorted along 0° or 90°, the same for CW and CCW",
         threshold_name: "scale_mismatch_um",
+        measure: "|scale mismatch| over the test diameter",
         threshold_unit: "µm",
         causes: &[
             "pitch or lead error of a ballscrew, or its thermal growth",
@@ -151,6 +158,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "three smooth lobes in the overall shape, repeatable, the same for CW and CCW, independent of feed",
         threshold_name: "straightness_um",
+        measure: "|straightness bow| over the test diameter",
         threshold_unit: "µm",
         causes: &[
             "guideways bent locally or misaligned; wear",
@@ -172,6 +180,7 @@ pub static RULES: &[Rule] = &[
         signature: "an oval with its major axis at 45° or 135° whose orientation swaps between CW and CCW, \
                     growing with feed",
         threshold_name: "servo_mismatch_ms",
+        measure: "|servo mismatch|",
         threshold_unit: "ms",
         causes: &[
             "unequal position-loop gains (Kv) of the interpolated axes",
@@ -188,6 +197,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "step-like features at the reversals of the other axis, mirrored CW/CCW, less clean than backlash",
         threshold_name: "lateral_play_um",
+        measure: "|lateral play|",
         threshold_unit: "µm",
         causes: &[
             "play in the guideways or gibs perpendicular to the travel",
@@ -205,6 +215,7 @@ pub static RULES: &[Rule] = &[
         signature: "the trace runs outward along the nominal path's tangent after a reversal while the axis \
                     stands still, then drops back when it breaks away (a sawtooth)",
         threshold_name: "stick_slip_um",
+        measure: "the height of a stick-shaped spike (the fit chose the stick shape for the axis)",
         threshold_unit: "µm",
         causes: &[
             "friction makes the axis stick when it moves slowly: bad or damaged guideways or bearings",
@@ -221,6 +232,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "noise or ripple along the whole trace that the error model does not explain",
         threshold_name: "vibration_rms_um",
+        measure: "the robust RMS of the residual, 1.4826 × its median absolute value (a few unmodelled spikes do not count)",
         threshold_unit: "µm",
         causes: &[
             "a poorly tuned servo (gain too high)",
@@ -240,6 +252,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "steps at 45°, 135°, 225° and 315°, where the axes' speeds are equal",
         threshold_name: "changeover_step_um",
+        measure: "the mean jump of the residual across the four diagonals, from a line fitted on 0.5°–5° either side",
         threshold_unit: "µm",
         causes: &["the controller's interpolation or servo behaviour when the leading axis swaps"],
         remedies: &["check the controller's interpolation parameters and match the servos"],
@@ -253,6 +266,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "the whole trace offset sideways (eccentric), the same CW and CCW",
         threshold_name: "centre_offset_um",
+        measure: "the distance of the circle's centre from the pivot",
         threshold_unit: "µm",
         causes: &["the pivot is not at the circle centre; a wrong centre in the part program"],
         remedies: &["re-centre the pivot with the setting ball and repeat the test"],
@@ -266,6 +280,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "a mean radius different from the nominal, all round",
         threshold_name: "bar_length_um",
+        measure: "|mean radius − nominal|",
         threshold_unit: "µm",
         causes: &[
             "the bar was not calibrated (or the calibrator's length is wrong)",
@@ -287,6 +302,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "the trace does not close: start and end differ, a slow ramp with time",
         threshold_name: "drift_um",
+        measure: "|drift rate × the runs' duration|",
         threshold_unit: "µm",
         causes: &["thermal growth of the machine or the bar during the test"],
         remedies: &[
@@ -302,6 +318,7 @@ pub static RULES: &[Rule] = &[
         from_paper: false,
         signature: "three lobes like straightness, but sharper and not repeated between the runs",
         threshold_name: "tri_lobe_um",
+        measure: "the magnitude of the difference between the runs' third harmonics (measured traces)",
         threshold_unit: "µm",
         causes: &["the test set-up: ballbar or cup condition, a ball not seated"],
         remedies: &["clean and inspect the cups and balls, reseat the bar and repeat the test"],
