@@ -31,6 +31,8 @@ pub struct Context<'a> {
     pub test_minutes: f64,
     /// True for a 360° data arc.
     pub full_circle: bool,
+    /// Each run's residual, computed once for the rules that read it.
+    residuals: Vec<(Direction, Vec<(f64, f64)>)>,
 }
 
 impl<'a> Context<'a> {
@@ -57,6 +59,20 @@ impl<'a> Context<'a> {
             feed_mm_per_min: test.programmed_feed_mm_per_min,
             test_minutes,
             full_circle: test.arc().is_full_circle(),
+            residuals: analysis
+                .fit
+                .model_trace
+                .iter()
+                .map(|t| {
+                    let r = t
+                        .angle_deg
+                        .iter()
+                        .zip(t.measured_um.iter().zip(&t.model_um))
+                        .map(|(&a, (&m, &f))| (a.rem_euclid(360.0), m - f))
+                        .collect();
+                    (t.direction, r)
+                })
+                .collect(),
         }
     }
 
@@ -77,21 +93,8 @@ impl<'a> Context<'a> {
     }
 
     /// Each run's residual (measured − model) as (θ in degrees, µm).
-    pub fn residuals(&self) -> Vec<(Direction, Vec<(f64, f64)>)> {
-        self.analysis
-            .fit
-            .model_trace
-            .iter()
-            .map(|t| {
-                let r = t
-                    .angle_deg
-                    .iter()
-                    .zip(t.measured_um.iter().zip(&t.model_um))
-                    .map(|(&a, (&m, &f))| (a.rem_euclid(360.0), m - f))
-                    .collect();
-                (t.direction, r)
-            })
-            .collect()
+    pub fn residuals(&self) -> &[(Direction, Vec<(f64, f64)>)] {
+        &self.residuals
     }
 
     /// The largest per-run ISO circular deviation, µm.

@@ -734,7 +734,7 @@ fn vibration(cx: &Context<'_>) -> Vec<Observation> {
     // A robust scale of the residual, so that a few unmodelled spikes do
     // not pass for vibration: 1.4826 × the median absolute residual.
     let mut r: Vec<f64> =
-        cx.residuals().into_iter().flat_map(|(_, v)| v.into_iter().map(|(_, x)| x.abs())).collect();
+        cx.residuals().iter().flat_map(|(_, v)| v.iter().map(|(_, x)| x.abs())).collect();
     if r.is_empty() {
         return vec![];
     }

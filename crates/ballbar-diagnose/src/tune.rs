@@ -20,8 +20,8 @@
 
 use ballbar_data::Direction;
 use ballbar_sim::{
-    AxisDrive, CircularTest, Controller, DriveParameters, Friction, Machine, MovementCycle,
-    ServoAxis, movement_cycle, simulate, step_response,
+    CircularTest, Controller, DriveParameters, Friction, Machine, MovementCycle, ServoAxis,
+    movement_cycle, simulate, step_response,
 };
 use serde::{Deserialize, Serialize};
 
@@ -168,8 +168,7 @@ fn evaluate_if(
 /// The spike after the A axis's reversal at 0° in a CCW arc from −30° to
 /// 30°, both axes driven by `axis`, no other error, no noise.
 fn spike_um(axis: &ServoAxis, opts: &TuneOptions) -> Result<f64, DiagnoseError> {
-    let mut machine = Machine::servo(axis.clone());
-    machine.a = AxisDrive::Servo(axis.clone());
+    let machine = Machine::servo(axis.clone());
     let mut test = CircularTest {
         radius_mm: opts.radius_mm,
         feed_mm_per_min: opts.feed_mm_per_min,
