@@ -24,7 +24,7 @@ pub(crate) struct Analysed {
 impl Analysed {
     /// The largest per-run ISO circular deviation, µm.
     pub(crate) fn circularity_um(&self) -> f64 {
-        self.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+        self.analysis.iso230_4.largest_circular_deviation_um()
     }
 }
 

@@ -99,7 +99,7 @@ impl<'a> Context<'a> {
 
     /// The largest per-run ISO circular deviation, µm.
     pub fn circular_deviation_um(&self) -> f64 {
-        self.analysis.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+        self.analysis.iso230_4.largest_circular_deviation_um()
     }
 }
 

@@ -72,5 +72,5 @@ pub fn paper_tuning() -> &'static Tuning {
 
 /// The largest per-run ISO circular deviation, µm.
 pub fn circularity(a: &Analysis) -> f64 {
-    a.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+    a.iso230_4.largest_circular_deviation_um()
 }

@@ -238,6 +238,12 @@ pub struct IsoEvaluation {
 }
 
 impl IsoEvaluation {
+    /// The largest per-run circular deviation G, µm (the circularity the
+    /// diagnostics' what-if figures start from).
+    pub fn largest_circular_deviation_um(&self) -> f64 {
+        self.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max)
+    }
+
     /// The evaluation of the run in one direction.
     pub fn run(&self, d: Direction) -> Option<&RunEvaluation> {
         self.runs.iter().find(|r| r.direction == d)

@@ -211,7 +211,7 @@ fn what_if_removes_the_term_from_the_circularity() {
         a: AxisErrors::default().with_backlash_um(6.0),
         ..Default::default()
     });
-    let g = a.iso230_4.runs.iter().map(|r| r.circular_deviation_um).fold(0.0, f64::max);
+    let g = a.iso230_4.largest_circular_deviation_um();
     let without = a.fit.term(Term::BacklashA).unwrap().circular_deviation_without_um.unwrap();
     assert!(g > 5.5 && without < 1.0, "G {g:.2} → {without:.2} without backlash");
 }
