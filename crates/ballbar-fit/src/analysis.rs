@@ -353,7 +353,7 @@ fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
 pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
     let plan = AnalysisPlan::new(test, config)?;
     let runs = run_points(test)?;
-    let (_, y, _) = samples_of(&runs);
+    let y: Vec<f64> = runs.iter().flat_map(|r| r.dev_um.iter().copied()).collect();
     fit_planned(&plan, test, &runs, &y)
 }
 

@@ -25,7 +25,7 @@
 use faer::Mat;
 
 use crate::error::FitError;
-use crate::model::{Param, Sample, Shape, SpikeShape, basis};
+use crate::model::{Param, Sample, Shape, SpikeShape, basis, spike_phi};
 
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -347,17 +347,14 @@ impl Fixed {
     /// The residual sum of squares with `cols` added to the fixed model.
     /// A column within 1e-6 (relative) of the span of the others adds
     /// nothing, as a dependent column in the solve.
-    pub(crate) fn rss_with(&self, cols: Vec<Vec<f64>>) -> f64 {
+    pub(crate) fn rss_with(&self, cols: &[Sparse]) -> f64 {
         let (k, m) = (self.k, cols.len());
-        let support: Vec<Vec<usize>> =
-            cols.iter().map(|c| (0..c.len()).filter(|&i| c[i] != 0.0).collect()).collect();
         // C = QᵀV (k × m, column-major), b = Vᵀr, G = VᵀV − CᵀC.
         let mut cmat = vec![0.0; k * m];
         let mut b = vec![0.0; m];
-        for (j, (col, sup)) in cols.iter().zip(&support).enumerate() {
+        for (j, col) in cols.iter().enumerate() {
             let cj = &mut cmat[j * k..(j + 1) * k];
-            for &i in sup {
-                let v = col[i];
+            for (&i, &v) in col.idx.iter().zip(&col.val) {
                 b[j] += v * self.residual[i];
                 for (c, q) in cj.iter_mut().zip(&self.rows[i * k..(i + 1) * k]) {
                     *c += v * q;
@@ -367,9 +364,7 @@ impl Fixed {
         let mut g = vec![0.0; m * m];
         for a in 0..m {
             for c in 0..=a {
-                let (short, other) =
-                    if support[a].len() <= support[c].len() { (a, c) } else { (c, a) };
-                let vv: f64 = support[short].iter().map(|&i| cols[short][i] * cols[other][i]).sum();
+                let vv = cols[a].dot(&cols[c]);
                 let cc: f64 = (0..k).map(|t| cmat[a * k + t] * cmat[c * k + t]).sum();
                 g[a * m + c] = vv - cc;
                 g[c * m + a] = vv - cc;
@@ -382,7 +377,7 @@ impl Fixed {
         let mut z = vec![0.0; m];
         let mut explained = 0.0;
         for j in 0..m {
-            let scale: f64 = support[j].iter().map(|&i| cols[j][i] * cols[j][i]).sum();
+            let scale: f64 = cols[j].val.iter().map(|v| v * v).sum();
             let mut d = g[j * m + j];
             for t in (0..j).filter(|&t| keep[t]) {
                 d -= l[j * m + t] * l[j * m + t];
@@ -411,6 +406,75 @@ impl Fixed {
     }
 }
 
+/// A design column that is zero except at the sorted sample indices `idx`.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Sparse {
+    idx: Vec<usize>,
+    val: Vec<f64>,
+}
+
+impl Sparse {
+    /// The dot product of two sparse columns, merging their indices.
+    fn dot(&self, other: &Sparse) -> f64 {
+        let (mut a, mut b, mut sum) = (0, 0, 0.0);
+        while a < self.idx.len() && b < other.idx.len() {
+            match self.idx[a].cmp(&other.idx[b]) {
+                std::cmp::Ordering::Less => a += 1,
+                std::cmp::Ordering::Greater => b += 1,
+                std::cmp::Ordering::Equal => {
+                    sum += self.val[a] * other.val[b];
+                    a += 1;
+                    b += 1;
+                }
+            }
+        }
+        sum
+    }
+}
+
+/// The samples near one reversal that a spike column can reach: their
+/// indices and their travel φ past it, computed once per search so that a
+/// candidate shape costs one evaluation per sample it reaches.
+#[derive(Debug)]
+struct Near {
+    param: Param,
+    axis: usize,
+    idx: Vec<usize>,
+    phi: Vec<f64>,
+    b_um: f64,
+}
+
+impl Near {
+    fn new(param: Param, samples: &[Sample], shape: &Shape, reach_rad: f64) -> Near {
+        let Param::Spike { axis, end } = param else {
+            return Near { param, axis: 0, idx: Vec::new(), phi: Vec::new(), b_um: 0.0 };
+        };
+        let (mut idx, mut phi) = (Vec::new(), Vec::new());
+        for (i, s) in samples.iter().enumerate() {
+            let p = spike_phi(axis, end, s);
+            if p < reach_rad {
+                idx.push(i);
+                phi.push(p);
+            }
+        }
+        let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+        Near { param, axis: axis as usize, idx, phi, b_um }
+    }
+
+    /// The column of this spike under `spike`, its zeros left out.
+    fn column(&self, spike: SpikeShape, radius_um: f64) -> Sparse {
+        let mut out = Sparse::default();
+        for (&i, &p) in self.idx.iter().zip(&self.phi) {
+            let v = spike.at(p, radius_um, self.b_um);
+            if v != 0.0 {
+                out.idx.push(i);
+                out.val.push(v);
+            }
+        }
+        out
+    }
+}
+
 /// The residual sum of squares of `y` after fitting one axis's cyclic
 /// error of pitch `pitch_mm` alone, with the servo lag `lag`. The cyclic
 /// columns of one run are zero on the other, so this is a 2×2 problem per
@@ -427,27 +491,40 @@ pub(crate) fn cyclic_rss(
     lag: crate::model::Lag,
 ) -> f64 {
     let k = std::f64::consts::TAU / pitch_mm;
-    let (lc, ls) = (lag.rad.cos(), lag.rad.sin());
-    let mut total = 0.0;
-    for &d in dirs {
-        let (mut ss, mut sc, mut cc, mut ys, mut yc, mut yy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        for (smp, &v) in samples.iter().zip(y) {
-            if (smp.d > 0.0) != (d > 0) {
-                continue;
-            }
+    let (ls, lc) = crate::trig::sin_cos(lag.rad);
+    // One pass over the samples in chunks, the trigonometry of each chunk
+    // vectorised; sums per run: ss, sc, cc, ys, yc, yy.
+    let mut sums = [[0.0f64; 6]; 2];
+    const CHUNK: usize = 256;
+    let (mut proj, mut arg) = ([0.0; CHUNK], [0.0; CHUNK]);
+    let (mut sn, mut cs) = ([0.0; CHUNK], [0.0; CHUNK]);
+    for (smps, ys) in samples.chunks(CHUNK).zip(y.chunks(CHUNK)) {
+        let m = smps.len();
+        for (j, smp) in smps.iter().enumerate() {
             // cos(θ − dφ), sin(θ − dφ) by angle addition.
             let sn_l = smp.d * ls;
-            let (c, s) = (smp.cos * lc + smp.sin * sn_l, smp.sin * lc - smp.cos * sn_l);
-            let proj = if axis == 0 { c } else { s };
-            let (sn, cs) = (k * radius_mm * proj).sin_cos();
-            let (a, b) = (proj * sn, proj * cs);
-            ss += a * a;
-            sc += a * b;
-            cc += b * b;
-            ys += v * a;
-            yc += v * b;
-            yy += v * v;
+            proj[j] = if axis == 0 {
+                smp.cos * lc + smp.sin * sn_l
+            } else {
+                smp.sin * lc - smp.cos * sn_l
+            };
+            arg[j] = k * radius_mm * proj[j];
         }
+        crate::trig::sin_cos_slice(&arg[..m], &mut sn[..m], &mut cs[..m]);
+        for (j, (smp, &v)) in smps.iter().zip(ys).enumerate() {
+            let (a, b) = (proj[j] * sn[j], proj[j] * cs[j]);
+            let acc = &mut sums[usize::from(smp.d < 0.0)];
+            acc[0] += a * a;
+            acc[1] += a * b;
+            acc[2] += b * b;
+            acc[3] += v * a;
+            acc[4] += v * b;
+            acc[5] += v * v;
+        }
+    }
+    let mut total = 0.0;
+    for &d in dirs {
+        let [ss, sc, cc, ys, yc, yy] = sums[usize::from(d < 0)];
         let det = ss * cc - sc * sc;
         let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
             (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
@@ -555,14 +632,26 @@ pub(crate) fn scan_spike_shape(
     };
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
-    let cols = |ps: &[Param], spike: [SpikeShape; 2]| -> Vec<Vec<f64>> {
-        let sh = Shape { spike, ..*shape };
-        ps.iter().map(|&p| column(p, samples, &sh)).collect()
+    // Every candidate reaches at most 36 decay widths or the widest
+    // breakaway bracket past its reversal.
+    let reach_deg = widths_deg
+        .iter()
+        .map(|w| 36.0 * w)
+        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
+        .fold(0.0, f64::max);
+    let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
+    let near: Vec<Near> = all.iter().map(|&p| Near::new(p, samples, shape, reach)).collect();
+    let radius_um = shape.radius_mm * 1000.0;
+    let cols = |ps: &[Param], spike: [SpikeShape; 2]| -> Vec<Sparse> {
+        near.iter()
+            .filter(|n| ps.contains(&n.param))
+            .map(|n| n.column(spike[n.axis], radius_um))
+            .collect()
     };
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = fixed.rss_with(cols(&all, c));
+        let r = fixed.rss_with(&cols(&all, c));
         if r < best.1 {
             best = (c, r);
         }
@@ -572,16 +661,15 @@ pub(crate) fn scan_spike_shape(
         if mine.is_empty() {
             continue;
         }
-        // The other axis's spikes at their current best shape stay fixed.
-        let sh = Shape { spike: best.0, ..*shape };
-        let fixed = Fixed::new(base, &others(&mine), samples, y, &sh, cache);
+        // The other axis's spikes keep their current best shape; both go in
+        // as candidate columns, so one factorisation serves every search.
         let start = best.0;
         let at = |b: f64| {
             let mut c = start;
             c[axis] = SpikeShape::Stick { breakaway_deg: b };
             c
         };
-        let rss = |b: f64| fixed.rss_with(cols(&mine, at(b)));
+        let rss = |b: f64| fixed.rss_with(&cols(&all, at(b)));
         let mut grid_best = None;
         for (k, &b) in breakaways_deg.iter().enumerate() {
             let r = rss(b);

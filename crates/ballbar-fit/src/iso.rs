@@ -67,7 +67,9 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
         let mut jtf = [0.0f64; 3];
         for &(c, s, d) in &pts {
             let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
-            let dist = x.hypot(y);
+            // sqrt, not hypot: the coordinates are near 10⁵ µm, far from
+            // overflow, and hypot's care costs a fifth of the evaluation.
+            let dist = (x * x + y * y).sqrt();
             let f = dist - (l_um + r);
             let j = [-x / dist, -y / dist, -1.0];
             for p in 0..3 {
@@ -87,14 +89,16 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
         }
     }
     let _ = n;
+    let mut rest = &pts[..];
     let residuals = runs
         .iter()
         .map(|run| {
-            run.theta
-                .iter()
-                .zip(&run.dev_um)
-                .map(|(&t, &d)| {
-                    ((l_um + d) * t.cos() - a).hypot((l_um + d) * t.sin() - b) - (l_um + r)
+            let (mine, next) = rest.split_at(run.theta.len());
+            rest = next;
+            mine.iter()
+                .map(|&(c, s, d)| {
+                    let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
+                    (x * x + y * y).sqrt() - (l_um + r)
                 })
                 .collect()
         })

@@ -30,6 +30,7 @@ mod iso;
 mod model;
 mod renishaw;
 mod search;
+mod trig;
 
 pub use analysis::{
     Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,

@@ -231,19 +231,16 @@ pub(crate) struct Sample {
 
 impl Sample {
     pub(crate) fn new(theta: f64, d: f64, t_min: f64) -> Sample {
+        // The harmonics by the multiple-angle formulas (one sin_cos).
+        let (s, c) = theta.sin_cos();
+        let (c2, s2) = (2.0 * c * c - 1.0, 2.0 * s * c);
         Sample {
             theta,
-            cos: theta.cos(),
-            sin: theta.sin(),
+            cos: c,
+            sin: s,
             d,
             t_min,
-            h: [
-                (2.0 * theta).cos(),
-                (2.0 * theta).sin(),
-                (3.0 * theta).sin(),
-                (3.0 * theta).cos(),
-                (4.0 * theta).sin(),
-            ],
+            h: [c2, s2, s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0), 2.0 * s2 * c2],
         }
     }
 }
@@ -271,7 +268,7 @@ impl SpikeShape {
     /// reversal (`0 ≤ φ < 2π`). A stick starts where the take-up of the
     /// lost motion `b_um` ends, since until then the backlash step already
     /// holds the table; from there the error grows as `R·(1 − cos φ) − b`.
-    fn at(self, phi: f64, radius_um: f64, b_um: f64) -> f64 {
+    pub(crate) fn at(self, phi: f64, radius_um: f64, b_um: f64) -> f64 {
         match self {
             // Exactly zero past 36 widths (e^−36 ≈ 2·10⁻¹⁶), so the column is
             // zero away from its reversal and the searches skip those rows.
@@ -356,7 +353,11 @@ fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
     let at = reversal_angle(axis, end);
     let phi = (s.d * (s.theta - at) + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
-    let travel_um = shape.radius_mm * 1000.0 * (1.0 - phi.cos());
+    let radius_um = shape.radius_mm * 1000.0;
+    // 1 − cos φ ≥ 2(φ/π)² on [0, π]: past that bound the take-up is over,
+    // and most samples skip the cosine.
+    let maybe = phi >= 0.0 && 2.0 * radius_um * (phi / std::f64::consts::PI).powi(2) < b;
+    let travel_um = if maybe { radius_um * (1.0 - phi.cos()) } else { f64::INFINITY };
     if phi >= 0.0 && travel_um < b {
         // Still taking up the play: from the value before the reversal to
         // the value after it, which is ½ at the + end and −½ at the − end
@@ -377,6 +378,11 @@ pub(crate) fn reversal_angle(axis: u8, end: i8) -> f64 {
         (_, true) => std::f64::consts::FRAC_PI_2,
         (_, false) => 1.5 * std::f64::consts::PI,
     }
+}
+
+/// The travel past a reversal, rad in `[0, 2π)`, in the run's direction.
+pub(crate) fn spike_phi(axis: u8, end: i8, s: &Sample) -> f64 {
+    (s.d * (s.theta - reversal_angle(axis, end))).rem_euclid(std::f64::consts::TAU)
 }
 
 /// The basis function of a parameter at a sample.
@@ -419,8 +425,7 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::LateralPlay { axis: 0 } => 0.5 * s.d * s.cos.abs(),
         Param::LateralPlay { .. } => 0.5 * s.d * s.sin.abs(),
         Param::Spike { axis, end } => {
-            let at = reversal_angle(axis, end);
-            let phi = (s.d * (s.theta - at)).rem_euclid(std::f64::consts::TAU);
+            let phi = spike_phi(axis, end, s);
             let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
             shape.spike[axis as usize].at(phi, shape.radius_mm * 1000.0, b)
         }
@@ -435,7 +440,8 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
                 (s.sin, shape.radius_mm * s.sin)
             };
             let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis as usize];
-            proj * if cos { arg.cos() } else { arg.sin() }
+            let (sin, cos_) = crate::trig::sin_cos(arg);
+            proj * if cos { cos_ } else { sin }
         }
         Param::Drift => s.t_min,
     }
