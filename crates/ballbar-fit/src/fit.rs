@@ -25,7 +25,7 @@
 use faer::Mat;
 
 use crate::error::FitError;
-use crate::model::{Param, Sample, Shape, SpikeShape, basis, spike_phi};
+use crate::model::{Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi};
 
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,6 +98,16 @@ impl Columns {
                 {
                     return c.clone();
                 }
+                if let Param::Cyclic { axis, d, cos } = p {
+                    // Both parts at once; the other is asked for next.
+                    let (sc, cc) = cyclic_columns(axis, d, samples, shape);
+                    let other = Param::Cyclic { axis, d, cos: !cos };
+                    self.cols.retain(|(q, _, _)| *q != p && *q != other);
+                    let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
+                    self.cols.push((other, key, theirs));
+                    self.cols.push((p, key, mine.clone()));
+                    return mine;
+                }
                 let c = column(p, samples, shape);
                 self.cols.retain(|(q, _, _)| *q != p);
                 self.cols.push((p, key, c.clone()));
@@ -120,6 +130,132 @@ pub(crate) struct Base {
     norms: Vec<f64>,
     q: Mat<f64>,
     r: Mat<f64>,
+    /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
+    /// path of the intermediate solves ([`Normal`]).
+    gram: Vec<f64>,
+}
+
+/// `aᵀb` with four partial sums (the order the compiler cannot choose
+/// for itself), several times faster than a single running sum.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in ca.zip(cb) {
+        for t in 0..4 {
+            acc[t] += x[t] * y[t];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// The Cholesky factor of a symmetric positive definite `k × k` matrix
+/// (row-major, lower triangle used), or the first column whose pivot falls
+/// below `tol` relative to its diagonal (near-dependent).
+fn cholesky(g: &[f64], k: usize, tol: f64) -> Result<Vec<f64>, usize> {
+    let mut l = vec![0.0; k * k];
+    for j in 0..k {
+        let mut d = g[j * k + j];
+        for t in 0..j {
+            d -= l[j * k + t] * l[j * k + t];
+        }
+        if !(d > tol * g[j * k + j]) {
+            return Err(j);
+        }
+        let djj = d.sqrt();
+        l[j * k + j] = djj;
+        for r in j + 1..k {
+            let mut v = g[r * k + j];
+            for t in 0..j {
+                v -= l[r * k + t] * l[j * k + t];
+            }
+            l[r * k + j] = v / djj;
+        }
+    }
+    Ok(l)
+}
+
+/// Solves `L·x = b` in place (L lower triangular, row-major).
+fn forward(l: &[f64], k: usize, b: &mut [f64]) {
+    for i in 0..k {
+        let mut v = b[i];
+        for t in 0..i {
+            v -= l[i * k + t] * b[t];
+        }
+        b[i] = v / l[i * k + i];
+    }
+}
+
+/// Solves `Lᵀ·x = b` in place.
+fn backward(l: &[f64], k: usize, b: &mut [f64]) {
+    for i in (0..k).rev() {
+        let mut v = b[i];
+        for t in i + 1..k {
+            v -= l[t * k + i] * b[t];
+        }
+        b[i] = v / l[i * k + i];
+    }
+}
+
+/// The normal equations of the base and some extra columns, scaled to unit
+/// diagonal and factored by Cholesky. The intermediate solves (the
+/// backlash refinements, the residuals the searches start from) and the
+/// searches' fixed model use them: with unit-norm columns the design's
+/// condition is a few tens, so squaring it costs nothing that matters for
+/// a search, and the Gram matrix of the base is formed once per plan. The
+/// reported fit is always the QR solve ([`solve_with`] with
+/// [`Stats::Full`]); near-dependent columns send the search back to QR too.
+struct Normal {
+    k: usize,
+    /// 1/‖column‖ of each column.
+    scale: Vec<f64>,
+    /// Cholesky factor of the scaled Gram matrix.
+    l: Vec<f64>,
+    /// Coefficients of the unscaled columns.
+    coef: Vec<f64>,
+}
+
+impl Normal {
+    /// `Err(j)` names the first near-dependent column (base columns first).
+    fn new(base: &Base, ecols: &[Vec<f64>], y: &[f64], tol: f64) -> Result<Normal, usize> {
+        let (k0, m) = (base.cols.len(), ecols.len());
+        let k = k0 + m;
+        let col = |j: usize| if j < k0 { &base.cols[j] } else { &ecols[j - k0] };
+        let mut g = vec![0.0; k * k];
+        for i in 0..k {
+            for j in 0..=i {
+                let v = if i < k0 { base.gram[i * k0 + j] } else { dot(col(i), col(j)) };
+                g[i * k + j] = v;
+                g[j * k + i] = v;
+            }
+        }
+        let scale: Vec<f64> =
+            (0..k).map(|j| 1.0 / g[j * k + j].sqrt().max(f64::MIN_POSITIVE)).collect();
+        for i in 0..k {
+            for j in 0..k {
+                g[i * k + j] *= scale[i] * scale[j];
+            }
+        }
+        let l = cholesky(&g, k, tol)?;
+        let mut coef: Vec<f64> = (0..k).map(|j| dot(col(j), y) * scale[j]).collect();
+        forward(&l, k, &mut coef);
+        backward(&l, k, &mut coef);
+        for (c, s) in coef.iter_mut().zip(&scale) {
+            *c *= s;
+        }
+        Ok(Normal { k, scale, l, coef })
+    }
+
+    /// `y` less the fitted columns.
+    fn residual(&self, base: &Base, ecols: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
+        let mut r = y.to_vec();
+        for (c, col) in self.coef.iter().zip(base.cols.iter().chain(ecols)) {
+            for (ri, x) in r.iter_mut().zip(col) {
+                *ri -= c * x;
+            }
+        }
+        r
+    }
 }
 
 fn unit_norm(cols: &[Vec<f64>]) -> (Mat<f64>, Vec<f64>) {
@@ -153,7 +289,14 @@ impl Base {
                 continue;
             }
             let r = Mat::from_fn(k, k, |i, j| r[(i, j)]);
-            return Ok(Base { q: qr.compute_thin_Q(), r, params, dropped, cols, norms });
+            let mut gram = vec![0.0; k * k];
+            for i in 0..k {
+                for j in 0..=i {
+                    gram[i * k + j] = dot(&cols[i], &cols[j]);
+                    gram[j * k + i] = gram[i * k + j];
+                }
+            }
+            return Ok(Base { q: qr.compute_thin_Q(), r, params, dropped, cols, norms, gram });
         }
     }
 }
@@ -175,6 +318,24 @@ pub(crate) fn solve_with(
     let mut extra = extra.to_vec();
     let mut ecols = cache.get(&extra, samples, shape);
     let mut dropped = base.dropped.clone();
+    if stats == Stats::Fast && n > k0 + extra.len() {
+        // Pivots below 1e-12 (R's diagonal below 1e-6) go to QR, which
+        // decides what is dependent.
+        if let Ok(ne) = Normal::new(base, &ecols, y, 1e-12) {
+            let residual = ne.residual(base, &ecols, y);
+            let rss: f64 = residual.iter().map(|v| v * v).sum();
+            return Ok(Solution {
+                params: base.params.iter().chain(&extra).copied().collect(),
+                coef: ne.coef,
+                std_err: vec![f64::NAN; ne.k],
+                rms: (rss / n as f64).sqrt(),
+                residual,
+                condition: f64::NAN,
+                dropped,
+                columns: Vec::new(),
+            });
+        }
+    }
     let yv = Mat::from_fn(n, 1, |i, _| y[i]);
     let z0 = base.q.transpose() * &yv;
     let y1 = &yv - &base.q * &z0;
@@ -273,17 +434,19 @@ fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
 }
 
 /// The model with some columns held fixed, for searches that change only a
-/// few columns at a time: an orthonormal basis Q of the fixed columns (the
-/// base's Q and the fixed shaped columns by block QR, stored by rows) and
-/// the residual r of `y` on it. A candidate block V adds
-/// `bᵀ·G⁻¹·b` to the explained sum of squares, with `b = Vᵀr` and
-/// `G = VᵀV − (QᵀV)ᵀ(QᵀV)`; every product runs over the rows where V is not
-/// zero, so a spike column near its reversal costs its few samples, not n.
+/// few columns at a time: the fixed columns F (the base's and the fixed
+/// shaped ones) scaled to unit norm and stored by rows, the Cholesky factor
+/// L of their Gram matrix ([`Normal`]) and the residual r of `y` on them. A
+/// candidate block V adds `bᵀ·G⁻¹·b` to the explained sum of squares, with
+/// `b = Vᵀr`, `W = L⁻¹·FᵀV` and `G = VᵀV − WᵀW`; every product runs over
+/// the rows where V is not zero, so a spike column near its reversal costs
+/// its few samples, not n.
 #[derive(Debug)]
 pub(crate) struct Fixed {
-    /// Q by rows: row i is `rows[i·k..(i + 1)·k]`.
+    /// F by rows: row i is `rows[i·k..(i + 1)·k]`.
     rows: Vec<f64>,
     k: usize,
+    l: Vec<f64>,
     residual: Vec<f64>,
     rss: f64,
 }
@@ -299,49 +462,36 @@ impl Fixed {
         cache: &mut Columns,
     ) -> Fixed {
         let n = samples.len();
+        let k0 = base.cols.len();
         let mut ecols = cache.get(fixed, samples, shape);
-        // Orthogonalise the fixed block against the base (twice) and factor
-        // it, dropping dependent columns as the solve does.
-        let q1 = loop {
-            if ecols.is_empty() {
-                break Mat::<f64>::zeros(n, 0);
-            }
-            let (es, _) = unit_norm(&ecols);
-            let e1 = &es - &base.q * (base.q.transpose() * &es);
-            let e1 = &e1 - &base.q * (base.q.transpose() * &e1);
-            let qr = e1.qr();
-            let r1 = qr.thin_R();
-            match (0..ecols.len()).find(|&j| r1[(j, j)].abs() <= 1e-9) {
-                Some(bad) => {
-                    ecols.remove(bad);
+        // Dependent shaped columns are dropped, as the solve drops them;
+        // the base columns are independent by construction.
+        let ne = loop {
+            match Normal::new(base, &ecols, y, 1e-12) {
+                Ok(ne) => break Some(ne),
+                Err(j) if j >= k0 => {
+                    ecols.remove(j - k0);
                 }
-                None => break qr.compute_thin_Q(),
+                Err(_) => break None,
             }
         };
-        let (k0, k1) = (base.q.ncols(), q1.ncols());
-        let k = k0 + k1;
+        let Some(ne) = ne else {
+            // Unreachable for a factored base; score against nothing fixed
+            // rather than fail.
+            let rss = y.iter().map(|v| v * v).sum();
+            return Fixed { rows: Vec::new(), k: 0, l: Vec::new(), residual: y.to_vec(), rss };
+        };
+        let k = ne.k;
         let mut rows = vec![0.0; n * k];
-        for i in 0..n {
-            for j in 0..k0 {
-                rows[i * k + j] = base.q[(i, j)];
-            }
-            for j in 0..k1 {
-                rows[i * k + k0 + j] = q1[(i, j)];
+        for (j, col) in base.cols.iter().chain(&ecols).enumerate() {
+            let sc = ne.scale[j];
+            for (i, x) in col.iter().enumerate() {
+                rows[i * k + j] = x * sc;
             }
         }
-        let mut qty = vec![0.0; k];
-        for (i, &yi) in y.iter().enumerate() {
-            for (c, q) in qty.iter_mut().zip(&rows[i * k..(i + 1) * k]) {
-                *c += q * yi;
-            }
-        }
-        let residual: Vec<f64> = (0..n)
-            .map(|i| {
-                y[i] - rows[i * k..(i + 1) * k].iter().zip(&qty).map(|(q, c)| q * c).sum::<f64>()
-            })
-            .collect();
+        let residual = ne.residual(base, &ecols, y);
         let rss = residual.iter().map(|r| r * r).sum();
-        Fixed { rows, k, residual, rss }
+        Fixed { rows, k, l: ne.l, residual, rss }
     }
 
     /// The residual sum of squares with `cols` added to the fixed model.
@@ -349,7 +499,7 @@ impl Fixed {
     /// nothing, as a dependent column in the solve.
     pub(crate) fn rss_with(&self, cols: &[Sparse]) -> f64 {
         let (k, m) = (self.k, cols.len());
-        // C = QᵀV (k × m, column-major), b = Vᵀr, G = VᵀV − CᵀC.
+        // C = FᵀV (k × m, column-major), b = Vᵀr; W = L⁻¹C; G = VᵀV − WᵀW.
         let mut cmat = vec![0.0; k * m];
         let mut b = vec![0.0; m];
         for (j, col) in cols.iter().enumerate() {
@@ -360,6 +510,9 @@ impl Fixed {
                     *c += v * q;
                 }
             }
+        }
+        for j in 0..m {
+            forward(&self.l, k, &mut cmat[j * k..(j + 1) * k]);
         }
         let mut g = vec![0.0; m * m];
         for a in 0..m {

@@ -447,6 +447,43 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     }
 }
 
+/// The sine and cosine columns of one axis's cyclic error on run `d`
+/// together, the trigonometry vectorised: the same values as [`basis`]
+/// gives for `Param::Cyclic { axis, d, cos: false / true }`.
+pub(crate) fn cyclic_columns(
+    axis: u8,
+    d: i8,
+    samples: &[Sample],
+    shape: &Shape,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = samples.len();
+    let (mut sin_col, mut cos_col) = (vec![0.0; n], vec![0.0; n]);
+    let mut idx = Vec::with_capacity(n);
+    let (mut proj, mut arg) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for (i, s) in samples.iter().enumerate() {
+        if (d > 0) != (s.d > 0.0) {
+            continue;
+        }
+        let (c, sn) = if shape.lag.rad != 0.0 {
+            let (lc, ls) = (shape.lag.cos, s.d * shape.lag.sin);
+            (s.cos * lc + s.sin * ls, s.sin * lc - s.cos * ls)
+        } else {
+            (s.cos, s.sin)
+        };
+        let pr = if axis == 0 { c } else { sn };
+        idx.push(i);
+        proj.push(pr);
+        arg.push(std::f64::consts::TAU * (shape.radius_mm * pr) / shape.pitch_mm[axis as usize]);
+    }
+    let (mut sv, mut cv) = (vec![0.0; arg.len()], vec![0.0; arg.len()]);
+    crate::trig::sin_cos_slice(&arg, &mut sv, &mut cv);
+    for (j, &i) in idx.iter().enumerate() {
+        sin_col[i] = proj[j] * sv[j];
+        cos_col[i] = proj[j] * cv[j];
+    }
+    (sin_col, cos_col)
+}
+
 /// The recipe: which parameters a test can identify, and why the others
 /// are left out. Pure data, decided before any numerics.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -551,6 +588,35 @@ mod tests {
         assert!(r.params.contains(&Param::Backlash { axis: 1, end: 1 }));
         assert!(!r.params.contains(&Param::Backlash { axis: 1, end: -1 }));
         assert!(r.params.contains(&Param::Spike { axis: 0, end: -1 }));
+    }
+
+    #[test]
+    fn cyclic_columns_equal_the_basis_bit_for_bit() {
+        let samples: Vec<Sample> = (0..400)
+            .map(|i| {
+                let d = if i < 200 { 1.0 } else { -1.0 };
+                Sample::new(0.7 + i as f64 * 0.0314, d, i as f64 * 0.01)
+            })
+            .collect();
+        for lag in [0.0, 0.004] {
+            let shape = Shape {
+                radius_mm: 150.0,
+                spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+                lag: Lag::new(lag),
+                pitch_mm: [5.0, 7.3],
+                backlash_um: [[0.0; 2]; 2],
+            };
+            for axis in 0..2u8 {
+                for d in [1i8, -1] {
+                    let (sc, cc) = cyclic_columns(axis, d, &samples, &shape);
+                    for (i, smp) in samples.iter().enumerate() {
+                        let b = |cos| basis(Param::Cyclic { axis, d, cos }, smp, &shape);
+                        assert_eq!(sc[i].to_bits(), b(false).to_bits(), "sin at {i}");
+                        assert_eq!(cc[i].to_bits(), b(true).to_bits(), "cos at {i}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
