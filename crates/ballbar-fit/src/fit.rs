@@ -159,7 +159,7 @@ fn cholesky(g: &[f64], k: usize, tol: f64) -> Result<Vec<f64>, usize> {
         for t in 0..j {
             d -= l[j * k + t] * l[j * k + t];
         }
-        if !(d > tol * g[j * k + j]) {
+        if d.is_nan() || d <= tol * g[j * k + j] {
             return Err(j);
         }
         let djj = d.sqrt();
