@@ -346,7 +346,7 @@ pub(crate) fn solve_with(
             return Err(FitError::TooFewSamples { samples: n, parameters: k });
         }
         let (es, enorms) = unit_norm(&ecols);
-        let (c, q1, r1, z1) = if m > 0 {
+        let (c, r1, z1, res) = if m > 0 {
             let c = base.q.transpose() * &es;
             let e1 = &es - &base.q * &c;
             let qr = e1.qr();
@@ -357,11 +357,13 @@ pub(crate) fn solve_with(
                 continue;
             }
             let r1 = Mat::from_fn(m, m, |i, j| r1[(i, j)]);
-            let q1 = qr.compute_thin_Q();
-            let z1 = q1.transpose() * &y1;
-            (c, q1, r1, z1)
+            // Q₁ᵀy₁ = R₁·x₁ with x₁ from the reflectors, so Q₁ is never formed.
+            let x1 = faer::linalg::solvers::SolveLstsq::solve_lstsq(&qr, &y1);
+            let z1 = &r1 * &x1;
+            let res = &y1 - &e1 * &x1;
+            (c, r1, z1, res)
         } else {
-            (Mat::zeros(k0, 0), Mat::zeros(n, 0), Mat::zeros(0, 0), Mat::zeros(0, 1))
+            (Mat::zeros(k0, 0), Mat::zeros(0, 0), Mat::zeros(0, 1), y1.clone())
         };
         // The whole triangular factor [[R0, C], [0, R1]] and right-hand side.
         let r = Mat::from_fn(k, k, |i, j| match (i < k0, j < k0) {
@@ -377,7 +379,6 @@ pub(crate) fn solve_with(
             let s: f64 = (i + 1..k).map(|j| r[(i, j)] * x[j]).sum();
             x[i] = (z[i] - s) / r[(i, i)];
         }
-        let res = if m > 0 { &y1 - &q1 * &z1 } else { y1.clone() };
         let residual: Vec<f64> = (0..n).map(|i| res[(i, 0)]).collect();
         let rss: f64 = residual.iter().map(|v| v * v).sum();
         let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
@@ -497,7 +498,7 @@ impl Fixed {
     /// The residual sum of squares with `cols` added to the fixed model.
     /// A column within 1e-6 (relative) of the span of the others adds
     /// nothing, as a dependent column in the solve.
-    pub(crate) fn rss_with(&self, cols: &[Sparse]) -> f64 {
+    pub(crate) fn rss_with(&self, cols: &[&Sparse]) -> f64 {
         let (k, m) = (self.k, cols.len());
         // C = FᵀV (k × m, column-major), b = Vᵀr; W = L⁻¹C; G = VᵀV − WᵀW.
         let mut cmat = vec![0.0; k * m];
@@ -517,7 +518,7 @@ impl Fixed {
         let mut g = vec![0.0; m * m];
         for a in 0..m {
             for c in 0..=a {
-                let vv = cols[a].dot(&cols[c]);
+                let vv = cols[a].dot(cols[c]);
                 let cc: f64 = (0..k).map(|t| cmat[a * k + t] * cmat[c * k + t]).sum();
                 g[a * m + c] = vv - cc;
                 g[c * m + a] = vv - cc;
@@ -590,7 +591,6 @@ impl Sparse {
 /// candidate shape costs one evaluation per sample it reaches.
 #[derive(Debug)]
 struct Near {
-    param: Param,
     axis: usize,
     idx: Vec<usize>,
     phi: Vec<f64>,
@@ -600,7 +600,7 @@ struct Near {
 impl Near {
     fn new(param: Param, samples: &[Sample], shape: &Shape, reach_rad: f64) -> Near {
         let Param::Spike { axis, end } = param else {
-            return Near { param, axis: 0, idx: Vec::new(), phi: Vec::new(), b_um: 0.0 };
+            return Near { axis: 0, idx: Vec::new(), phi: Vec::new(), b_um: 0.0 };
         };
         let (mut idx, mut phi) = (Vec::new(), Vec::new());
         for (i, s) in samples.iter().enumerate() {
@@ -611,7 +611,7 @@ impl Near {
             }
         }
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
-        Near { param, axis: axis as usize, idx, phi, b_um }
+        Near { axis: axis as usize, idx, phi, b_um }
     }
 
     /// The column of this spike under `spike`, its zeros left out.
@@ -718,19 +718,30 @@ pub(crate) fn scan_pitch(
     let fft = planner.plan_fft_forward(PAD);
     let mut power = vec![0.0f64; PAD / 2];
     let mut buf = vec![Complex::new(0.0, 0.0); PAD];
-    for &d in dirs {
+    // Two runs' real weights share one complex transform (the first in the
+    // real part, the second in the imaginary part): the sum of their
+    // powers at bin k is (|Z_k|² + |Z_{N−k}|²)/2.
+    for pair in dirs.chunks(2) {
         buf.iter_mut().for_each(|c| *c = Complex::new(0.0, 0.0));
         for (s, &v) in samples.iter().zip(y) {
-            if (s.d > 0.0) != (d > 0) {
+            let Some(slot) = pair.iter().position(|&d| (s.d > 0.0) == (d > 0)) else {
                 continue;
-            }
+            };
             let (proj, x) = if axis == 0 { (s.cos, r * s.cos) } else { (s.sin, r * s.sin) };
             let k = (((x + r) / bin_mm) as usize).min(BINS - 1);
-            buf[k].re += v * proj;
+            if slot == 0 {
+                buf[k].re += v * proj;
+            } else {
+                buf[k].im += v * proj;
+            }
         }
         fft.process(&mut buf);
-        for (p, c) in power.iter_mut().zip(&buf) {
-            *p += c.norm_sqr();
+        for (k, p) in power.iter_mut().enumerate() {
+            *p += if pair.len() == 2 {
+                0.5 * (buf[k].norm_sqr() + buf[(PAD - k) % PAD].norm_sqr())
+            } else {
+                buf[k].norm_sqr()
+            };
         }
     }
     // Bin k is k cycles over PAD·bin mm: pitch = PAD·bin/k.
@@ -795,16 +806,14 @@ pub(crate) fn scan_spike_shape(
     let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
     let near: Vec<Near> = all.iter().map(|&p| Near::new(p, samples, shape, reach)).collect();
     let radius_um = shape.radius_mm * 1000.0;
-    let cols = |ps: &[Param], spike: [SpikeShape; 2]| -> Vec<Sparse> {
-        near.iter()
-            .filter(|n| ps.contains(&n.param))
-            .map(|n| n.column(spike[n.axis], radius_um))
-            .collect()
+    // The columns of the spikes on `axes` under `spike`, by reversal.
+    let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Sparse>> {
+        near.iter().map(|n| axes(n.axis).then(|| n.column(spike[n.axis], radius_um))).collect()
     };
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = fixed.rss_with(&cols(&all, c));
+        let r = fixed.rss_with(&cols(c, &|_| true).iter().flatten().collect::<Vec<_>>());
         if r < best.1 {
             best = (c, r);
         }
@@ -822,7 +831,13 @@ pub(crate) fn scan_spike_shape(
             c[axis] = SpikeShape::Stick { breakaway_deg: b };
             c
         };
-        let rss = |b: f64| fixed.rss_with(&cols(&all, at(b)));
+        let theirs = cols(start, &|a| a != axis);
+        let rss = |b: f64| {
+            let mine = cols(at(b), &|a| a == axis);
+            let both: Vec<&Sparse> =
+                theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
+            fixed.rss_with(&both)
+        };
         let mut grid_best = None;
         for (k, &b) in breakaways_deg.iter().enumerate() {
             let r = rss(b);
