@@ -11,7 +11,7 @@ use crate::fit::{
     Base, Columns, Solution, Stats, cyclic_rss, scan_pitch, scan_spike_shape, solve_with,
 };
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
-use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, basis, recipe};
+use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
 
 /// A fitted parameter with its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -404,12 +404,11 @@ fn fit_planned(
     let n_min = runs.iter().map(|r| r.theta.len()).min().unwrap_or(0).max(1) as f64;
     let nyquist_mm = 4.0 * radius * arc.span_deg().to_radians() / n_min;
     let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
-    let mut planner = rustfft::FftPlanner::new();
     let mut pitches: [Option<f64>; 2] = [None, None];
     for axis in 0..2u8 {
         if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
             pitches[axis as usize] =
-                scan_pitch(axis, dirs, samples, &base_sol.residual, &shape, range, &mut planner);
+                scan_pitch(axis, dirs, samples, &base_sol.residual, &shape, range);
         }
         if let Some(p) = pitches[axis as usize] {
             shape.pitch_mm[axis as usize] = p;
@@ -646,6 +645,8 @@ fn error_values(
     pitches: [Option<f64>; 2],
 ) -> ErrorValues {
     let v = |p| value(sol, p);
+    // The final design's columns (the basis at every sample).
+    let col = |p: Param| sol.params.iter().position(|q| *q == p).map(|j| &sol.columns[j]);
     let r_mm = test.test_radius_mm;
     let feed_mm_s = test.programmed_feed_mm_per_min / 60.0;
     let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<f64> {
@@ -659,10 +660,11 @@ fn error_values(
         let s = v(Param::Cyclic { axis, d, cos: false })?;
         let c = v(Param::Cyclic { axis, d, cos: true })?;
         let k = runs.iter().position(|r| r.direction.sign() as i8 == d)?;
-        let contrib = samples.iter().zip(run_of).filter(|(_, rk)| **rk == k).map(|(smp, _)| {
-            s * basis(Param::Cyclic { axis, d, cos: false }, smp, shape)
-                + c * basis(Param::Cyclic { axis, d, cos: true }, smp, shape)
-        });
+        let (cs, cc) = (
+            col(Param::Cyclic { axis, d, cos: false })?,
+            col(Param::Cyclic { axis, d, cos: true })?,
+        );
+        let contrib = (0..samples.len()).filter(|&i| run_of[i] == k).map(|i| s * cs[i] + c * cc[i]);
         let (lo, hi) = contrib.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
         Some(CyclicValues {
             amplitude_um: s.hypot(c),
@@ -677,9 +679,7 @@ fn error_values(
         let h = v(p)?;
         Some(match shape.spike[axis as usize] {
             SpikeShape::Decay { .. } => h,
-            SpikeShape::Stick { .. } => {
-                h * samples.iter().map(|smp| basis(p, smp, shape)).fold(0.0, f64::max)
-            }
+            SpikeShape::Stick { .. } => h * col(p)?.iter().copied().fold(0.0, f64::max),
         })
     };
     ErrorValues {

@@ -1,23 +1,26 @@
 //! The least-squares fit of the error model over both runs at once.
 //!
-//! Linear in every parameter but two shape constants, which are searched
+//! Linear in every parameter but a few shape constants, which are searched
 //! so that the rest stays linear:
 //!
-//! 1. the geometry-only columns are factored once by Householder QR (faer);
-//!    the shape-dependent block (backlash with its take-up zone, cyclic
-//!    errors, spikes) is orthogonalised against that Q and factored on its
-//!    own for every candidate (block QR);
+//! 1. the geometry-only columns are factored once per plan by Householder
+//!    QR (faer), and their Gram matrix formed ([`Base`]). The intermediate
+//!    solves (the backlash refinements of the take-up zone, the residual the
+//!    searches start from) add the shape-dependent columns (backlash, cyclic
+//!    errors, spikes) and solve the unit-scaled normal equations by
+//!    Cholesky ([`Normal`]);
 //! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
 //!    base residual over axis position, refined by golden section;
 //! 3. the servo lag of the cyclic terms by golden section, and the spike
 //!    shape on a grid by the residual it leaves: the decay φ₀ for both axes
 //!    together, then for each axis in turn a stick with its breakaway φ_b if
 //!    one leaves less. These searches hold the other columns fixed
-//!    ([`Fixed`]), so a candidate costs the orthogonalisation of its own
-//!    few columns, not a new factorisation;
-//! 4. the whole model is solved once more. Standard errors come from
-//!    `σ²·(RᵀR)⁻¹`, the condition number from the singular values of R with
-//!    unit-norm columns.
+//!    ([`Fixed`]), so a candidate costs a Gram update over its own few
+//!    nonzero rows, not a new factorisation;
+//! 4. the whole model is solved by block QR: the shape-dependent block is
+//!    orthogonalised against the base's Q and factored on its own. Standard
+//!    errors come from `σ²·(RᵀR)⁻¹`, the condition number from the singular
+//!    values of R with unit-norm columns.
 //!
 //! Columns whose R diagonal vanishes (relative 1e-9) are reported as not
 //! identifiable and the fit is repeated without them.
@@ -117,11 +120,11 @@ impl Columns {
     }
 }
 
-/// The geometry-only part of the design, factored once (Householder QR of
-/// the unit-norm columns). The shape-dependent columns (backlash with its
-/// take-up zone, cyclic errors, spikes) are added to it block-wise by
-/// [`solve_with`], so the searches and refinements never factor the whole
-/// design again.
+/// The geometry-only part of the design, factored once per plan
+/// (Householder QR of the unit-norm columns), with its Gram matrix. The
+/// shape-dependent columns (backlash with its take-up zone, cyclic errors,
+/// spikes) are added to it block-wise by [`solve_with`] and [`Fixed`], so
+/// the searches and refinements never factor the whole design again.
 #[derive(Debug)]
 pub(crate) struct Base {
     params: Vec<Param>,
@@ -301,9 +304,12 @@ impl Base {
     }
 }
 
-/// Least squares of `y` on the base and the `extra` columns, by block QR:
-/// the extra columns are orthogonalised against the base's Q and factored
-/// on their own; dependent extra columns are dropped and reported.
+/// Least squares of `y` on the base and the `extra` columns. With
+/// [`Stats::Full`] (the reported fit) by block QR: the extra columns are
+/// orthogonalised against the base's Q and factored on their own; dependent
+/// extra columns are dropped and reported. With [`Stats::Fast`] by the
+/// normal equations ([`Normal`]) unless a column is near-dependent, which
+/// sends it to the QR too.
 pub(crate) fn solve_with(
     base: &Base,
     extra: &[Param],
@@ -704,7 +710,6 @@ pub(crate) fn scan_pitch(
     y: &[f64],
     shape: &Shape,
     range_mm: (f64, f64),
-    planner: &mut rustfft::FftPlanner<f64>,
 ) -> Option<f64> {
     use rustfft::num_complex::Complex;
     let (lo, hi) = range_mm;
@@ -715,7 +720,10 @@ pub(crate) fn scan_pitch(
     const PAD: usize = 4 * BINS;
     let r = shape.radius_mm;
     let bin_mm = 2.0 * r / BINS as f64;
-    let fft = planner.plan_fft_forward(PAD);
+    // Planned once per process (its twiddles cost more than a transform).
+    static FFT: std::sync::OnceLock<std::sync::Arc<dyn rustfft::Fft<f64>>> =
+        std::sync::OnceLock::new();
+    let fft = FFT.get_or_init(|| rustfft::FftPlanner::new().plan_fft_forward(PAD));
     let mut power = vec![0.0f64; PAD / 2];
     let mut buf = vec![Complex::new(0.0, 0.0); PAD];
     // Two runs' real weights share one complex transform (the first in the

@@ -55,7 +55,12 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
     // Work relative to the nominal circle, in µm, for precision.
     let pts: Vec<(f64, f64, f64)> = runs
         .iter()
-        .flat_map(|r| r.theta.iter().zip(&r.dev_um).map(|(&t, &d)| (t.cos(), t.sin(), d)))
+        .flat_map(|r| {
+            r.theta.iter().zip(&r.dev_um).map(|(&t, &d)| {
+                let (s, c) = crate::trig::sin_cos(t);
+                (c, s, d)
+            })
+        })
         .collect();
     let n = pts.len() as f64;
     let l_um = length_mm * 1000.0;

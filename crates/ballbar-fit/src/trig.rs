@@ -40,8 +40,14 @@ pub(crate) fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     impl pulp::WithSimd for Op<'_> {
         type Output = ();
         #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) {
-            for ((x, s), c) in self.0.iter().zip(self.1.iter_mut()).zip(self.2.iter_mut()) {
+        fn with_simd<S: pulp::Simd>(self, simd: S) {
+            let (xh, xt) = S::as_simd_f64s(self.0);
+            let (sh, st) = S::as_mut_simd_f64s(self.1);
+            let (ch, ct) = S::as_mut_simd_f64s(self.2);
+            for ((x, s), c) in xh.iter().zip(sh).zip(ch) {
+                (*s, *c) = core_simd(simd, *x);
+            }
+            for ((x, s), c) in xt.iter().zip(st).zip(ct) {
                 (*s, *c) = core(*x);
             }
         }
@@ -71,21 +77,61 @@ fn core(x: f64) -> (f64, f64) {
     (f64::from_bits(sin ^ flip), f64::from_bits(cos ^ flip))
 }
 
+/// [`core`] on a vector of lanes, operation for operation, so every lane
+/// gets the same bits as the scalar form.
+#[inline(always)]
+fn core_simd<S: pulp::Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {
+    let k = |v: f64| simd.splat_f64s(v);
+    let (add, sub, mul) =
+        (|a, b| simd.add_f64s(a, b), |a, b| simd.sub_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+    let shifted = add(mul(x, k(std::f64::consts::FRAC_2_PI)), k(ROUND));
+    let n = sub(shifted, k(ROUND));
+    let r = sub(sub(x, mul(n, k(PIO2_HI))), mul(n, k(PIO2_LO)));
+    let z = mul(r, r);
+    let poly_s = add(
+        k(S1),
+        mul(
+            z,
+            add(k(S2), mul(z, add(k(S3), mul(z, add(k(S4), mul(z, add(k(S5), mul(z, k(S6))))))))),
+        ),
+    );
+    let sin = add(r, mul(mul(z, r), poly_s));
+    let hz = mul(k(0.5), z);
+    let w = sub(k(1.0), hz);
+    let poly_c = add(
+        k(C1),
+        mul(
+            z,
+            add(k(C2), mul(z, add(k(C3), mul(z, add(k(C4), mul(z, add(k(C5), mul(z, k(C6))))))))),
+        ),
+    );
+    let tail = mul(mul(z, z), poly_c);
+    let cos = add(w, add(sub(sub(k(1.0), w), hz), tail));
+    let quadrant = simd.and_u64s(simd.transmute_u64s_f64s(shifted), simd.splat_u64s(3));
+    let bit =
+        |b: u64| simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(b)), simd.splat_u64s(b));
+    let (odd, upper) = (bit(1), bit(2));
+    let s1 = simd.select_f64s(odd, cos, sin);
+    let c1 = simd.select_f64s(odd, simd.neg_f64s(sin), cos);
+    (simd.select_f64s(upper, simd.neg_f64s(s1), s1), simd.select_f64s(upper, simd.neg_f64s(c1), c1))
+}
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-01;
+const S2: f64 = 8.333_333_333_322_489_461_24e-03;
+const S3: f64 = -1.984_126_982_985_794_931_34e-04;
+const S4: f64 = 2.755_731_370_707_006_767_89e-06;
+const S5: f64 = -2.505_076_025_340_686_341_95e-08;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+const C1: f64 = 4.166_666_666_666_660_190_37e-02;
+const C2: f64 = -1.388_888_888_887_410_957_49e-03;
+const C3: f64 = 2.480_158_728_947_672_941_78e-05;
+const C4: f64 = -2.755_731_435_139_066_330_35e-07;
+const C5: f64 = 2.087_572_321_298_174_827_90e-09;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
 /// fdlibm's `__kernel_sin` and `__kernel_cos` for |r| ≤ π/4.
 #[inline(always)]
 fn kernel(r: f64) -> (f64, f64) {
-    const S1: f64 = -1.666_666_666_666_663_243_48e-01;
-    const S2: f64 = 8.333_333_333_322_489_461_24e-03;
-    const S3: f64 = -1.984_126_982_985_794_931_34e-04;
-    const S4: f64 = 2.755_731_370_707_006_767_89e-06;
-    const S5: f64 = -2.505_076_025_340_686_341_95e-08;
-    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-    const C1: f64 = 4.166_666_666_666_660_190_37e-02;
-    const C2: f64 = -1.388_888_888_887_410_957_49e-03;
-    const C3: f64 = 2.480_158_728_947_672_941_78e-05;
-    const C4: f64 = -2.755_731_435_139_066_330_35e-07;
-    const C5: f64 = 2.087_572_321_298_174_827_90e-09;
-    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
     let z = r * r;
     let sin = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
     let hz = 0.5 * z;

@@ -147,3 +147,69 @@ fn diagnostics_beside_renishaws() {
     assert_eq!(a.fit.term(Term::Squareness).and_then(|t| t.rank), Some(1));
     assert_eq!(a.fit.term(Term::BacklashA).and_then(|t| t.rank), Some(2));
 }
+
+/// Renishaw's own fitted model trace (`SIMULATION`) put in place of the
+/// readings: noise-free data whose parameters are Renishaw's stored values.
+/// Our fit of it meets every target of the data comparison, the reversal
+/// terms too, though it leaves 0.17 µm RMS that a model spanning theirs would
+/// not: inside about ±9° of each reversal their trace has shapes our columns
+/// lack (docs/fit.md, "Renishaw's model trace"). So the misses on the data
+/// come from how its noise projects onto reversal shapes that differ, not from
+/// the harmonic terms or the conventions.
+#[test]
+fn renishaws_own_model_trace_fitted_as_data_meets_the_targets() {
+    let Some(t) = real() else { return };
+    let sims = t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).unwrap();
+    let mut traced = t.clone();
+    for r in traced.runs.iter_mut() {
+        let s = sims.simulation(&format!("AF_SIMULATED_READINGS_{}", r.direction())).unwrap();
+        let mut readings = r.readings_mm().to_vec();
+        // The CW trace holds one value more than its data arc.
+        let n = r.arc_len().min(s.readings_mm.len());
+        readings[r.start_index()..r.start_index() + n].copy_from_slice(&s.readings_mm[..n]);
+        *r = ballbar_data::Run::new(r.direction(), readings, r.start_index(), r.end_index())
+            .unwrap()
+            .with_sample_rate_hz(r.sample_rate_hz())
+            .with_temperature_c(r.temperature_c());
+    }
+    let a = analyse(&traced, &AnalysisConfig::default()).unwrap();
+    let cmp = vendor_comparison(&t, &renishaw_features(&traced, &a));
+    let diff = |name: &str| {
+        cmp.iter()
+            .find(|c| c.analysis == "RENISHAW_DIAGNOSTICS" && c.feature == name)
+            .unwrap_or_else(|| panic!("{name} compared"))
+            .difference
+    };
+    for (name, tol) in [
+        ("AF_SQUARENESS", 2.0),
+        ("AF_SCALE_MISMATCH", 0.5),
+        ("AF_STRAIGHTNESS_A", 0.5),
+        ("AF_STRAIGHTNESS_B", 0.5),
+        ("AF_SERVO_MISMATCH", 0.03),
+        ("AF_BACKLASH_A_GLOBAL", 0.5),
+        ("AF_BACKLASH_B_GLOBAL", 0.5),
+        ("AF_BACKLASH_A_POS", 0.5),
+        ("AF_BACKLASH_A_NEG", 0.5),
+        ("AF_BACKLASH_B_POS", 0.5),
+        ("AF_BACKLASH_B_NEG", 0.5),
+        ("AF_LATERAL_PLAY_A_GLOBAL", 0.5),
+        ("AF_LATERAL_PLAY_B_GLOBAL", 0.5),
+        ("AF_REVERSAL_SPIKES_A_POS", 1.0),
+        ("AF_REVERSAL_SPIKES_A_NEG", 1.0),
+        ("AF_REVERSAL_SPIKES_B_POS", 1.0),
+        ("AF_REVERSAL_SPIKES_B_NEG", 1.0),
+        ("AF_CYCLIC_ERROR_A_FWD", 1.0),
+        ("AF_CYCLIC_ERROR_B_REV", 1.0),
+        ("AF_CYCLIC_PITCH_A", 0.1),
+        ("AF_CYCLIC_PITCH_B", 0.1),
+    ] {
+        let d = diff(name);
+        eprintln!("{name:28} {d:+.3}");
+        assert!(d.abs() <= tol, "{name}: {d:+.3} against ±{tol}");
+    }
+    // Their reversal shapes are not in our model: what is left is well
+    // above the trace's 0.005 µm rounding, and well below the data's 0.55.
+    let rms = a.fit.residual_rms_um;
+    eprintln!("residual {rms:.3} µm RMS, spike shapes {:?}", a.fit.spike_shape);
+    assert!((0.1..0.25).contains(&rms), "residual {rms:.3} µm RMS");
+}
