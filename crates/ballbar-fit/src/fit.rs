@@ -136,6 +136,8 @@ pub(crate) struct Base {
     /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
     /// path of the intermediate solves ([`Normal`]).
     gram: Vec<f64>,
+    /// Where each column is not zero ([`support`]).
+    support: Vec<Vec<(usize, usize)>>,
 }
 
 /// `aᵀb` with four partial sums (the order the compiler cannot choose
@@ -150,6 +152,40 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// The index ranges where a column is not zero (gaps of fewer than 32 zeros
+/// bridged): a cyclic column lives on one run, a backlash column on half the
+/// circle, a spike near its reversal, so their products need only overlaps.
+fn support(c: &[f64]) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for (i, v) in c.iter().enumerate() {
+        if *v == 0.0 {
+            continue;
+        }
+        match out.last_mut() {
+            Some(last) if i - last.1 < 32 => last.1 = i + 1,
+            _ => out.push((i, i + 1)),
+        }
+    }
+    out
+}
+
+/// `aᵀb` over the overlap of their supports.
+fn dot_on(a: &[f64], sa: &[(usize, usize)], b: &[f64], sb: &[(usize, usize)]) -> f64 {
+    let (mut i, mut j, mut sum) = (0, 0, 0.0);
+    while i < sa.len() && j < sb.len() {
+        let (lo, hi) = (sa[i].0.max(sb[j].0), sa[i].1.min(sb[j].1));
+        if lo < hi {
+            sum += dot(&a[lo..hi], &b[lo..hi]);
+        }
+        if sa[i].1 <= sb[j].1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    sum
 }
 
 /// The Cholesky factor of a symmetric positive definite `k × k` matrix
@@ -216,6 +252,8 @@ struct Normal {
     l: Vec<f64>,
     /// Coefficients of the unscaled columns.
     coef: Vec<f64>,
+    /// Where each extra column is not zero.
+    esup: Vec<Vec<(usize, usize)>>,
 }
 
 impl Normal {
@@ -224,10 +262,16 @@ impl Normal {
         let (k0, m) = (base.cols.len(), ecols.len());
         let k = k0 + m;
         let col = |j: usize| if j < k0 { &base.cols[j] } else { &ecols[j - k0] };
+        let esup: Vec<Vec<(usize, usize)>> = ecols.iter().map(|c| support(c)).collect();
+        let sup = |j: usize| if j < k0 { &base.support[j] } else { &esup[j - k0] };
         let mut g = vec![0.0; k * k];
         for i in 0..k {
             for j in 0..=i {
-                let v = if i < k0 { base.gram[i * k0 + j] } else { dot(col(i), col(j)) };
+                let v = if i < k0 {
+                    base.gram[i * k0 + j]
+                } else {
+                    dot_on(col(i), sup(i), col(j), sup(j))
+                };
                 g[i * k + j] = v;
                 g[j * k + i] = v;
             }
@@ -246,15 +290,18 @@ impl Normal {
         for (c, s) in coef.iter_mut().zip(&scale) {
             *c *= s;
         }
-        Ok(Normal { k, scale, l, coef })
+        Ok(Normal { k, scale, l, coef, esup })
     }
 
     /// `y` less the fitted columns.
     fn residual(&self, base: &Base, ecols: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
-        for (c, col) in self.coef.iter().zip(base.cols.iter().chain(ecols)) {
-            for (ri, x) in r.iter_mut().zip(col) {
-                *ri -= c * x;
+        let sups = base.support.iter().chain(&self.esup);
+        for ((c, col), sup) in self.coef.iter().zip(base.cols.iter().chain(ecols)).zip(sups) {
+            for &(lo, hi) in sup {
+                for (ri, x) in r[lo..hi].iter_mut().zip(&col[lo..hi]) {
+                    *ri -= c * x;
+                }
             }
         }
         r
@@ -299,7 +346,17 @@ impl Base {
                     gram[j * k + i] = gram[i * k + j];
                 }
             }
-            return Ok(Base { q: qr.compute_thin_Q(), r, params, dropped, cols, norms, gram });
+            let support = cols.iter().map(|c| support(c)).collect();
+            return Ok(Base {
+                q: qr.compute_thin_Q(),
+                r,
+                params,
+                dropped,
+                cols,
+                norms,
+                gram,
+                support,
+            });
         }
     }
 }
