@@ -926,3 +926,77 @@ pub(crate) fn scan_spike_shape(
     }
     Ok(best.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Lag, recipe};
+
+    #[test]
+    fn products_over_supports_equal_the_full_products() {
+        // Sparse columns with runs of zeros shorter and longer than the gap
+        // that support() bridges.
+        let a: Vec<f64> = (0..500)
+            .map(|i| if (i / 40) % 3 == 0 || i % 7 == 0 { 0.0 } else { i as f64 * 0.01 })
+            .collect();
+        let b: Vec<f64> =
+            (0..500).map(|i| if i > 120 && i < 300 { (i as f64).sin() } else { 0.0 }).collect();
+        let (sa, sb) = (support(&a), support(&b));
+        let full: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+        assert!((dot_on(&a, &sa, &b, &sb) - full).abs() < 1e-12 * full.abs().max(1.0));
+        assert!(sa.len() > 1 && sb.len() == 1);
+    }
+
+    #[test]
+    fn the_normal_equation_solve_agrees_with_the_qr_solve() {
+        // Both runs of a full circle with every shaped column, on data with
+        // a known mixture: the intermediate (normal-equation) solve and the
+        // reported (QR) solve give the same coefficients and residual.
+        let n = 600;
+        let samples: Vec<Sample> = (0..2 * n)
+            .map(|i| {
+                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
+                let th =
+                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
+                Sample::new(th, d, (k as f64 - 0.5 * n as f64) / n as f64)
+            })
+            .collect();
+        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            lag: Lag::new(0.002),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[2.0, 1.0], [0.5, 0.0]],
+        };
+        let shaped = |p: &Param| {
+            matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
+        };
+        let geometry: Vec<Param> = r.params.iter().copied().filter(|p| !shaped(p)).collect();
+        let extra: Vec<Param> = r.params.iter().copied().filter(shaped).collect();
+        let base = Base::new(&geometry, &samples, &shape).unwrap();
+        let y: Vec<f64> = samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                3.0 * s.h[1] - 1.5 * s.cos
+                    + 0.8 * s.d * s.sin.abs()
+                    + ((i * 7919) % 13) as f64 * 0.01
+            })
+            .collect();
+        let mut cache = Columns::default();
+        // The fast solve takes the normal-equation path here, not its QR
+        // fallback.
+        let ecols = cache.get(&extra, &samples, &shape);
+        assert!(Normal::new(&base, &ecols, &y, 1e-12).is_ok());
+        let fast =
+            solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast).unwrap();
+        let full =
+            solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Full).unwrap();
+        assert_eq!(fast.params, full.params);
+        for (a, b) in fast.coef.iter().zip(&full.coef) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+        assert!((fast.rms - full.rms).abs() < 1e-12 && full.std_err.iter().all(|e| e.is_finite()));
+    }
+}
