@@ -47,7 +47,7 @@ const CRATES: [&str; 5] =
 fn only_fit_and_sim_use_the_numeric_libraries() {
     for k in CRATES {
         let deps = dependencies(k);
-        for lib in ["nalgebra", "faer", "rustfft"] {
+        for lib in ["nalgebra", "faer", "rustfft", "pulp"] {
             if names(&deps, lib) {
                 assert!(matches!(k, "ballbar-fit" | "ballbar-sim"), "{k} depends on {lib}");
             }

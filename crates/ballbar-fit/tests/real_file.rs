@@ -151,7 +151,7 @@ fn diagnostics_beside_renishaws() {
 /// Renishaw's own fitted model trace (`SIMULATION`) put in place of the
 /// readings: noise-free data whose parameters are Renishaw's stored values.
 /// Our fit of it meets every target of the data comparison, the reversal
-/// terms too, though it leaves 0.17 µm RMS that a model spanning theirs would
+/// terms too, though it leaves 0.175 µm RMS that a model spanning theirs would
 /// not: inside about ±9° of each reversal their trace has shapes our columns
 /// lack (docs/fit.md, "Renishaw's model trace"). So the misses on the data
 /// come from how its noise projects onto reversal shapes that differ, not from
