@@ -706,50 +706,95 @@ pub(crate) fn cyclic_rss(
     pitch_mm: f64,
     lag: crate::model::Lag,
 ) -> f64 {
-    let k = std::f64::consts::TAU / pitch_mm;
-    let (ls, lc) = crate::trig::sin_cos(lag.rad);
-    // One pass over the samples in chunks, the trigonometry of each chunk
-    // vectorised; sums per run: ss, sc, cc, ys, yc, yy.
-    let mut sums = [[0.0f64; 6]; 2];
-    const CHUNK: usize = 256;
-    let (mut proj, mut arg) = ([0.0; CHUNK], [0.0; CHUNK]);
-    let (mut sn, mut cs) = ([0.0; CHUNK], [0.0; CHUNK]);
-    for (smps, ys) in samples.chunks(CHUNK).zip(y.chunks(CHUNK)) {
-        let m = smps.len();
-        for (j, smp) in smps.iter().enumerate() {
-            // cos(θ − dφ), sin(θ − dφ) by angle addition.
-            let sn_l = smp.d * ls;
-            proj[j] = if axis == 0 {
-                smp.cos * lc + smp.sin * sn_l
+    CyclicScan::new(axis, samples, y, radius_mm, lag).rss(dirs, pitch_mm)
+}
+
+/// The inputs of [`cyclic_rss`] for one axis and lag laid out flat, so a
+/// pitch search reads 16 bytes per sample per candidate instead of the whole
+/// sample: each sample's projection on the axis (at the lagged angle) and
+/// its deviation, in runs of one direction.
+pub(crate) struct CyclicScan<'a> {
+    proj: Vec<f64>,
+    y: &'a [f64],
+    /// Index ranges of consecutive samples of one run, with its direction.
+    runs: Vec<(usize, usize, i8)>,
+    radius_mm: f64,
+}
+
+impl<'a> CyclicScan<'a> {
+    pub(crate) fn new(
+        axis: u8,
+        samples: &[Sample],
+        y: &'a [f64],
+        radius_mm: f64,
+        lag: crate::model::Lag,
+    ) -> CyclicScan<'a> {
+        let (ls, lc) = crate::trig::sin_cos(lag.rad);
+        let proj = samples
+            .iter()
+            .map(|smp| {
+                // cos(θ − dφ), sin(θ − dφ) by angle addition.
+                let sn_l = smp.d * ls;
+                if axis == 0 {
+                    smp.cos * lc + smp.sin * sn_l
+                } else {
+                    smp.sin * lc - smp.cos * sn_l
+                }
+            })
+            .collect();
+        let mut runs: Vec<(usize, usize, i8)> = Vec::new();
+        for (i, smp) in samples.iter().enumerate() {
+            let d = if smp.d < 0.0 { -1 } else { 1 };
+            match runs.last_mut() {
+                Some(last) if last.2 == d => last.1 = i + 1,
+                _ => runs.push((i, i + 1, d)),
+            }
+        }
+        CyclicScan { proj, y, runs, radius_mm }
+    }
+
+    /// The residual sum of squares of the runs `dirs` after the cyclic term
+    /// of pitch `pitch_mm`.
+    pub(crate) fn rss(&self, dirs: &[i8], pitch_mm: f64) -> f64 {
+        let kr = std::f64::consts::TAU / pitch_mm * self.radius_mm;
+        // Sums per run (ss, sc, cc, ys, yc, yy), the trigonometry of each
+        // chunk vectorised.
+        let mut sums = [[0.0f64; 6]; 2];
+        const CHUNK: usize = 256;
+        let mut arg = [0.0; CHUNK];
+        let (mut sn, mut cs) = ([0.0; CHUNK], [0.0; CHUNK]);
+        for &(lo, hi, d) in &self.runs {
+            let acc = &mut sums[usize::from(d < 0)];
+            for (proj, ys) in self.proj[lo..hi].chunks(CHUNK).zip(self.y[lo..hi].chunks(CHUNK)) {
+                let m = proj.len();
+                for (a, p) in arg.iter_mut().zip(proj) {
+                    *a = kr * p;
+                }
+                crate::trig::sin_cos_slice(&arg[..m], &mut sn[..m], &mut cs[..m]);
+                for j in 0..m {
+                    let (a, b, v) = (proj[j] * sn[j], proj[j] * cs[j], ys[j]);
+                    acc[0] += a * a;
+                    acc[1] += a * b;
+                    acc[2] += b * b;
+                    acc[3] += v * a;
+                    acc[4] += v * b;
+                    acc[5] += v * v;
+                }
+            }
+        }
+        let mut total = 0.0;
+        for &d in dirs {
+            let [ss, sc, cc, ys, yc, yy] = sums[usize::from(d < 0)];
+            let det = ss * cc - sc * sc;
+            let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
+                (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
             } else {
-                smp.sin * lc - smp.cos * sn_l
+                0.0
             };
-            arg[j] = k * radius_mm * proj[j];
+            total += yy - explained;
         }
-        crate::trig::sin_cos_slice(&arg[..m], &mut sn[..m], &mut cs[..m]);
-        for (j, (smp, &v)) in smps.iter().zip(ys).enumerate() {
-            let (a, b) = (proj[j] * sn[j], proj[j] * cs[j]);
-            let acc = &mut sums[usize::from(smp.d < 0.0)];
-            acc[0] += a * a;
-            acc[1] += a * b;
-            acc[2] += b * b;
-            acc[3] += v * a;
-            acc[4] += v * b;
-            acc[5] += v * v;
-        }
+        total
     }
-    let mut total = 0.0;
-    for &d in dirs {
-        let [ss, sc, cc, ys, yc, yy] = sums[usize::from(d < 0)];
-        let det = ss * cc - sc * sc;
-        let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
-            (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
-        } else {
-            0.0
-        };
-        total += yy - explained;
-    }
-    total
 }
 
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.
@@ -821,7 +866,8 @@ pub(crate) fn scan_pitch(
     peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
-    let cost = |p: f64| cyclic_rss(axis, dirs, samples, y, r, p, shape.lag);
+    let scan = CyclicScan::new(axis, samples, y, r, shape.lag);
+    let cost = |p: f64| scan.rss(dirs, p);
     peaks
         .into_iter()
         .map(|k| {
