@@ -729,7 +729,7 @@ impl<'a> CyclicScan<'a> {
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
-        let (ls, lc) = crate::trig::sin_cos(lag.rad);
+        let (lc, ls) = lag.cos_sin();
         let proj = samples
             .iter()
             .map(|smp| {

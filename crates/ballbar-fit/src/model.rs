@@ -311,6 +311,11 @@ impl Lag {
     pub(crate) fn new(rad: f64) -> Lag {
         Lag { rad, cos: rad.cos(), sin: rad.sin() }
     }
+
+    /// `(cos φ, sin φ)`, the values every lagged column uses.
+    pub(crate) fn cos_sin(self) -> (f64, f64) {
+        (self.cos, self.sin)
+    }
 }
 
 /// Values that some basis functions need besides the sample.
