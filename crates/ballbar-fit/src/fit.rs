@@ -883,7 +883,8 @@ pub(crate) fn scan_pitch(
 /// decay for both axes from `widths_deg`, then for each axis with spikes in
 /// turn the best of that and a stick breaking away at each of
 /// `breakaways_deg`, refined between the grid's neighbours. Every candidate
-/// only orthogonalises its own spike columns against the rest ([`Fixed`]).
+/// is scored by a Gram update of its own spike columns against the rest,
+/// factored once ([`Fixed`]).
 #[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
 pub(crate) fn scan_spike_shape(
     base: &Base,

@@ -62,7 +62,6 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
             })
         })
         .collect();
-    let n = pts.len() as f64;
     let l_um = length_mm * 1000.0;
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
     let (mut a, mut b, mut r) = limacon(&pts);
@@ -93,7 +92,6 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
             break;
         }
     }
-    let _ = n;
     let mut rest = &pts[..];
     let residuals = runs
         .iter()
