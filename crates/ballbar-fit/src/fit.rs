@@ -3,12 +3,13 @@
 //! Linear in every parameter but a few shape constants, which are searched
 //! so that the rest stays linear:
 //!
-//! 1. the geometry-only columns are factored once per plan by Householder
-//!    QR (faer), and their Gram matrix formed ([`Base`]). The intermediate
-//!    solves (the backlash refinements of the take-up zone, the residual the
-//!    searches start from) add the shape-dependent columns (backlash, cyclic
-//!    errors, spikes) and solve the unit-scaled normal equations by
-//!    Cholesky ([`Normal`]);
+//! 1. the geometry-only columns are computed once per plan with their Gram
+//!    matrix, their independence proved by its Cholesky factor or decided
+//!    by Householder QR (faer) ([`Base`]). The intermediate solves (the
+//!    backlash refinements of the take-up zone, the residual the searches
+//!    start from) add the shape-dependent columns (backlash, cyclic errors,
+//!    spikes) and solve the unit-scaled normal equations by Cholesky
+//!    ([`Normal`]);
 //! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
 //!    base residual over axis position, refined by golden section;
 //! 3. the servo lag of the cyclic terms by golden section, and the spike
@@ -17,13 +18,16 @@
 //!    one leaves less. These searches hold the other columns fixed
 //!    ([`Fixed`]), so a candidate costs a Gram update over its own few
 //!    nonzero rows, not a new factorisation;
-//! 4. the whole model is solved by block QR: the shape-dependent block is
-//!    orthogonalised against the base's Q and factored on its own. Standard
-//!    errors come from `σ²·(RᵀR)⁻¹`, the condition number from the singular
-//!    values of R with unit-norm columns.
+//! 4. the whole model is solved once more for the report: by the same
+//!    normal equations refined once on the explicit residual where the
+//!    unit-norm design's condition κ ≤ 1e4 (then κ²·ε ≤ 2·10⁻⁸ and the
+//!    result is the QR solution's), else by one Householder QR of the
+//!    design with y appended. Standard errors come from `σ²·(RᵀR)⁻¹`, the
+//!    condition number from the singular values of R (the Cholesky factor's
+//!    transpose is the R of the unit-norm design's QR).
 //!
-//! Columns whose R diagonal vanishes (relative 1e-9) are reported as not
-//! identifiable and the fit is repeated without them.
+//! Columns whose R diagonal vanishes (1e-9 of the unit-norm design's) are
+//! reported as not identifiable and the fit is repeated without them.
 
 use faer::Mat;
 
@@ -120,19 +124,17 @@ impl Columns {
     }
 }
 
-/// The geometry-only part of the design, factored once per plan
-/// (Householder QR of the unit-norm columns), with its Gram matrix. The
-/// shape-dependent columns (backlash with its take-up zone, cyclic errors,
-/// spikes) are added to it block-wise by [`solve_with`] and [`Fixed`], so
-/// the searches and refinements never factor the whole design again.
+/// The geometry-only part of the design, computed once per plan, with its
+/// Gram matrix. The shape-dependent columns (backlash with its take-up
+/// zone, cyclic errors, spikes) are added to it block-wise by
+/// [`solve_with`] and [`Fixed`], so the searches and refinements never form
+/// the base's products again.
 #[derive(Debug)]
 pub(crate) struct Base {
     params: Vec<Param>,
     dropped: Vec<Param>,
     cols: Vec<Vec<f64>>,
     norms: Vec<f64>,
-    q: Mat<f64>,
-    r: Mat<f64>,
     /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
     /// path of the intermediate solves ([`Normal`]).
     gram: Vec<f64>,
@@ -293,6 +295,31 @@ impl Normal {
         Ok(Normal { k, scale, l, coef, esup })
     }
 
+    /// One step of iterative refinement: the normal equations solved again
+    /// for the explicit residual `r` (updated in place), which brings the
+    /// coefficients to the accuracy of a QR solve when κ²·ε is small.
+    fn refine(&mut self, base: &Base, ecols: &[Vec<f64>], r: &mut [f64]) {
+        let k0 = base.cols.len();
+        let col = |j: usize| if j < k0 { &base.cols[j] } else { &ecols[j - k0] };
+        let sup = |j: usize| if j < k0 { &base.support[j] } else { &self.esup[j - k0] };
+        let mut delta: Vec<f64> = (0..self.k)
+            .map(|j| sup(j).iter().map(|&(lo, hi)| dot(&col(j)[lo..hi], &r[lo..hi])).sum::<f64>())
+            .zip(&self.scale)
+            .map(|(v, s)| v * s)
+            .collect();
+        forward(&self.l, self.k, &mut delta);
+        backward(&self.l, self.k, &mut delta);
+        for (j, (d, s)) in delta.iter().zip(&self.scale).enumerate() {
+            let c = d * s;
+            self.coef[j] += c;
+            for &(lo, hi) in sup(j) {
+                for (ri, x) in r[lo..hi].iter_mut().zip(&col(j)[lo..hi]) {
+                    *ri -= c * x;
+                }
+            }
+        }
+    }
+
     /// `y` less the fitted columns.
     fn residual(&self, base: &Base, ecols: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
@@ -328,17 +355,7 @@ impl Base {
         let mut cols: Vec<Vec<f64>> = params.iter().map(|&p| column(p, samples, shape)).collect();
         let mut dropped = Vec::new();
         loop {
-            let (xs, norms) = unit_norm(&cols);
-            let qr = xs.qr();
-            let r = qr.thin_R();
             let k = params.len();
-            let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
-            if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
-                dropped.push(params.remove(bad));
-                cols.remove(bad);
-                continue;
-            }
-            let r = Mat::from_fn(k, k, |i, j| r[(i, j)]);
             let mut gram = vec![0.0; k * k];
             for i in 0..k {
                 for j in 0..=i {
@@ -346,27 +363,38 @@ impl Base {
                     gram[j * k + i] = gram[i * k + j];
                 }
             }
+            let norms: Vec<f64> =
+                (0..k).map(|j| gram[j * k + j].sqrt().max(f64::MIN_POSITIVE)).collect();
+            // Cholesky of the unit-scaled Gram matrix proves independence
+            // cheaply where every pivot exceeds 1e-12 (R's diagonal 1e-6);
+            // below that, Householder QR (faer) decides what is dependent.
+            let scaled: Vec<f64> =
+                (0..k * k).map(|ij| gram[ij] / (norms[ij / k] * norms[ij % k])).collect();
+            if cholesky(&scaled, k, 1e-12).is_err() {
+                let (xs, _) = unit_norm(&cols);
+                let qr = xs.qr();
+                let r = qr.thin_R();
+                let diag_max = (0..k).map(|j| r[(j, j)].abs()).fold(0.0, f64::max);
+                if let Some(bad) = (0..k).find(|&j| r[(j, j)].abs() <= 1e-9 * diag_max) {
+                    dropped.push(params.remove(bad));
+                    cols.remove(bad);
+                    continue;
+                }
+            }
             let support = cols.iter().map(|c| support(c)).collect();
-            return Ok(Base {
-                q: qr.compute_thin_Q(),
-                r,
-                params,
-                dropped,
-                cols,
-                norms,
-                gram,
-                support,
-            });
+            return Ok(Base { params, dropped, cols, norms, gram, support });
         }
     }
 }
 
-/// Least squares of `y` on the base and the `extra` columns. With
-/// [`Stats::Full`] (the reported fit) by block QR: the extra columns are
-/// orthogonalised against the base's Q and factored on their own; dependent
-/// extra columns are dropped and reported. With [`Stats::Fast`] by the
-/// normal equations ([`Normal`]) unless a column is near-dependent, which
-/// sends it to the QR too.
+/// Least squares of `y` on the base and the `extra` columns, by the
+/// unit-scaled normal equations ([`Normal`]) where they are as good as QR:
+/// [`Stats::Fast`] (the searches' intermediate solves) whenever Cholesky's
+/// pivots stay above 1e-12; [`Stats::Full`] (the reported fit) when, in
+/// addition, the design's condition κ is at most 1e4, refined once on the
+/// explicit residual (κ²·ε ≤ 2·10⁻⁸, so the refined coefficients are those
+/// of a QR solve to the printed digit). Otherwise by Householder QR
+/// ([`solve_qr`]), which decides what is dependent and drops it.
 pub(crate) fn solve_with(
     base: &Base,
     extra: &[Param],
@@ -378,89 +406,111 @@ pub(crate) fn solve_with(
 ) -> Result<Solution, FitError> {
     let n = samples.len();
     let k0 = base.params.len();
-    let mut extra = extra.to_vec();
-    let mut ecols = cache.get(&extra, samples, shape);
-    let mut dropped = base.dropped.clone();
-    if stats == Stats::Fast && n > k0 + extra.len() {
+    let extra = extra.to_vec();
+    let ecols = cache.get(&extra, samples, shape);
+    let dropped = base.dropped.clone();
+    if n > k0 + extra.len() {
         // Pivots below 1e-12 (R's diagonal below 1e-6) go to QR, which
         // decides what is dependent.
-        if let Ok(ne) = Normal::new(base, &ecols, y, 1e-12) {
-            let residual = ne.residual(base, &ecols, y);
-            let rss: f64 = residual.iter().map(|v| v * v).sum();
-            return Ok(Solution {
-                params: base.params.iter().chain(&extra).copied().collect(),
-                coef: ne.coef,
-                std_err: vec![f64::NAN; ne.k],
-                rms: (rss / n as f64).sqrt(),
-                residual,
-                condition: f64::NAN,
-                dropped,
-                columns: Vec::new(),
-            });
+        if let Ok(mut ne) = Normal::new(base, &ecols, y, 1e-12) {
+            let mut residual = ne.residual(base, &ecols, y);
+            let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
+            if stats == Stats::Fast {
+                let rss: f64 = residual.iter().map(|v| v * v).sum();
+                return Ok(Solution {
+                    params,
+                    coef: ne.coef,
+                    std_err: vec![f64::NAN; ne.k],
+                    rms: (rss / n as f64).sqrt(),
+                    residual,
+                    condition: f64::NAN,
+                    dropped,
+                    columns: Vec::new(),
+                });
+            }
+            // The reported fit: Lᵀ is the R of the unit-norm design's QR.
+            // Where its condition κ is at most 1e4 (κ²·ε ≤ 2·10⁻⁸), one
+            // refinement step on the explicit residual makes this solve as
+            // accurate as Householder QR; a worse design goes to QR.
+            let k = ne.k;
+            let r = Mat::from_fn(k, k, |i, j| if i <= j { ne.l[j * k + i] } else { 0.0 });
+            let condition = condition_of(r.as_ref())?;
+            if condition <= 1e4 {
+                ne.refine(base, &ecols, &mut residual);
+                let rss: f64 = residual.iter().map(|v| v * v).sum();
+                let norms: Vec<f64> = ne.scale.iter().map(|s| 1.0 / s).collect();
+                return Ok(Solution {
+                    params,
+                    std_err: std_errors(r.as_ref(), &norms, rss, n),
+                    coef: ne.coef,
+                    rms: (rss / n as f64).sqrt(),
+                    residual,
+                    condition,
+                    dropped,
+                    columns: base.cols.iter().cloned().chain(ecols).collect(),
+                });
+            }
         }
     }
-    let yv = Mat::from_fn(n, 1, |i, _| y[i]);
-    let z0 = base.q.transpose() * &yv;
-    let y1 = &yv - &base.q * &z0;
+    solve_qr(base, extra, ecols, y, dropped, stats)
+}
+
+/// The Householder QR path of [`solve_with`]: near-dependent designs, and
+/// the reference the normal-equation path is tested against.
+fn solve_qr(
+    base: &Base,
+    mut extra: Vec<Param>,
+    mut ecols: Vec<Vec<f64>>,
+    y: &[f64],
+    mut dropped: Vec<Param>,
+    stats: Stats,
+) -> Result<Solution, FitError> {
+    let (n, k0) = (y.len(), base.params.len());
     loop {
         let m = extra.len();
         let k = k0 + m;
         if n <= k {
             return Err(FitError::TooFewSamples { samples: n, parameters: k });
         }
-        let (es, enorms) = unit_norm(&ecols);
-        let (c, r1, z1, res) = if m > 0 {
-            let c = base.q.transpose() * &es;
-            let e1 = &es - &base.q * &c;
-            let qr = e1.qr();
-            let r1 = qr.thin_R();
-            if let Some(bad) = (0..m).find(|&j| r1[(j, j)].abs() <= 1e-9) {
-                dropped.push(extra.remove(bad));
-                ecols.remove(bad);
-                continue;
+        // One Householder QR (faer) of the unit-norm design with y
+        // appended: the last column of R holds Qᵀy, so Q is never formed.
+        // The base's columns were kept independent by its own QR; a shaped
+        // column is dependent when its pivot vanishes.
+        let enorms: Vec<f64> =
+            ecols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
+        let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
+        let mut a = Mat::<f64>::zeros(n, k + 1);
+        for (j, (col, nrm)) in base.cols.iter().chain(&ecols).zip(&norms).enumerate() {
+            for (dst, v) in a.col_mut(j).iter_mut().zip(col) {
+                *dst = v / nrm;
             }
-            let r1 = Mat::from_fn(m, m, |i, j| r1[(i, j)]);
-            // Q₁ᵀy₁ = R₁·x₁ with x₁ from the reflectors, so Q₁ is never formed.
-            let x1 = faer::linalg::solvers::SolveLstsq::solve_lstsq(&qr, &y1);
-            let z1 = &r1 * &x1;
-            let res = &y1 - &e1 * &x1;
-            (c, r1, z1, res)
-        } else {
-            (Mat::zeros(k0, 0), Mat::zeros(0, 0), Mat::zeros(0, 1), y1.clone())
-        };
-        // The whole triangular factor [[R0, C], [0, R1]] and right-hand side.
-        let r = Mat::from_fn(k, k, |i, j| match (i < k0, j < k0) {
-            (true, true) => base.r[(i, j)],
-            (true, false) => c[(i, j - k0)],
-            (false, true) => 0.0,
-            (false, false) => r1[(i - k0, j - k0)],
-        });
-        let z: Vec<f64> =
-            (0..k).map(|i| if i < k0 { z0[(i, 0)] } else { z1[(i - k0, 0)] }).collect();
-        let mut x = vec![0.0; k];
+        }
+        for (dst, v) in a.col_mut(k).iter_mut().zip(y) {
+            *dst = *v;
+        }
+        let qr = a.qr();
+        let rz = qr.thin_R();
+        if let Some(bad) = (k0..k).find(|&j| rz[(j, j)].abs() <= 1e-9) {
+            dropped.push(extra.remove(bad - k0));
+            ecols.remove(bad - k0);
+            continue;
+        }
+        let r = Mat::from_fn(k, k, |i, j| rz[(i, j)]);
+        let mut x: Vec<f64> = (0..k).map(|i| rz[(i, k)]).collect();
         for i in (0..k).rev() {
             let s: f64 = (i + 1..k).map(|j| r[(i, j)] * x[j]).sum();
-            x[i] = (z[i] - s) / r[(i, i)];
+            x[i] = (x[i] - s) / r[(i, i)];
         }
-        let residual: Vec<f64> = (0..n).map(|i| res[(i, 0)]).collect();
-        let rss: f64 = residual.iter().map(|v| v * v).sum();
-        let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
         let coef: Vec<f64> = x.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
+        let mut residual = y.to_vec();
+        for (c, col) in coef.iter().zip(base.cols.iter().chain(&ecols)) {
+            for (ri, v) in residual.iter_mut().zip(col) {
+                *ri -= c * v;
+            }
+        }
+        let rss: f64 = residual.iter().map(|v| v * v).sum();
         let (std_err, condition) = if stats == Stats::Full {
-            // (RᵀR)⁻¹ = R⁻¹R⁻ᵀ: the row norms of R⁻¹ give the variances.
-            let sigma2 = rss / (n - k) as f64;
-            let rinv = upper_inverse(r.as_ref());
-            let std_err = (0..k)
-                .map(|j| {
-                    let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
-                    (sigma2 * row).sqrt() / norms[j]
-                })
-                .collect();
-            let sv =
-                r.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
-            let (smax, smin) =
-                sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
-            (std_err, smax / smin.max(f64::MIN_POSITIVE))
+            (std_errors(r.as_ref(), &norms, rss, n), condition_of(r.as_ref())?)
         } else {
             (vec![f64::NAN; k], f64::NAN)
         };
@@ -482,6 +532,27 @@ pub(crate) fn solve_with(
             dropped,
         });
     }
+}
+
+/// Standard errors `σ·‖row j of R⁻¹‖ / ‖column j‖` from the R of the
+/// unit-norm design: `(RᵀR)⁻¹ = R⁻¹R⁻ᵀ`.
+fn std_errors(r: faer::MatRef<'_, f64>, norms: &[f64], rss: f64, n: usize) -> Vec<f64> {
+    let k = r.ncols();
+    let sigma2 = rss / (n - k) as f64;
+    let rinv = upper_inverse(r);
+    (0..k)
+        .map(|j| {
+            let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
+            (sigma2 * row).sqrt() / norms[j]
+        })
+        .collect()
+}
+
+/// The condition number of the unit-norm design: that of its R.
+fn condition_of(r: faer::MatRef<'_, f64>) -> Result<f64, FitError> {
+    let sv = r.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
+    let (smax, smin) = sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
+    Ok(smax / smin.max(f64::MIN_POSITIVE))
 }
 
 fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
@@ -995,10 +1066,11 @@ mod tests {
     }
 
     #[test]
-    fn the_normal_equation_solve_agrees_with_the_qr_solve() {
+    fn the_normal_equation_solves_agree_with_the_qr_solve() {
         // Both runs of a full circle with every shaped column, on data with
-        // a known mixture: the intermediate (normal-equation) solve and the
-        // reported (QR) solve give the same coefficients and residual.
+        // a known mixture: the intermediate and the reported solves (normal
+        // equations, the latter refined) give the coefficients, residual,
+        // standard errors and condition of the Householder QR solve.
         let n = 600;
         let samples: Vec<Sample> = (0..2 * n)
             .map(|i| {
@@ -1040,10 +1112,21 @@ mod tests {
             solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast).unwrap();
         let full =
             solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Full).unwrap();
+        let ecols = cache.get(&extra, &samples, &shape);
+        let qr = solve_qr(&base, extra, ecols, &y, Vec::new(), Stats::Full).unwrap();
         assert_eq!(fast.params, full.params);
-        for (a, b) in fast.coef.iter().zip(&full.coef) {
-            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        assert_eq!(qr.params, full.params);
+        assert!(full.condition < 1e4, "the normal-equation path is taken: κ {}", full.condition);
+        for ((a, b), c) in fast.coef.iter().zip(&full.coef).zip(&qr.coef) {
+            assert!((a - c).abs() < 1e-9 && (b - c).abs() < 1e-11, "{a}, {b} vs QR {c}");
         }
-        assert!((fast.rms - full.rms).abs() < 1e-12 && full.std_err.iter().all(|e| e.is_finite()));
+        for (a, b) in full.std_err.iter().zip(&qr.std_err) {
+            assert!(a.is_finite() && (a - b).abs() < 1e-9 * b, "{a} vs QR {b}");
+        }
+        assert!((full.condition - qr.condition).abs() < 1e-8 * qr.condition);
+        assert!((fast.rms - qr.rms).abs() < 1e-12 && (full.rms - qr.rms).abs() < 1e-13);
+        for (a, b) in full.residual.iter().zip(&qr.residual) {
+            assert!((a - b).abs() < 1e-11, "{a} vs QR {b}");
+        }
     }
 }
