@@ -629,48 +629,49 @@ impl Fixed {
         Fixed { rows, k, l: ne.l, residual, rss }
     }
 
+    /// A candidate column's products with the fixed model: `w = L⁻¹Fᵀv`
+    /// and `vᵀr`, computed once however many candidate sets it joins.
+    pub(crate) fn prepare(&self, col: Sparse) -> Prepared {
+        let k = self.k;
+        let mut w = vec![0.0; k];
+        let mut b = 0.0;
+        for (&i, &v) in col.idx.iter().zip(&col.val) {
+            b += v * self.residual[i];
+            for (c, q) in w.iter_mut().zip(&self.rows[i * k..(i + 1) * k]) {
+                *c += v * q;
+            }
+        }
+        forward(&self.l, k, &mut w);
+        let scale = col.val.iter().map(|v| v * v).sum();
+        Prepared { col, w, b, scale }
+    }
+
     /// The residual sum of squares with `cols` added to the fixed model.
     /// A column within 1e-6 (relative) of the span of the others adds
     /// nothing, as a dependent column in the solve.
-    pub(crate) fn rss_with(&self, cols: &[&Sparse]) -> f64 {
-        let (k, m) = (self.k, cols.len());
-        // C = FᵀV (k × m, column-major), b = Vᵀr; W = L⁻¹C; G = VᵀV − WᵀW.
-        let mut cmat = vec![0.0; k * m];
-        let mut b = vec![0.0; m];
-        for (j, col) in cols.iter().enumerate() {
-            let cj = &mut cmat[j * k..(j + 1) * k];
-            for (&i, &v) in col.idx.iter().zip(&col.val) {
-                b[j] += v * self.residual[i];
-                for (c, q) in cj.iter_mut().zip(&self.rows[i * k..(i + 1) * k]) {
-                    *c += v * q;
-                }
-            }
-        }
-        for j in 0..m {
-            forward(&self.l, k, &mut cmat[j * k..(j + 1) * k]);
-        }
+    pub(crate) fn rss_with(&self, cols: &[&Prepared]) -> f64 {
+        let m = cols.len();
+        // G = VᵀV − WᵀW, then the Cholesky of G skipping dependent columns;
+        // the explained sum is |L_G⁻¹b|².
         let mut g = vec![0.0; m * m];
         for a in 0..m {
             for c in 0..=a {
-                let vv = cols[a].dot(cols[c]);
-                let cc: f64 = (0..k).map(|t| cmat[a * k + t] * cmat[c * k + t]).sum();
-                g[a * m + c] = vv - cc;
-                g[c * m + a] = vv - cc;
+                let vv = cols[a].col.dot(&cols[c].col);
+                let ww: f64 = cols[a].w.iter().zip(&cols[c].w).map(|(x, y)| x * y).sum();
+                g[a * m + c] = vv - ww;
+                g[c * m + a] = vv - ww;
             }
         }
-        // Cholesky of G, skipping dependent columns; the explained sum is
-        // |L⁻¹b|².
         let mut l = vec![0.0; m * m];
         let mut keep = vec![false; m];
         let mut z = vec![0.0; m];
         let mut explained = 0.0;
         for j in 0..m {
-            let scale: f64 = cols[j].val.iter().map(|v| v * v).sum();
             let mut d = g[j * m + j];
             for t in (0..j).filter(|&t| keep[t]) {
                 d -= l[j * m + t] * l[j * m + t];
             }
-            if d.is_nan() || d <= 1e-12 * scale {
+            if d.is_nan() || d <= 1e-12 * cols[j].scale {
                 continue;
             }
             let djj = d.sqrt();
@@ -683,7 +684,7 @@ impl Fixed {
                 }
                 l[r * m + j] = s / djj;
             }
-            let mut s = b[j];
+            let mut s = cols[j].b;
             for t in (0..j).filter(|&t| keep[t]) {
                 s -= l[j * m + t] * z[t];
             }
@@ -692,6 +693,16 @@ impl Fixed {
         }
         (self.rss - explained).max(0.0)
     }
+}
+
+/// A candidate column with its products against a [`Fixed`] model.
+#[derive(Debug)]
+pub(crate) struct Prepared {
+    col: Sparse,
+    w: Vec<f64>,
+    b: f64,
+    /// `vᵀv`, the scale of the dependence test.
+    scale: f64,
 }
 
 /// A design column that is zero except at the sorted sample indices `idx`.
@@ -828,29 +839,12 @@ impl<'a> CyclicScan<'a> {
     /// of pitch `pitch_mm`.
     pub(crate) fn rss(&self, dirs: &[i8], pitch_mm: f64) -> f64 {
         let kr = std::f64::consts::TAU / pitch_mm * self.radius_mm;
-        // Sums per run (ss, sc, cc, ys, yc, yy), the trigonometry of each
-        // chunk vectorised.
+        // Sums per run (ss, sc, cc, ys, yc, yy), in one vectorised pass.
         let mut sums = [[0.0f64; 6]; 2];
-        const CHUNK: usize = 256;
-        let mut arg = [0.0; CHUNK];
-        let (mut sn, mut cs) = ([0.0; CHUNK], [0.0; CHUNK]);
         for &(lo, hi, d) in &self.runs {
-            let acc = &mut sums[usize::from(d < 0)];
-            for (proj, ys) in self.proj[lo..hi].chunks(CHUNK).zip(self.y[lo..hi].chunks(CHUNK)) {
-                let m = proj.len();
-                for (a, p) in arg.iter_mut().zip(proj) {
-                    *a = kr * p;
-                }
-                crate::trig::sin_cos_slice(&arg[..m], &mut sn[..m], &mut cs[..m]);
-                for j in 0..m {
-                    let (a, b, v) = (proj[j] * sn[j], proj[j] * cs[j], ys[j]);
-                    acc[0] += a * a;
-                    acc[1] += a * b;
-                    acc[2] += b * b;
-                    acc[3] += v * a;
-                    acc[4] += v * b;
-                    acc[5] += v * v;
-                }
+            let got = crate::trig::cyclic_sums(&self.proj[lo..hi], &self.y[lo..hi], kr);
+            for (acc, v) in sums[usize::from(d < 0)].iter_mut().zip(got) {
+                *acc += v;
             }
         }
         let mut total = 0.0;
@@ -989,9 +983,12 @@ pub(crate) fn scan_spike_shape(
     let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
     let near: Vec<Near> = all.iter().map(|&p| Near::new(p, samples, shape, reach)).collect();
     let radius_um = shape.radius_mm * 1000.0;
-    // The columns of the spikes on `axes` under `spike`, by reversal.
-    let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Sparse>> {
-        near.iter().map(|n| axes(n.axis).then(|| n.column(spike[n.axis], radius_um))).collect()
+    // The columns of the spikes on `axes` under `spike`, by reversal, with
+    // their products against the fixed model.
+    let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Prepared>> {
+        near.iter()
+            .map(|n| axes(n.axis).then(|| fixed.prepare(n.column(spike[n.axis], radius_um))))
+            .collect()
     };
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
@@ -1017,7 +1014,7 @@ pub(crate) fn scan_spike_shape(
         let theirs = cols(start, &|a| a != axis);
         let rss = |b: f64| {
             let mine = cols(at(b), &|a| a == axis);
-            let both: Vec<&Sparse> =
+            let both: Vec<&Prepared> =
                 theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
             fixed.rss_with(&both)
         };

@@ -356,8 +356,7 @@ fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
         return e;
     }
     let at = reversal_angle(axis, end);
-    let phi = (s.d * (s.theta - at) + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-        - std::f64::consts::PI;
+    let phi = wrap_tau(s.d * (s.theta - at) + std::f64::consts::PI) - std::f64::consts::PI;
     let radius_um = shape.radius_mm * 1000.0;
     // 1 − cos φ ≥ 2(φ/π)² on [0, π]: past that bound the take-up is over,
     // and most samples skip the cosine.
@@ -387,7 +386,25 @@ pub(crate) fn reversal_angle(axis: u8, end: i8) -> f64 {
 
 /// The travel past a reversal, rad in `[0, 2π)`, in the run's direction.
 pub(crate) fn spike_phi(axis: u8, end: i8, s: &Sample) -> f64 {
-    (s.d * (s.theta - reversal_angle(axis, end))).rem_euclid(std::f64::consts::TAU)
+    wrap_tau(s.d * (s.theta - reversal_angle(axis, end)))
+}
+
+/// `x.rem_euclid(2π)`, bit for bit, without the division for |x| < 4π
+/// (every angle of a test): there `x − 2π` is exact (Sterbenz), so the
+/// remainder is what `fmod` would give.
+#[inline]
+pub(crate) fn wrap_tau(x: f64) -> f64 {
+    use std::f64::consts::TAU;
+    let r = if x.abs() < TAU {
+        x
+    } else if x.abs() < 2.0 * TAU {
+        // fmod's zero keeps the sign of x.
+        let r = x - TAU.copysign(x);
+        if r == 0.0 { 0.0f64.copysign(x) } else { r }
+    } else {
+        return x.rem_euclid(TAU);
+    };
+    if r < 0.0 { r + TAU } else { r }
 }
 
 /// The basis function of a parameter at a sample.
@@ -576,6 +593,20 @@ pub(crate) fn recipe(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wrap_tau_is_rem_euclid_bit_for_bit() {
+        let tau = std::f64::consts::TAU;
+        let edges = [0.0, -0.0, tau, -tau, 2.0 * tau, -2.0 * tau, 1e-300, -1e-300, 40.0, -40.0];
+        let xs = (-300_000..=300_000).map(|i| i as f64 * 5.3e-5).chain(edges).chain(
+            edges
+                .iter()
+                .flat_map(|e| [f64::from_bits(e.to_bits() + 1), e.next_down(), e.next_up()]),
+        );
+        for x in xs {
+            assert_eq!(wrap_tau(x).to_bits(), x.rem_euclid(tau).to_bits(), "at {x:e}");
+        }
+    }
 
     #[test]
     fn full_circle_recipe_has_every_term() {

@@ -58,6 +58,56 @@ pub(crate) fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// The sums a cyclic term's 2×2 least-squares problem needs, for
+/// `a = p·sin(ω·p)` and `b = p·cos(ω·p)` over the samples' projections `p`
+/// (|p| ≤ 1) and values `y`: `[Σa², Σab, Σb², Σya, Σyb, Σy²]`. One pass,
+/// vectorised like [`sin_cos_slice`], with the sums kept per lane.
+pub(crate) fn cyclic_sums(proj: &[f64], y: &[f64], omega: f64) -> [f64; 6] {
+    struct Op<'a>(&'a [f64], &'a [f64], f64);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = [f64; 6];
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> [f64; 6] {
+            let (ph, pt) = S::as_simd_f64s(self.0);
+            let (yh, yt) = S::as_simd_f64s(self.1);
+            let w = simd.splat_f64s(self.2);
+            let mut acc = [simd.splat_f64s(0.0); 6];
+            for (p, v) in ph.iter().zip(yh) {
+                let (sn, cs) = core_simd(simd, simd.mul_f64s(w, *p));
+                let (a, b) = (simd.mul_f64s(*p, sn), simd.mul_f64s(*p, cs));
+                for (acc, (l, r)) in
+                    acc.iter_mut().zip([(a, a), (a, b), (b, b), (*v, a), (*v, b), (*v, *v)])
+                {
+                    *acc = simd.add_f64s(*acc, simd.mul_f64s(l, r));
+                }
+            }
+            let mut out = acc.map(|v| simd.reduce_sum_f64s(v));
+            for (p, v) in pt.iter().zip(yt) {
+                let (sn, cs) = core(self.2 * p);
+                let (a, b) = (p * sn, p * cs);
+                for (o, x) in out.iter_mut().zip([a * a, a * b, b * b, v * a, v * b, v * v]) {
+                    *o += x;
+                }
+            }
+            out
+        }
+    }
+    let n = proj.len().min(y.len());
+    if omega.abs() >= LIMIT || omega.is_nan() {
+        // Beyond the reduction's range: the library, sample by sample.
+        let mut out = [0.0; 6];
+        for (p, v) in proj[..n].iter().zip(&y[..n]) {
+            let (sn, cs) = (omega * p).sin_cos();
+            let (a, b) = (p * sn, p * cs);
+            for (o, x) in out.iter_mut().zip([a * a, a * b, b * b, v * a, v * b, v * v]) {
+                *o += x;
+            }
+        }
+        return out;
+    }
+    pulp::Arch::new().dispatch(Op(&proj[..n], &y[..n], omega))
+}
+
 /// The reduction and kernels, for |x| below [`LIMIT`].
 #[inline(always)]
 fn core(x: f64) -> (f64, f64) {
@@ -81,36 +131,51 @@ fn core(x: f64) -> (f64, f64) {
 /// gets the same bits as the scalar form.
 #[inline(always)]
 fn core_simd<S: pulp::Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {
-    let k = |v: f64| simd.splat_f64s(v);
-    let (add, sub, mul) =
-        (|a, b| simd.add_f64s(a, b), |a, b| simd.sub_f64s(a, b), |a, b| simd.mul_f64s(a, b));
-    let shifted = add(mul(x, k(std::f64::consts::FRAC_2_PI)), k(ROUND));
-    let n = sub(shifted, k(ROUND));
-    let r = sub(sub(x, mul(n, k(PIO2_HI))), mul(n, k(PIO2_LO)));
-    let z = mul(r, r);
-    let poly_s = add(
-        k(S1),
-        mul(
-            z,
-            add(k(S2), mul(z, add(k(S3), mul(z, add(k(S4), mul(z, add(k(S5), mul(z, k(S6))))))))),
-        ),
-    );
-    let sin = add(r, mul(mul(z, r), poly_s));
-    let hz = mul(k(0.5), z);
-    let w = sub(k(1.0), hz);
-    let poly_c = add(
-        k(C1),
-        mul(
-            z,
-            add(k(C2), mul(z, add(k(C3), mul(z, add(k(C4), mul(z, add(k(C5), mul(z, k(C6))))))))),
-        ),
-    );
-    let tail = mul(mul(z, z), poly_c);
-    let cos = add(w, add(sub(sub(k(1.0), w), hz), tail));
+    // Macros, not closures: a closure is a function of its own without the
+    // caller's target features, so the intrinsics would not inline into it.
+    macro_rules! k {
+        ($v:expr) => {
+            simd.splat_f64s($v)
+        };
+    }
+    macro_rules! add {
+        ($a:expr, $b:expr) => {
+            simd.add_f64s($a, $b)
+        };
+    }
+    macro_rules! sub {
+        ($a:expr, $b:expr) => {
+            simd.sub_f64s($a, $b)
+        };
+    }
+    macro_rules! mul {
+        ($a:expr, $b:expr) => {
+            simd.mul_f64s($a, $b)
+        };
+    }
+    let shifted = add!(mul!(x, k!(std::f64::consts::FRAC_2_PI)), k!(ROUND));
+    let n = sub!(shifted, k!(ROUND));
+    let r = sub!(sub!(x, mul!(n, k!(PIO2_HI))), mul!(n, k!(PIO2_LO)));
+    let z = mul!(r, r);
+    // Horner from the inside out, as the scalar form evaluates it.
+    let mut poly_s = mul!(z, k!(S6));
+    for c in [S5, S4, S3, S2] {
+        poly_s = mul!(z, add!(k!(c), poly_s));
+    }
+    let poly_s = add!(k!(S1), poly_s);
+    let sin = add!(r, mul!(mul!(z, r), poly_s));
+    let hz = mul!(k!(0.5), z);
+    let w = sub!(k!(1.0), hz);
+    let mut poly_c = mul!(z, k!(C6));
+    for c in [C5, C4, C3, C2] {
+        poly_c = mul!(z, add!(k!(c), poly_c));
+    }
+    let poly_c = add!(k!(C1), poly_c);
+    let tail = mul!(mul!(z, z), poly_c);
+    let cos = add!(w, add!(sub!(sub!(k!(1.0), w), hz), tail));
     let quadrant = simd.and_u64s(simd.transmute_u64s_f64s(shifted), simd.splat_u64s(3));
-    let bit =
-        |b: u64| simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(b)), simd.splat_u64s(b));
-    let (odd, upper) = (bit(1), bit(2));
+    let odd = simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(1)), simd.splat_u64s(1));
+    let upper = simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(2)), simd.splat_u64s(2));
     let s1 = simd.select_f64s(odd, cos, sin);
     let c1 = simd.select_f64s(odd, simd.neg_f64s(sin), cos);
     (simd.select_f64s(upper, simd.neg_f64s(s1), s1), simd.select_f64s(upper, simd.neg_f64s(c1), c1))
@@ -171,6 +236,26 @@ mod tests {
         for (i, x) in xs.iter().enumerate() {
             let (s1, c1) = sin_cos(*x);
             assert!(s1.to_bits() == s[i].to_bits() && c1.to_bits() == c[i].to_bits(), "at {x}");
+        }
+    }
+
+    #[test]
+    fn the_cyclic_sums_are_those_of_the_library() {
+        let proj: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.0123).cos()).collect();
+        let y: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.71).sin() * 2.0 + 0.3).collect();
+        for omega in [0.0, 37.7, 5026.5, 2.0e6] {
+            let mut want = [0.0; 6];
+            for (p, v) in proj.iter().zip(&y) {
+                let (sn, cs) = (omega * p).sin_cos();
+                let (a, b) = (p * sn, p * cs);
+                for (o, x) in want.iter_mut().zip([a * a, a * b, b * b, v * a, v * b, v * v]) {
+                    *o += x;
+                }
+            }
+            let got = cyclic_sums(&proj, &y, omega);
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "ω {omega}: {g} vs {w}");
+            }
         }
     }
 
