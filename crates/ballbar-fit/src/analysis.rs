@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::fit::{
-    Base, Columns, Solution, Stats, cyclic_rss, scan_pitch, scan_spike_shape, solve_with,
+    Base, Columns, Solution, Stats, scan_lag, scan_pitch, scan_spike_shape, solve_with,
 };
 use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
@@ -423,25 +423,14 @@ fn fit_planned(
         .collect();
     let extra: Vec<Param> =
         params.iter().copied().filter(|p| is_bl(p) || is_cyc(p) || is_spike(p)).collect();
-    // 3. The servo lag angle, by golden section on the residual, when a
+    // 3. The servo lag angle, by Newton's method on the residual, when a
     //    cyclic error is fitted: a servo axis is one lag behind its command,
     //    which shifts the phase of a cyclic error by 2π·v·T/p. Scored on the
     //    base residual like the pitch.
     if config.max_lag_deg > 0.0 && extra.iter().any(is_cyc) {
-        let rss = |lag_deg: f64| -> f64 {
-            let lag = Lag::new(lag_deg.to_radians());
-            (0..2u8)
-                .filter_map(|axis| {
-                    let p = pitches[axis as usize]?;
-                    Some(cyclic_rss(axis, dirs, samples, &base_sol.residual, radius, p, lag))
-                })
-                .sum()
-        };
-        let at_zero = rss(0.0);
-        let (lag, r) = crate::search::golden_min(&rss, 0.0, config.max_lag_deg, 9);
-        if r < at_zero {
-            shape.lag = Lag::new(lag.to_radians());
-        }
+        let lag_deg =
+            scan_lag(dirs, samples, &base_sol.residual, radius, pitches, config.max_lag_deg);
+        shape.lag = Lag::new(lag_deg.to_radians());
     }
     // 4. Spike shapes.
     if params.iter().any(is_spike) {

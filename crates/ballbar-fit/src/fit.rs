@@ -33,6 +33,7 @@ use faer::Mat;
 
 use crate::error::FitError;
 use crate::model::{Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi};
+use crate::trig::by;
 
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -773,30 +774,56 @@ impl Near {
     }
 }
 
-/// The residual sum of squares of `y` after fitting one axis's cyclic
-/// error of pitch `pitch_mm` alone, with the servo lag `lag`. The cyclic
-/// columns of one run are zero on the other, so this is a 2×2 problem per
-/// run: one sin_cos per sample, no factorisation. The pitch and lag
-/// searches score their candidates with it on the base residual (the
-/// cyclic columns are nearly orthogonal to the rest of the model).
-pub(crate) fn cyclic_rss(
-    axis: u8,
+/// The servo lag (degrees of travel, in `[0, max_deg]`) that lets the
+/// cyclic terms of pitches `pitches` explain most of `y`: each axis's term
+/// alone, a 2×2 problem per run (the cyclic columns are nearly orthogonal
+/// to the rest of the model, so the base residual scores them). Newton's
+/// method from no lag; none where the residual rises from there (the
+/// least of a unimodal residual is then at zero), golden section polished
+/// by Newton where Newton cannot step. A lag is kept only where it leaves
+/// less than none.
+pub(crate) fn scan_lag(
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
     radius_mm: f64,
-    pitch_mm: f64,
-    lag: crate::model::Lag,
+    pitches: [Option<f64>; 2],
+    max_deg: f64,
 ) -> f64 {
-    CyclicScan::new(axis, samples, y, radius_mm, lag).rss(dirs, pitch_mm)
+    let k = 1f64.to_radians();
+    let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
+        let lag = crate::model::Lag::new(lag_deg * k);
+        let mut out = (0.0, 0.0, 0.0);
+        for (axis, p) in (0..2u8).zip(pitches) {
+            let Some(p) = p else { continue };
+            let scan = CyclicScan::new(axis, samples, y, radius_mm, lag);
+            let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
+            // Derivatives by the lag in degrees.
+            out = (out.0 + r, out.1 + g * k, out.2 + h * k * k);
+        }
+        out
+    };
+    let (at_zero, slope, _) = rss_d(0.0);
+    if slope.is_nan() || slope >= 0.0 {
+        return 0.0;
+    }
+    let bracket = (0.0, max_deg);
+    let newton = |x: f64| crate::search::newton_min(&rss_d, x, bracket, 1e-9);
+    let found = newton(0.0).unwrap_or_else(|| {
+        let (x, r) = crate::search::golden_min(&|x| rss_d(x).0, 0.0, max_deg, 9);
+        newton(x).filter(|f| f.1 <= r).unwrap_or((x, r))
+    });
+    if found.1 < at_zero { found.0 } else { 0.0 }
 }
 
-/// The inputs of [`cyclic_rss`] for one axis and lag laid out flat, so a
+/// The inputs of one axis's cyclic 2×2 problems for one lag laid out flat, so a
 /// pitch search reads 16 bytes per sample per candidate instead of the whole
 /// sample: each sample's projection on the axis (at the lagged angle) and
 /// its deviation, in runs of one direction.
 pub(crate) struct CyclicScan<'a> {
     proj: Vec<f64>,
+    /// The projections' derivative by the lag, for the lag's Newton steps.
+    dproj: Vec<f64>,
     y: &'a [f64],
     /// Index ranges of consecutive samples of one run, with its direction.
     runs: Vec<(usize, usize, i8)>,
@@ -812,18 +839,19 @@ impl<'a> CyclicScan<'a> {
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
         let (lc, ls) = lag.cos_sin();
-        let proj = samples
+        // cos(θ − dφ) or sin(θ − dφ) by angle addition, and their
+        // derivatives by φ.
+        let (proj, dproj) = samples
             .iter()
             .map(|smp| {
-                // cos(θ − dφ), sin(θ − dφ) by angle addition.
-                let sn_l = smp.d * ls;
+                let (c, s, d) = (smp.cos, smp.sin, smp.d);
                 if axis == 0 {
-                    smp.cos * lc + smp.sin * sn_l
+                    (c * lc + s * (d * ls), d * s * lc - c * ls)
                 } else {
-                    smp.sin * lc - smp.cos * sn_l
+                    (s * lc - c * (d * ls), -(d * c * lc) - s * ls)
                 }
             })
-            .collect();
+            .unzip();
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();
         for (i, smp) in samples.iter().enumerate() {
             let d = if smp.d < 0.0 { -1 } else { 1 };
@@ -832,33 +860,105 @@ impl<'a> CyclicScan<'a> {
                 _ => runs.push((i, i + 1, d)),
             }
         }
-        CyclicScan { proj, y, runs, radius_mm }
+        CyclicScan { proj, dproj, y, runs, radius_mm }
+    }
+
+    /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
+    fn sums<const M: u8>(&self, omega: f64) -> [[f64; 16]; 2] {
+        let mut sums = [[0.0f64; 16]; 2];
+        for &(lo, hi, d) in &self.runs {
+            let dproj = if M == by::PROJ { &self.dproj[lo..hi] } else { &[][..] };
+            let got =
+                crate::trig::cyclic_sums::<M>(&self.proj[lo..hi], dproj, &self.y[lo..hi], omega);
+            for (acc, v) in sums[usize::from(d < 0)].iter_mut().zip(got) {
+                *acc += v;
+            }
+        }
+        sums
     }
 
     /// The residual sum of squares of the runs `dirs` after the cyclic term
     /// of pitch `pitch_mm`.
     pub(crate) fn rss(&self, dirs: &[i8], pitch_mm: f64) -> f64 {
-        let kr = std::f64::consts::TAU / pitch_mm * self.radius_mm;
-        // Sums per run (ss, sc, cc, ys, yc, yy), in one vectorised pass.
-        let mut sums = [[0.0f64; 6]; 2];
-        for &(lo, hi, d) in &self.runs {
-            let got = crate::trig::cyclic_sums(&self.proj[lo..hi], &self.y[lo..hi], kr);
-            for (acc, v) in sums[usize::from(d < 0)].iter_mut().zip(got) {
-                *acc += v;
-            }
-        }
-        let mut total = 0.0;
+        self.rss_d::<{ by::NONE }>(dirs, self.omega(pitch_mm)).0
+    }
+
+    /// The phase rate ω = 2πR/p of pitch `pitch_mm` (phase = ω·projection).
+    fn omega(&self, pitch_mm: f64) -> f64 {
+        std::f64::consts::TAU / pitch_mm * self.radius_mm
+    }
+
+    /// The residual sum of squares at phase rate `omega`, with its first
+    /// and second derivatives by what `M` names (zero for
+    /// [`by::NONE`]): per run `E = N/D` with `N = B·U² − 2C·U·V + S·V²`
+    /// and `D = S·B − C²` (S = Σa², C = Σab, B = Σb², U = Σya, V = Σyb),
+    /// differentiated by the product rule.
+    pub(crate) fn rss_d<const M: u8>(&self, dirs: &[i8], omega: f64) -> (f64, f64, f64) {
+        let sums = self.sums::<M>(omega);
+        let (mut rss, mut g, mut h) = (0.0, 0.0, 0.0);
         for &d in dirs {
-            let [ss, sc, cc, ys, yc, yy] = sums[usize::from(d < 0)];
-            let det = ss * cc - sc * sc;
-            let explained = if det > 1e-12 * (ss * cc).max(f64::MIN_POSITIVE) {
-                (cc * ys * ys - 2.0 * sc * ys * yc + ss * yc * yc) / det
-            } else {
-                0.0
-            };
-            total += yy - explained;
+            let t = sums[usize::from(d < 0)];
+            let [s, c, b, u, v, yy] = [t[0], t[1], t[2], t[3], t[4], t[5]];
+            rss += yy;
+            let den = s * b - c * c;
+            if den.is_nan() || den <= 1e-12 * (s * b).max(f64::MIN_POSITIVE) {
+                continue;
+            }
+            let (s1, c1, b1, u1, v1) = (2.0 * t[6], t[7], 2.0 * t[8], t[9], t[10]);
+            let (s2, c2, b2, u2, v2) = (2.0 * t[11], t[12], 2.0 * t[13], t[14], t[15]);
+            let n0 = b * u * u - 2.0 * c * u * v + s * v * v;
+            let e0 = n0 / den;
+            rss -= e0;
+            if M == by::NONE {
+                continue;
+            }
+            let n1 = b1 * u * u + 2.0 * b * u * u1 - 2.0 * (c1 * u * v + c * u1 * v + c * u * v1)
+                + s1 * v * v
+                + 2.0 * s * v * v1;
+            let n2 = b2 * u * u + 4.0 * b1 * u * u1 + 2.0 * b * (u1 * u1 + u * u2)
+                - 2.0
+                    * (c2 * u * v
+                        + c * u2 * v
+                        + c * u * v2
+                        + 2.0 * (c1 * u1 * v + c1 * u * v1 + c * u1 * v1))
+                + s2 * v * v
+                + 4.0 * s1 * v * v1
+                + 2.0 * s * (v1 * v1 + v * v2);
+            let d1 = s1 * b + s * b1 - 2.0 * c * c1;
+            let d2 = s2 * b + 2.0 * s1 * b1 + s * b2 - 2.0 * (c1 * c1 + c * c2);
+            let e1 = (n1 - e0 * d1) / den;
+            let e2 = (n2 - 2.0 * e1 * d1 - e0 * d2) / den;
+            g -= e1;
+            h -= e2;
         }
-        total
+        (rss, g, h)
+    }
+
+    /// The pitch within `[lo_mm, hi_mm]` that leaves the least residual,
+    /// by Newton's method on ω from `start_mm`, with golden section (then
+    /// polished by Newton) where the residual is not convex there or a step
+    /// leaves the bracket.
+    pub(crate) fn refine_pitch(
+        &self,
+        dirs: &[i8],
+        start_mm: f64,
+        (lo_mm, hi_mm): (f64, f64),
+    ) -> (f64, f64) {
+        let bracket = (self.omega(hi_mm), self.omega(lo_mm));
+        let newton = |w: f64| {
+            crate::search::newton_min(
+                &|w| self.rss_d::<{ by::OMEGA }>(dirs, w),
+                w,
+                bracket,
+                1e-10 * w,
+            )
+            .map(|(w, r)| (std::f64::consts::TAU * self.radius_mm / w, r))
+        };
+        if let Some(found) = newton(self.omega(start_mm)) {
+            return found;
+        }
+        let (p, r) = crate::search::golden_min(&|p| self.rss(dirs, p), lo_mm, hi_mm, 7);
+        newton(self.omega(p)).filter(|f| f.1 <= r).unwrap_or((p, r))
     }
 }
 
@@ -932,13 +1032,12 @@ pub(crate) fn scan_pitch(
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
     let scan = CyclicScan::new(axis, samples, y, r, shape.lag);
-    let cost = |p: f64| scan.rss(dirs, p);
     peaks
         .into_iter()
         .map(|k| {
-            // Golden section between the neighbouring bins.
+            // The exact residual's minimum between the neighbouring bins.
             let (a, b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
-            crate::search::golden_min(&cost, a, b, 7)
+            scan.refine_pitch(dirs, span / k as f64, (a, b))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(p, _)| p.clamp(lo, hi))
@@ -1046,6 +1145,51 @@ pub(crate) fn scan_spike_shape(
 mod tests {
     use super::*;
     use crate::model::{Lag, recipe};
+
+    #[test]
+    fn the_pitch_residual_has_the_derivatives_newton_uses() {
+        // One axis's cyclic error (3.7 mm, different phases per run) with a
+        // smooth disturbance, both runs of a full circle of R = 100 mm.
+        let n = 800;
+        let samples: Vec<Sample> = (0..2 * n)
+            .map(|i| {
+                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
+                let th =
+                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
+                Sample::new(th, d, 0.0)
+            })
+            .collect();
+        let y: Vec<f64> = samples
+            .iter()
+            .map(|s| {
+                let x = 100.0 * s.cos;
+                s.cos * (std::f64::consts::TAU * x / 3.7 + 0.4 * s.d).sin() + 0.3 * s.h[1]
+            })
+            .collect();
+        let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
+        let dirs = [1i8, -1];
+        for pitch in [3.65, 3.7, 3.74, 5.0] {
+            let w = scan.omega(pitch);
+            let (rss, g, h) = scan.rss_d::<{ by::OMEGA }>(&dirs, w);
+            assert!((rss - scan.rss(&dirs, pitch)).abs() < 1e-9 * rss.max(1.0));
+            let f = |w: f64| scan.rss_d::<{ by::OMEGA }>(&dirs, w).0;
+            let e = 1e-4;
+            let g_fd = (f(w + e) - f(w - e)) / (2.0 * e);
+            let h_fd = (f(w + e) - 2.0 * f(w) + f(w - e)) / (e * e);
+            assert!((g - g_fd).abs() < 1e-5 * (1.0 + g.abs()), "at {pitch}: {g} vs {g_fd}");
+            assert!((h - h_fd).abs() < 1e-3 * (1.0 + h.abs()), "at {pitch}: {h} vs {h_fd}");
+        }
+        // Newton's answer is the minimum golden section approaches, from
+        // anywhere in the bracket the spectrum gives (±1 bin of 4× padding:
+        // 800 mm / 217 to 800 mm / 215), where the residual is unimodal.
+        let bracket = (800.0 / 217.0, 800.0 / 215.0);
+        let (pg, rg) = crate::search::golden_min(&|p| scan.rss(&dirs, p), bracket.0, bracket.1, 60);
+        assert!((pg - 3.7).abs() < 1e-3, "{pg}");
+        for start in [3.699, 3.69, 3.687, 3.714] {
+            let (p, r) = scan.refine_pitch(&dirs, start, bracket);
+            assert!((p - pg).abs() < 1e-7 && r <= rg + 1e-12, "{p} ({r}) vs {pg} ({rg})");
+        }
+    }
 
     #[test]
     fn products_over_supports_equal_the_full_products() {

@@ -1,4 +1,6 @@
-//! One-dimensional minimisation shared by the searches of the analysis.
+//! One-dimensional minimisation shared by the searches of the analysis:
+//! golden section where only values are known, Newton's method where the
+//! first two derivatives come with them.
 
 /// Golden-section search for the minimum of a unimodal `f` on `[lo, hi]`;
 /// returns the best point and its value after `iterations` shrinks of the
@@ -30,6 +32,31 @@ pub(crate) fn golden_min(
     if f1 < f2 { (x1, f1) } else { (x2, f2) }
 }
 
+/// Newton's method for a minimum of `f`, which returns the value with its
+/// first and second derivatives, from `x` within `[lo, hi]`: the point
+/// where a step would move less than `tol`, with its value. `None` where
+/// `f` is not convex or a step leaves the bracket (the caller then
+/// brackets by golden section).
+pub(crate) fn newton_min(
+    f: &dyn Fn(f64) -> (f64, f64, f64),
+    mut x: f64,
+    (lo, hi): (f64, f64),
+    tol: f64,
+) -> Option<(f64, f64)> {
+    for _ in 0..12 {
+        let (fx, g, h) = f(x);
+        let next = x - g / h;
+        if h.is_nan() || h <= 0.0 || !(lo..=hi).contains(&next) {
+            return None;
+        }
+        if (next - x).abs() <= tol {
+            return Some((x, fx));
+        }
+        x = next;
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -39,5 +66,18 @@ mod tests {
         let (x, fx) = golden_min(&|x| (x - 1.25).powi(2) + 3.0, -10.0, 10.0, 60);
         // Golden section resolves x to about √ε of the bracket.
         assert!((x - 1.25).abs() < 1e-6 && (fx - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn newton_converges_where_convex_and_declines_elsewhere() {
+        // cosh(x − 0.7) has its minimum 1 at 0.7 and is convex everywhere.
+        let f = |x: f64| ((x - 0.7).cosh(), (x - 0.7).sinh(), (x - 0.7).cosh());
+        let (x, fx) = newton_min(&f, 2.0, (-3.0, 3.0), 1e-12).unwrap();
+        assert!((x - 0.7).abs() < 1e-12 && (fx - 1.0).abs() < 1e-15);
+        // −cos x is concave at 2: no step.
+        let g = |x: f64| (-x.cos(), x.sin(), x.cos());
+        assert!(newton_min(&g, 2.0, (-3.0, 3.0), 1e-12).is_none());
+        // A step out of the bracket is refused.
+        assert!(newton_min(&f, 2.0, (1.0, 3.0), 1e-12).is_none());
     }
 }

@@ -35,7 +35,8 @@ const LIMIT: f64 = 1.0e6;
 /// (AVX2 or AVX-512 where present, chosen at run time by pulp, the SIMD
 /// layer faer uses). No fused multiply-add is formed, so the results are
 /// the same bits on every processor and equal to [`sin_cos`]'s.
-pub(crate) fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+#[allow(missing_docs)]
+pub fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     struct Op<'a>(&'a [f64], &'a mut [f64], &'a mut [f64]);
     impl pulp::WithSimd for Op<'_> {
         type Output = ();
@@ -58,34 +59,136 @@ pub(crate) fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// What [`cyclic_sums`] differentiates by.
+pub(crate) mod by {
+    /// No derivatives.
+    pub(crate) const NONE: u8 = 0;
+    /// The phase rate ω: `a′ = p·b`, `b′ = −p·a`.
+    pub(crate) const OMEGA: u8 = 1;
+    /// The projections' parameter (the servo lag): `p′` given, `p″ = −p`.
+    pub(crate) const PROJ: u8 = 2;
+}
+
 /// The sums a cyclic term's 2×2 least-squares problem needs, for
 /// `a = p·sin(ω·p)` and `b = p·cos(ω·p)` over the samples' projections `p`
-/// (|p| ≤ 1) and values `y`: `[Σa², Σab, Σb², Σya, Σyb, Σy²]`. One pass,
-/// vectorised like [`sin_cos_slice`], with the sums kept per lane.
-pub(crate) fn cyclic_sums(proj: &[f64], y: &[f64], omega: f64) -> [f64; 6] {
-    struct Op<'a>(&'a [f64], &'a [f64], f64);
-    impl pulp::WithSimd for Op<'_> {
-        type Output = [f64; 6];
+/// (|p| ≤ 1) and values `y`: `[Σa², Σab, Σb², Σya, Σyb, Σy²]`, then the
+/// sums of their first and second derivatives by what `M` names ([`by`]):
+/// `Σaa′, Σ(a′b + ab′), Σbb′, Σya′, Σyb′, Σ(a′² + aa″),
+/// Σ(a″b + 2a′b′ + ab″), Σ(b′² + bb″), Σya″, Σyb″` (zero for
+/// [`by::NONE`]). `dproj` holds `p′` for [`by::PROJ`] and is not read
+/// otherwise. One pass, vectorised like [`sin_cos_slice`], the sums kept
+/// per lane.
+pub(crate) fn cyclic_sums<const M: u8>(
+    proj: &[f64],
+    dproj: &[f64],
+    y: &[f64],
+    omega: f64,
+) -> [f64; 16] {
+    // One sample's terms; the vector form below repeats it operation for
+    // operation.
+    fn scalar<const M: u8>(p: f64, dp: f64, v: f64, (sn, cs): (f64, f64), w: f64) -> [f64; 16] {
+        let (a, b) = (p * sn, p * cs);
+        let mut t = [0.0; 16];
+        t[..6].copy_from_slice(&[a * a, a * b, b * b, v * a, v * b, v * v]);
+        if M == by::NONE {
+            return t;
+        }
+        let (a1, b1, a2, b2) = if M == by::OMEGA {
+            let (a1, b1) = (p * b, -(p * a));
+            (a1, b1, p * b1, -(p * a1))
+        } else {
+            let (sp, cp) = (sn + w * b, cs - w * a);
+            let q = dp * dp * w;
+            (dp * sp, dp * cp, q * (2.0 * cs - w * a) - p * sp, -(q * (2.0 * sn + w * b)) - p * cp)
+        };
+        t[6..].copy_from_slice(&[
+            a * a1,
+            a1 * b + a * b1,
+            b * b1,
+            v * a1,
+            v * b1,
+            a1 * a1 + a * a2,
+            a2 * b + 2.0 * (a1 * b1) + a * b2,
+            b1 * b1 + b * b2,
+            v * a2,
+            v * b2,
+        ]);
+        t
+    }
+    struct Op<'a, const M: u8>(&'a [f64], &'a [f64], &'a [f64], f64);
+    impl<const M: u8> pulp::WithSimd for Op<'_, M> {
+        type Output = [f64; 16];
         #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, simd: S) -> [f64; 6] {
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> [f64; 16] {
+            macro_rules! add {
+                ($a:expr, $b:expr) => {
+                    simd.add_f64s($a, $b)
+                };
+            }
+            macro_rules! sub {
+                ($a:expr, $b:expr) => {
+                    simd.sub_f64s($a, $b)
+                };
+            }
+            macro_rules! mul {
+                ($a:expr, $b:expr) => {
+                    simd.mul_f64s($a, $b)
+                };
+            }
             let (ph, pt) = S::as_simd_f64s(self.0);
-            let (yh, yt) = S::as_simd_f64s(self.1);
-            let w = simd.splat_f64s(self.2);
-            let mut acc = [simd.splat_f64s(0.0); 6];
-            for (p, v) in ph.iter().zip(yh) {
-                let (sn, cs) = core_simd(simd, simd.mul_f64s(w, *p));
-                let (a, b) = (simd.mul_f64s(*p, sn), simd.mul_f64s(*p, cs));
-                for (acc, (l, r)) in
-                    acc.iter_mut().zip([(a, a), (a, b), (b, b), (*v, a), (*v, b), (*v, *v)])
-                {
-                    *acc = simd.add_f64s(*acc, simd.mul_f64s(l, r));
+            let (yh, yt) = S::as_simd_f64s(self.2);
+            // p′ is read only when differentiating by it.
+            let dp_of = |i: usize| if M == by::PROJ { self.1[i] } else { 0.0 };
+            let w = simd.splat_f64s(self.3);
+            let two = simd.splat_f64s(2.0);
+            let lanes = self.0.len() - pt.len();
+            let (dh, _) =
+                S::as_simd_f64s(if M == by::PROJ { &self.1[..lanes] } else { &self.0[..lanes] });
+            let mut acc = [simd.splat_f64s(0.0); 16];
+            for ((p, v), dp) in ph.iter().zip(yh).zip(dh) {
+                let (p, v, dp) = (*p, *v, *dp);
+                let (sn, cs) = core_simd(simd, mul!(w, p));
+                let (a, b) = (mul!(p, sn), mul!(p, cs));
+                let t0 = [mul!(a, a), mul!(a, b), mul!(b, b), mul!(v, a), mul!(v, b), mul!(v, v)];
+                for (acc, x) in acc.iter_mut().zip(t0) {
+                    *acc = add!(*acc, x);
+                }
+                if M == by::NONE {
+                    continue;
+                }
+                let (a1, b1, a2, b2) = if M == by::OMEGA {
+                    let (a1, b1) = (mul!(p, b), simd.neg_f64s(mul!(p, a)));
+                    (a1, b1, mul!(p, b1), simd.neg_f64s(mul!(p, a1)))
+                } else {
+                    let (sp, cp) = (add!(sn, mul!(w, b)), sub!(cs, mul!(w, a)));
+                    let q = mul!(mul!(dp, dp), w);
+                    (
+                        mul!(dp, sp),
+                        mul!(dp, cp),
+                        sub!(mul!(q, sub!(mul!(two, cs), mul!(w, a))), mul!(p, sp)),
+                        sub!(simd.neg_f64s(mul!(q, add!(mul!(two, sn), mul!(w, b)))), mul!(p, cp)),
+                    )
+                };
+                let t1 = [
+                    mul!(a, a1),
+                    add!(mul!(a1, b), mul!(a, b1)),
+                    mul!(b, b1),
+                    mul!(v, a1),
+                    mul!(v, b1),
+                    add!(mul!(a1, a1), mul!(a, a2)),
+                    add!(add!(mul!(a2, b), mul!(two, mul!(a1, b1))), mul!(a, b2)),
+                    add!(mul!(b1, b1), mul!(b, b2)),
+                    mul!(v, a2),
+                    mul!(v, b2),
+                ];
+                for (acc, x) in acc[6..].iter_mut().zip(t1) {
+                    *acc = add!(*acc, x);
                 }
             }
             let mut out = acc.map(|v| simd.reduce_sum_f64s(v));
-            for (p, v) in pt.iter().zip(yt) {
-                let (sn, cs) = core(self.2 * p);
-                let (a, b) = (p * sn, p * cs);
-                for (o, x) in out.iter_mut().zip([a * a, a * b, b * b, v * a, v * b, v * v]) {
+            for (j, (p, v)) in pt.iter().zip(yt).enumerate() {
+                let t = scalar::<M>(*p, dp_of(lanes + j), *v, core(self.3 * p), self.3);
+                for (o, x) in out.iter_mut().zip(t) {
                     *o += x;
                 }
             }
@@ -93,19 +196,21 @@ pub(crate) fn cyclic_sums(proj: &[f64], y: &[f64], omega: f64) -> [f64; 6] {
         }
     }
     let n = proj.len().min(y.len());
+    let n = if M == by::PROJ { n.min(dproj.len()) } else { n };
     if omega.abs() >= LIMIT || omega.is_nan() {
         // Beyond the reduction's range: the library, sample by sample.
-        let mut out = [0.0; 6];
-        for (p, v) in proj[..n].iter().zip(&y[..n]) {
-            let (sn, cs) = (omega * p).sin_cos();
-            let (a, b) = (p * sn, p * cs);
-            for (o, x) in out.iter_mut().zip([a * a, a * b, b * b, v * a, v * b, v * v]) {
+        let mut out = [0.0; 16];
+        for i in 0..n {
+            let dp = if M == by::PROJ { dproj[i] } else { 0.0 };
+            let t = scalar::<M>(proj[i], dp, y[i], (omega * proj[i]).sin_cos(), omega);
+            for (o, x) in out.iter_mut().zip(t) {
                 *o += x;
             }
         }
         return out;
     }
-    pulp::Arch::new().dispatch(Op(&proj[..n], &y[..n], omega))
+    let dproj = if M == by::PROJ { &dproj[..n] } else { &[][..] };
+    pulp::Arch::new().dispatch(Op::<M>(&proj[..n], dproj, &y[..n], omega))
 }
 
 /// The reduction and kernels, for |x| below [`LIMIT`].
@@ -241,8 +346,14 @@ mod tests {
 
     #[test]
     fn the_cyclic_sums_are_those_of_the_library() {
-        let proj: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.0123).cos()).collect();
+        // Every sum against its definition with the library's sin_cos, and
+        // the derivative sums against finite differences of the plain ones.
+        let theta: Vec<f64> = (0..1003).map(|i| i as f64 * 0.0123).collect();
         let y: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.71).sin() * 2.0 + 0.3).collect();
+        let proj_at = |lag: f64| -> (Vec<f64>, Vec<f64>) {
+            theta.iter().map(|t| ((t - lag).cos(), (t - lag).sin())).unzip()
+        };
+        let (proj, dproj) = proj_at(0.01);
         for omega in [0.0, 37.7, 5026.5, 2.0e6] {
             let mut want = [0.0; 6];
             for (p, v) in proj.iter().zip(&y) {
@@ -252,10 +363,33 @@ mod tests {
                     *o += x;
                 }
             }
-            let got = cyclic_sums(&proj, &y, omega);
-            for (g, w) in got.iter().zip(&want) {
-                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "ω {omega}: {g} vs {w}");
+            let plain = cyclic_sums::<{ by::NONE }>(&proj, &[], &y, omega);
+            for (j, (g, w)) in plain.iter().zip(&want).enumerate() {
+                assert!((g - w).abs() < 1e-12 * (1.0 + w.abs()), "ω {omega}, sum {j}: {g} vs {w}");
             }
+            assert!(plain[6..].iter().all(|v| *v == 0.0));
+        }
+        // d/dx of the plain sums: [Σa², Σab, Σb², Σya, Σyb] have first
+        // derivatives [2Σaa′, Σ(a′b + ab′), 2Σbb′, Σya′, Σyb′] and second
+        // [2Σ(a′² + aa″), Σ(a″b + 2a′b′ + ab″), 2Σ(b′² + bb″), Σya″, Σyb″].
+        let check = |d: [f64; 16], f: &dyn Fn(f64) -> [f64; 16], e: f64| {
+            let (hi, mid, lo) = (f(e), f(0.0), f(-e));
+            let k = [2.0, 1.0, 2.0, 1.0, 1.0];
+            for j in 0..5 {
+                let (g, h) = (k[j] * d[6 + j], k[j] * d[11 + j]);
+                let g_fd = (hi[j] - lo[j]) / (2.0 * e);
+                let h_fd = (hi[j] - 2.0 * mid[j] + lo[j]) / (e * e);
+                assert!((g - g_fd).abs() < 1e-5 * (1.0 + g.abs()), "sum {j}: {g} vs {g_fd}");
+                assert!((h - h_fd).abs() < 1e-3 * (1.0 + h.abs()), "sum {j}: {h} vs {h_fd}");
+            }
+        };
+        for omega in [3.0, 37.7, 170.0] {
+            let d = cyclic_sums::<{ by::OMEGA }>(&proj, &[], &y, omega);
+            check(d, &|e| cyclic_sums::<{ by::NONE }>(&proj, &[], &y, omega + e), 1e-4);
+            // The lag: p(φ) = cos(θ − φ) has p′ = sin(θ − φ).
+            let d = cyclic_sums::<{ by::PROJ }>(&proj, &dproj, &y, omega);
+            let at = |e: f64| cyclic_sums::<{ by::NONE }>(&proj_at(0.01 + e).0, &[], &y, omega);
+            check(d, &at, 1e-5);
         }
     }
 
