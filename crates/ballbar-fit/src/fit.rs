@@ -64,10 +64,21 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
 }
 
 /// Design columns kept across the solves of one analysis: a column is
-/// computed again only when the shape constant it depends on changed.
+/// computed again only when the shape constant it depends on changed, and
+/// then only where that constant matters: a spike column is zero beyond its
+/// reach past the reversal, and a backlash column differs from its plain
+/// step (no take-up zone) only within the take-up of its lost motion, so
+/// both are evaluated at the samples within reach of their reversal alone.
 #[derive(Debug, Default)]
 pub(crate) struct Columns {
-    cols: Vec<(Param, [f64; 3], Vec<f64>)>,
+    cols: Vec<(Param, [f64; 3], Col)>,
+    next_id: u64,
+    /// Products of the cached columns, by their ids.
+    products: Products,
+    /// Each backlash column as a plain step.
+    steps: Vec<(Param, Vec<f64>)>,
+    /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
+    travel: Vec<((u8, i8), Vec<f64>)>,
 }
 
 impl Columns {
@@ -88,13 +99,68 @@ impl Columns {
         }
     }
 
+    /// The travel past reversal (axis, end) at every sample.
+    fn travel(&mut self, axis: u8, end: i8, samples: &[Sample]) -> &[f64] {
+        let at = match self.travel.iter().position(|(k, _)| *k == (axis, end)) {
+            Some(at) => at,
+            None => {
+                let phi = samples.iter().map(|s| spike_phi(axis, end, s)).collect();
+                self.travel.push(((axis, end), phi));
+                self.travel.len() - 1
+            }
+        };
+        &self.travel[at].1
+    }
+
+    /// Column `p` under `shape`, evaluating [`basis`] only where it can
+    /// differ from a column known beforehand (the same values as
+    /// [`column`], tested).
+    fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
+        // Reach past the reversal in radians, with a margin: basis decides
+        // at every sample within it.
+        let margin = |r: f64| r * (1.0 + 1e-9) + 1e-12;
+        match p {
+            Param::Backlash { axis, end } => {
+                let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+                let step = match self.steps.iter().position(|(q, _)| *q == p) {
+                    Some(at) => at,
+                    None => {
+                        let plain = Shape { backlash_um: [[0.0; 2]; 2], ..*shape };
+                        self.steps.push((p, column(p, samples, &plain)));
+                        self.steps.len() - 1
+                    }
+                };
+                let mut col = self.steps[step].1.clone();
+                if b > 0.0 {
+                    // The take-up runs while 2R(φ/π)² < b (backlash_error).
+                    let radius_um = shape.radius_mm * 1000.0;
+                    let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
+                    let travel = self.travel(axis, end, samples);
+                    for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
+                        col[i] = basis(p, &samples[i], shape);
+                    }
+                }
+                col
+            }
+            Param::Spike { axis, end } => {
+                let reach = match shape.spike[axis as usize] {
+                    SpikeShape::Decay { width_deg } => 36.0 * width_deg.to_radians(),
+                    SpikeShape::Stick { breakaway_deg } => breakaway_deg.to_radians(),
+                };
+                let reach = margin(reach);
+                let mut col = vec![0.0; samples.len()];
+                let travel = self.travel(axis, end, samples);
+                for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
+                    col[i] = basis(p, &samples[i], shape);
+                }
+                col
+            }
+            _ => column(p, samples, shape),
+        }
+    }
+
     /// The columns of `params` under `shape`.
-    pub(crate) fn get(
-        &mut self,
-        params: &[Param],
-        samples: &[Sample],
-        shape: &Shape,
-    ) -> Vec<Vec<f64>> {
+    pub(crate) fn get(&mut self, params: &[Param], samples: &[Sample], shape: &Shape) -> Vec<Col> {
         params
             .iter()
             .map(|&p| {
@@ -112,16 +178,66 @@ impl Columns {
                     let other = Param::Cyclic { axis, d, cos: !cos };
                     self.cols.retain(|(q, _, _)| *q != p && *q != other);
                     let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
+                    let theirs = self.wrap(theirs);
                     self.cols.push((other, key, theirs));
+                    let mine = self.wrap(mine);
                     self.cols.push((p, key, mine.clone()));
                     return mine;
                 }
-                let c = column(p, samples, shape);
+                let c = self.compute(p, samples, shape);
+                let c = self.wrap(c);
                 self.cols.retain(|(q, _, _)| *q != p);
                 self.cols.push((p, key, c.clone()));
                 c
             })
             .collect()
+    }
+
+    /// A new column with its support and a new id.
+    fn wrap(&mut self, v: Vec<f64>) -> Col {
+        self.next_id += 1;
+        let sup = std::rc::Rc::new(support(&v));
+        Col { id: self.next_id, v: std::rc::Rc::new(v), sup }
+    }
+}
+
+/// A shaped design column, shared rather than copied, with where it is not
+/// zero and an id its products are cached under (a new id for every new
+/// shape constant).
+#[derive(Clone, Debug)]
+pub(crate) struct Col {
+    id: u64,
+    v: std::rc::Rc<Vec<f64>>,
+    sup: std::rc::Rc<Vec<(usize, usize)>>,
+}
+
+impl std::ops::Deref for Col {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.v
+    }
+}
+
+/// Products of shaped columns with the base's and with each other, kept
+/// across the solves of one analysis: most solves change a few columns.
+#[derive(Debug, Default)]
+struct Products {
+    with_base: std::collections::HashMap<u64, Vec<f64>>,
+    pairs: std::collections::HashMap<(u64, u64), f64>,
+}
+
+impl Products {
+    /// `cᵀx` for every base column x.
+    fn with_base(&mut self, base: &Base, c: &Col) -> &[f64] {
+        self.with_base.entry(c.id).or_insert_with(|| {
+            base.cols.iter().zip(&base.support).map(|(x, sx)| dot_on(c, &c.sup, x, sx)).collect()
+        })
+    }
+
+    /// `aᵀb`.
+    fn pair(&mut self, a: &Col, b: &Col) -> f64 {
+        let key = (a.id.min(b.id), a.id.max(b.id));
+        *self.pairs.entry(key).or_insert_with(|| dot_on(a, &a.sup, b, &b.sup))
     }
 }
 
@@ -255,28 +371,35 @@ struct Normal {
     l: Vec<f64>,
     /// Coefficients of the unscaled columns.
     coef: Vec<f64>,
-    /// Where each extra column is not zero.
-    esup: Vec<Vec<(usize, usize)>>,
 }
 
 impl Normal {
     /// `Err(j)` names the first near-dependent column (base columns first).
-    fn new(base: &Base, ecols: &[Vec<f64>], y: &[f64], tol: f64) -> Result<Normal, usize> {
+    /// The extra columns' products come from (and go to) `products`.
+    fn new(
+        base: &Base,
+        ecols: &[Col],
+        products: &mut Products,
+        y: &[f64],
+        tol: f64,
+    ) -> Result<Normal, usize> {
         let (k0, m) = (base.cols.len(), ecols.len());
         let k = k0 + m;
-        let col = |j: usize| if j < k0 { &base.cols[j] } else { &ecols[j - k0] };
-        let esup: Vec<Vec<(usize, usize)>> = ecols.iter().map(|c| support(c)).collect();
-        let sup = |j: usize| if j < k0 { &base.support[j] } else { &esup[j - k0] };
+        let col = |j: usize| if j < k0 { &base.cols[j][..] } else { &ecols[j - k0][..] };
         let mut g = vec![0.0; k * k];
-        for i in 0..k {
-            for j in 0..=i {
-                let v = if i < k0 {
-                    base.gram[i * k0 + j]
-                } else {
-                    dot_on(col(i), sup(i), col(j), sup(j))
-                };
-                g[i * k + j] = v;
-                g[j * k + i] = v;
+        for i in 0..k0 {
+            g[i * k..i * k + k0].copy_from_slice(&base.gram[i * k0..(i + 1) * k0]);
+        }
+        for (a, ca) in ecols.iter().enumerate() {
+            let i = k0 + a;
+            for (j, v) in products.with_base(base, ca).iter().enumerate() {
+                g[i * k + j] = *v;
+                g[j * k + i] = *v;
+            }
+            for (b, cb) in ecols[..=a].iter().enumerate() {
+                let v = products.pair(ca, cb);
+                g[i * k + k0 + b] = v;
+                g[(k0 + b) * k + i] = v;
             }
         }
         let scale: Vec<f64> =
@@ -293,16 +416,16 @@ impl Normal {
         for (c, s) in coef.iter_mut().zip(&scale) {
             *c *= s;
         }
-        Ok(Normal { k, scale, l, coef, esup })
+        Ok(Normal { k, scale, l, coef })
     }
 
     /// One step of iterative refinement: the normal equations solved again
     /// for the explicit residual `r` (updated in place), which brings the
     /// coefficients to the accuracy of a QR solve when κ²·ε is small.
-    fn refine(&mut self, base: &Base, ecols: &[Vec<f64>], r: &mut [f64]) {
+    fn refine(&mut self, base: &Base, ecols: &[Col], r: &mut [f64]) {
         let k0 = base.cols.len();
-        let col = |j: usize| if j < k0 { &base.cols[j] } else { &ecols[j - k0] };
-        let sup = |j: usize| if j < k0 { &base.support[j] } else { &self.esup[j - k0] };
+        let col = |j: usize| if j < k0 { &base.cols[j][..] } else { &ecols[j - k0][..] };
+        let sup = |j: usize| if j < k0 { &base.support[j][..] } else { &ecols[j - k0].sup[..] };
         let mut delta: Vec<f64> = (0..self.k)
             .map(|j| sup(j).iter().map(|&(lo, hi)| dot(&col(j)[lo..hi], &r[lo..hi])).sum::<f64>())
             .zip(&self.scale)
@@ -322,10 +445,11 @@ impl Normal {
     }
 
     /// `y` less the fitted columns.
-    fn residual(&self, base: &Base, ecols: &[Vec<f64>], y: &[f64]) -> Vec<f64> {
+    fn residual(&self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
-        let sups = base.support.iter().chain(&self.esup);
-        for ((c, col), sup) in self.coef.iter().zip(base.cols.iter().chain(ecols)).zip(sups) {
+        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        let sups = base.support.iter().map(|s| &s[..]).chain(ecols.iter().map(|c| &c.sup[..]));
+        for ((c, col), sup) in self.coef.iter().zip(cols).zip(sups) {
             for &(lo, hi) in sup {
                 for (ri, x) in r[lo..hi].iter_mut().zip(&col[lo..hi]) {
                     *ri -= c * x;
@@ -413,7 +537,7 @@ pub(crate) fn solve_with(
     if n > k0 + extra.len() {
         // Pivots below 1e-12 (R's diagonal below 1e-6) go to QR, which
         // decides what is dependent.
-        if let Ok(mut ne) = Normal::new(base, &ecols, y, 1e-12) {
+        if let Ok(mut ne) = Normal::new(base, &ecols, &mut cache.products, y, 1e-12) {
             let mut residual = ne.residual(base, &ecols, y);
             let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
             if stats == Stats::Fast {
@@ -448,7 +572,12 @@ pub(crate) fn solve_with(
                     residual,
                     condition,
                     dropped,
-                    columns: base.cols.iter().cloned().chain(ecols).collect(),
+                    columns: base
+                        .cols
+                        .iter()
+                        .cloned()
+                        .chain(ecols.iter().map(|c| c.to_vec()))
+                        .collect(),
                 });
             }
         }
@@ -461,7 +590,7 @@ pub(crate) fn solve_with(
 fn solve_qr(
     base: &Base,
     mut extra: Vec<Param>,
-    mut ecols: Vec<Vec<f64>>,
+    mut ecols: Vec<Col>,
     y: &[f64],
     mut dropped: Vec<Param>,
     stats: Stats,
@@ -481,7 +610,8 @@ fn solve_qr(
             ecols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
         let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
         let mut a = Mat::<f64>::zeros(n, k + 1);
-        for (j, (col, nrm)) in base.cols.iter().chain(&ecols).zip(&norms).enumerate() {
+        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        for (j, (col, nrm)) in cols.zip(&norms).enumerate() {
             for (dst, v) in a.col_mut(j).iter_mut().zip(col) {
                 *dst = v / nrm;
             }
@@ -504,7 +634,8 @@ fn solve_qr(
         }
         let coef: Vec<f64> = x.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
         let mut residual = y.to_vec();
-        for (c, col) in coef.iter().zip(base.cols.iter().chain(&ecols)) {
+        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        for (c, col) in coef.iter().zip(cols) {
             for (ri, v) in residual.iter_mut().zip(col) {
                 *ri -= c * v;
             }
@@ -518,7 +649,7 @@ fn solve_qr(
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
         let columns: Vec<Vec<f64>> = if stats == Stats::Full {
-            base.cols.iter().cloned().chain(ecols).collect()
+            base.cols.iter().cloned().chain(ecols.iter().map(|c| c.to_vec())).collect()
         } else {
             Vec::new()
         };
@@ -603,7 +734,7 @@ impl Fixed {
         // Dependent shaped columns are dropped, as the solve drops them;
         // the base columns are independent by construction.
         let ne = loop {
-            match Normal::new(base, &ecols, y, 1e-12) {
+            match Normal::new(base, &ecols, &mut cache.products, y, 1e-12) {
                 Ok(ne) => break Some(ne),
                 Err(j) if j >= k0 => {
                     ecols.remove(j - k0);
@@ -619,7 +750,8 @@ impl Fixed {
         };
         let k = ne.k;
         let mut rows = vec![0.0; n * k];
-        for (j, col) in base.cols.iter().chain(&ecols).enumerate() {
+        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        for (j, col) in cols.enumerate() {
             let sc = ne.scale[j];
             for (i, x) in col.iter().enumerate() {
                 rows[i * k + j] = x * sc;
@@ -1192,6 +1324,50 @@ mod tests {
     }
 
     #[test]
+    fn cached_columns_are_the_basis_at_every_sample() {
+        // Backlash with and without take-up, decay and stick spikes, on
+        // both runs of a full circle: the cache's columns, evaluated only
+        // within reach of their reversal, equal the basis everywhere.
+        let n = 700;
+        let samples: Vec<Sample> = (0..2 * n)
+            .map(|i| {
+                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
+                let th =
+                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
+                Sample::new(th, d, 0.0)
+            })
+            .collect();
+        let mut cache = Columns::default();
+        let params: Vec<Param> = (0..2u8)
+            .flat_map(|axis| {
+                [1i8, -1].into_iter().flat_map(move |end| {
+                    [Param::Backlash { axis, end }, Param::Spike { axis, end }]
+                })
+            })
+            .collect();
+        for (b, spike) in [
+            (0.0, SpikeShape::Decay { width_deg: 2.0 }),
+            (40.0, SpikeShape::Decay { width_deg: 0.5 }),
+            (40.0, SpikeShape::Stick { breakaway_deg: 3.0 }),
+            (3.0, SpikeShape::Stick { breakaway_deg: 1.5 }),
+        ] {
+            let shape = Shape {
+                radius_mm: 100.0,
+                spike: [spike; 2],
+                lag: Lag::new(0.0),
+                pitch_mm: [5.0, 7.0],
+                backlash_um: [[b, 0.5 * b], [2.0 * b, b]],
+            };
+            let got = cache.get(&params, &samples, &shape);
+            for (p, col) in params.iter().zip(&got) {
+                let want = column(*p, &samples, &shape);
+                assert!(col.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{p:?}");
+                assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
+            }
+        }
+    }
+
+    #[test]
     fn products_over_supports_equal_the_full_products() {
         // Sparse columns with runs of zeros shorter and longer than the gap
         // that support() bridges.
@@ -1248,7 +1424,7 @@ mod tests {
         // The fast solve takes the normal-equation path here, not its QR
         // fallback.
         let ecols = cache.get(&extra, &samples, &shape);
-        assert!(Normal::new(&base, &ecols, &y, 1e-12).is_ok());
+        assert!(Normal::new(&base, &ecols, &mut cache.products, &y, 1e-12).is_ok());
         let fast =
             solve_with(&base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast).unwrap();
         let full =
