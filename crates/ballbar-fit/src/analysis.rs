@@ -10,7 +10,7 @@ use crate::error::FitError;
 use crate::fit::{
     Base, Columns, Solution, Stats, scan_lag, scan_pitch, scan_spike_shape, solve_with,
 };
-use crate::iso::{IsoEvaluation, RunPoints, evaluate, lsq_circle};
+use crate::iso::{IsoEvaluation, RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
 
 /// A fitted parameter with its standard error.
@@ -364,7 +364,7 @@ fn fit_planned(
     y: &[f64],
 ) -> Result<Analysis, FitError> {
     let config = &plan.config;
-    let iso = evaluate(test, runs, config.minimum_zone)?;
+    let (iso, geo) = evaluate(test, runs, config.minimum_zone)?;
     let samples: &[Sample] = &plan.samples;
     let run_of: &[usize] = &plan.run_of;
     let dirs: &[i8] = &plan.dirs;
@@ -457,39 +457,42 @@ fn fit_planned(
         let mut out = vec![0.0; samples.len()];
         for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
             if p.term() == term {
-                for (o, x) in out.iter_mut().zip(&sol.columns[j]) {
+                for (o, x) in out.iter_mut().zip(sol.columns[j].iter()) {
                     *o += c * x;
                 }
             }
         }
         out
     };
-    // Sample indices of each run, in order.
-    let run_idx: Vec<Vec<usize>> =
-        (0..runs.len()).map(|k| (0..samples.len()).filter(|&i| run_of[i] == k).collect()).collect();
+    // Each run's samples, consecutive in the design.
+    let ranges: Vec<std::ops::Range<usize>> = (0..runs.len())
+        .map(|k| {
+            let lo = run_of.iter().position(|&r| r == k).unwrap_or(0);
+            lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count()
+        })
+        .collect();
     let per_run_pv = |v: &[f64]| -> f64 {
-        run_idx
+        ranges
             .iter()
-            .map(|idx| {
-                let (lo, hi) = idx
+            .map(|r| {
+                let (lo, hi) = v[r.clone()]
                     .iter()
-                    .fold((f64::MAX, f64::MIN), |(lo, hi), &i| (lo.min(v[i]), hi.max(v[i])));
+                    .fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
                 hi - lo
             })
             .fold(0.0, f64::max)
     };
-    // What-if: each run's residual from its own geometric circle, less the
-    // term's contribution, re-centred by least squares on [1, cos θ, sin θ].
-    // The large set-up offsets are already in the geometric circle, so the
-    // linear re-centring of the small change is exact to well below 0.001 µm.
-    let geo: Vec<Vec<f64>> =
-        runs.iter().map(|r| lsq_circle(test.nominal_length_mm, &[r]).1.remove(0)).collect();
-    let grams: Vec<Option<[[f64; 3]; 3]>> = run_idx
+    // What-if: each run's residual from its own geometric circle (`geo`,
+    // from the ISO evaluation), less the term's contribution, re-centred by
+    // least squares on [1, cos θ, sin θ]. The large set-up offsets are
+    // already in the geometric circle, so the linear re-centring of the
+    // small change is exact to well below 0.001 µm.
+    let grams: Vec<Option<[[f64; 3]; 3]>> = ranges
         .iter()
-        .map(|idx| {
+        .map(|r| {
             let mut m = [[0.0; 3]; 3];
-            for &i in idx {
-                let b = [1.0, samples[i].cos, samples[i].sin];
+            for s in &samples[r.clone()] {
+                let b = [1.0, s.cos, s.sin];
                 for p in 0..3 {
                     for q in 0..3 {
                         m[p][q] += b[p] * b[q];
@@ -500,25 +503,25 @@ fn fit_planned(
         })
         .collect();
     let circ_without = |v: &[f64]| -> f64 {
-        run_idx
+        ranges
             .iter()
             .enumerate()
-            .map(|(k, idx)| {
-                let w: Vec<f64> = idx.iter().zip(&geo[k]).map(|(&i, g)| g - v[i]).collect();
+            .map(|(k, r)| {
+                let (smp, v) = (&samples[r.clone()], &v[r.clone()]);
+                let w: Vec<f64> = v.iter().zip(&geo[k]).map(|(x, g)| g - x).collect();
                 let mut rhs = [0.0; 3];
-                for (&i, x) in idx.iter().zip(&w) {
+                for (s, x) in smp.iter().zip(&w) {
                     rhs[0] += x;
-                    rhs[1] += x * samples[i].cos;
-                    rhs[2] += x * samples[i].sin;
+                    rhs[1] += x * s.cos;
+                    rhs[2] += x * s.sin;
                 }
                 let c = grams[k].map_or([0.0; 3], |g| {
                     [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
                 });
-                let (lo, hi) =
-                    idx.iter().zip(&w).fold((f64::MAX, f64::MIN), |(lo, hi), (&i, x)| {
-                        let r = x - c[0] - c[1] * samples[i].cos - c[2] * samples[i].sin;
-                        (lo.min(r), hi.max(r))
-                    });
+                let (lo, hi) = smp.iter().zip(&w).fold((f64::MAX, f64::MIN), |(lo, hi), (s, x)| {
+                    let r = x - c[0] - c[1] * s.cos - c[2] * s.sin;
+                    (lo.min(r), hi.max(r))
+                });
                 hi - lo
             })
             .fold(0.0, f64::max)

@@ -54,8 +54,8 @@ pub(crate) struct Solution {
     pub rms: f64,
     pub condition: f64,
     pub dropped: Vec<Param>,
-    /// The design's columns (unscaled), for contributions.
-    pub columns: Vec<Vec<f64>>,
+    /// The design's columns (unscaled, shared), for contributions.
+    pub columns: Vec<std::sync::Arc<Vec<f64>>>,
 }
 
 /// One column of the design.
@@ -196,8 +196,8 @@ impl Columns {
     /// A new column with its support and a new id.
     fn wrap(&mut self, v: Vec<f64>) -> Col {
         self.next_id += 1;
-        let sup = std::rc::Rc::new(support(&v));
-        Col { id: self.next_id, v: std::rc::Rc::new(v), sup }
+        let sup = std::sync::Arc::new(support(&v));
+        Col { id: self.next_id, v: std::sync::Arc::new(v), sup }
     }
 }
 
@@ -207,8 +207,8 @@ impl Columns {
 #[derive(Clone, Debug)]
 pub(crate) struct Col {
     id: u64,
-    v: std::rc::Rc<Vec<f64>>,
-    sup: std::rc::Rc<Vec<(usize, usize)>>,
+    v: std::sync::Arc<Vec<f64>>,
+    sup: std::sync::Arc<Vec<(usize, usize)>>,
 }
 
 impl std::ops::Deref for Col {
@@ -250,7 +250,7 @@ impl Products {
 pub(crate) struct Base {
     params: Vec<Param>,
     dropped: Vec<Param>,
-    cols: Vec<Vec<f64>>,
+    cols: Vec<std::sync::Arc<Vec<f64>>>,
     norms: Vec<f64>,
     /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
     /// path of the intermediate solves ([`Normal`]).
@@ -507,6 +507,7 @@ impl Base {
                 }
             }
             let support = cols.iter().map(|c| support(c)).collect();
+            let cols = cols.into_iter().map(std::sync::Arc::new).collect();
             return Ok(Base { params, dropped, cols, norms, gram, support });
         }
     }
@@ -576,7 +577,7 @@ pub(crate) fn solve_with(
                         .cols
                         .iter()
                         .cloned()
-                        .chain(ecols.iter().map(|c| c.to_vec()))
+                        .chain(ecols.iter().map(|c| c.v.clone()))
                         .collect(),
                 });
             }
@@ -648,8 +649,8 @@ fn solve_qr(
         };
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
-        let columns: Vec<Vec<f64>> = if stats == Stats::Full {
-            base.cols.iter().cloned().chain(ecols.iter().map(|c| c.to_vec())).collect()
+        let columns: Vec<std::sync::Arc<Vec<f64>>> = if stats == Stats::Full {
+            base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect()
         } else {
             Vec::new()
         };
@@ -702,33 +703,34 @@ fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
 
 /// The model with some columns held fixed, for searches that change only a
 /// few columns at a time: the fixed columns F (the base's and the fixed
-/// shaped ones) scaled to unit norm and stored by rows, the Cholesky factor
+/// shaped ones) with their unit-norm scales, the Cholesky factor
 /// L of their Gram matrix ([`Normal`]) and the residual r of `y` on them. A
 /// candidate block V adds `bᵀ·G⁻¹·b` to the explained sum of squares, with
 /// `b = Vᵀr`, `W = L⁻¹·FᵀV` and `G = VᵀV − WᵀW`; every product runs over
 /// the rows where V is not zero, so a spike column near its reversal costs
 /// its few samples, not n.
 #[derive(Debug)]
-pub(crate) struct Fixed {
-    /// F by rows: row i is `rows[i·k..(i + 1)·k]`.
-    rows: Vec<f64>,
+pub(crate) struct Fixed<'a> {
+    base: &'a Base,
+    ecols: Vec<Col>,
+    /// 1/‖column‖ of each fixed column, base first.
+    scale: Vec<f64>,
     k: usize,
     l: Vec<f64>,
     residual: Vec<f64>,
     rss: f64,
 }
 
-impl Fixed {
+impl<'a> Fixed<'a> {
     /// The base and the `fixed` shaped columns under `shape`.
     pub(crate) fn new(
-        base: &Base,
+        base: &'a Base,
         fixed: &[Param],
         samples: &[Sample],
         y: &[f64],
         shape: &Shape,
         cache: &mut Columns,
-    ) -> Fixed {
-        let n = samples.len();
+    ) -> Fixed<'a> {
         let k0 = base.cols.len();
         let mut ecols = cache.get(fixed, samples, shape);
         // Dependent shaped columns are dropped, as the solve drops them;
@@ -746,32 +748,34 @@ impl Fixed {
             // Unreachable for a factored base; score against nothing fixed
             // rather than fail.
             let rss = y.iter().map(|v| v * v).sum();
-            return Fixed { rows: Vec::new(), k: 0, l: Vec::new(), residual: y.to_vec(), rss };
+            let (ecols, scale, l, residual) = (Vec::new(), Vec::new(), Vec::new(), y.to_vec());
+            return Fixed { base, ecols, scale, k: 0, l, residual, rss };
         };
-        let k = ne.k;
-        let mut rows = vec![0.0; n * k];
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
-        for (j, col) in cols.enumerate() {
-            let sc = ne.scale[j];
-            for (i, x) in col.iter().enumerate() {
-                rows[i * k + j] = x * sc;
-            }
-        }
         let residual = ne.residual(base, &ecols, y);
         let rss = residual.iter().map(|r| r * r).sum();
-        Fixed { rows, k, l: ne.l, residual, rss }
+        Fixed { base, ecols, scale: ne.scale, k: ne.k, l: ne.l, residual, rss }
     }
 
     /// A candidate column's products with the fixed model: `w = L⁻¹Fᵀv`
     /// and `vᵀr`, computed once however many candidate sets it joins.
     pub(crate) fn prepare(&self, col: Sparse) -> Prepared {
-        let k = self.k;
+        let (k, k0) = (self.k, self.base.cols.len());
         let mut w = vec![0.0; k];
         let mut b = 0.0;
-        for (&i, &v) in col.idx.iter().zip(&col.val) {
-            b += v * self.residual[i];
-            for (c, q) in w.iter_mut().zip(&self.rows[i * k..(i + 1) * k]) {
-                *c += v * q;
+        // By runs of consecutive samples: contiguous products.
+        let mut t = 0;
+        while t < col.idx.len() {
+            let start = t;
+            while t + 1 < col.idx.len() && col.idx[t + 1] == col.idx[t] + 1 {
+                t += 1;
+            }
+            t += 1;
+            let (lo, hi) = (col.idx[start], col.idx[t - 1] + 1);
+            let v = &col.val[start..t];
+            b += dot(&self.residual[lo..hi], v);
+            for (j, c) in w.iter_mut().enumerate() {
+                let f = if j < k0 { &self.base.cols[j][..] } else { &self.ecols[j - k0][..] };
+                *c += dot(&f[lo..hi], v) * self.scale[j];
             }
         }
         forward(&self.l, k, &mut w);
@@ -1094,14 +1098,19 @@ impl<'a> CyclicScan<'a> {
     }
 }
 
+/// The length of the pitch spectrum's FFT: 4096 bins over the diameter,
+/// zero-padded four times.
+const PITCH_FFT_LEN: usize = 16_384;
+
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.
 ///
 /// The cyclic term is `proj(θ)·sin(2π·x/p + φ)` with `x` the axis position,
 /// so its fit against every pitch at once is a Fourier transform of the
 /// weights `y·proj` over x. They are binned on a fine uniform grid of x
 /// (4096 bins over the diameter, zero-padded four times) and transformed
-/// with one FFT per run; the peaks of the summed power within the pitch
-/// range are then refined by golden section on the exact residual.
+/// with one FFT per pair of runs; the two strongest peaks of the summed
+/// power within the pitch range are then refined by Newton's method on the
+/// exact residual, and the better kept.
 pub(crate) fn scan_pitch(
     axis: u8,
     dirs: &[i8],
@@ -1115,16 +1124,45 @@ pub(crate) fn scan_pitch(
     if !(lo > 0.0 && hi > lo) {
         return None;
     }
-    const BINS: usize = 4096;
-    const PAD: usize = 4 * BINS;
-    let r = shape.radius_mm;
-    let bin_mm = 2.0 * r / BINS as f64;
     // Planned once per process (its twiddles cost more than a transform).
     static FFT: std::sync::OnceLock<std::sync::Arc<dyn rustfft::Fft<f64>>> =
         std::sync::OnceLock::new();
-    let fft = FFT.get_or_init(|| rustfft::FftPlanner::new().plan_fft_forward(PAD));
+    let fft = FFT.get_or_init(|| rustfft::FftPlanner::new().plan_fft_forward(PITCH_FFT_LEN));
+    // The transform's buffers are kept per thread: fresh ones of this size
+    // come from the system zeroed page by page, which cost more than the
+    // transform.
+    thread_local! {
+        static BUFFERS: std::cell::RefCell<[Vec<Complex<f64>>; 2]> =
+            const { std::cell::RefCell::new([Vec::new(), Vec::new()]) };
+    }
+    BUFFERS.with_borrow_mut(|[buf, scratch]| {
+        buf.resize(PITCH_FFT_LEN, Complex::new(0.0, 0.0));
+        scratch.resize(fft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
+        pitch_spectrum(axis, dirs, samples, y, shape, range_mm, (&**fft, buf, scratch))
+    })
+}
+
+/// The spectrum and refinement of [`scan_pitch`], with its FFT and buffers.
+#[allow(clippy::type_complexity)] // the FFT with its two buffers
+fn pitch_spectrum(
+    axis: u8,
+    dirs: &[i8],
+    samples: &[Sample],
+    y: &[f64],
+    shape: &Shape,
+    (lo, hi): (f64, f64),
+    (fft, buf, scratch): (
+        &dyn rustfft::Fft<f64>,
+        &mut [rustfft::num_complex::Complex<f64>],
+        &mut [rustfft::num_complex::Complex<f64>],
+    ),
+) -> Option<f64> {
+    use rustfft::num_complex::Complex;
+    const BINS: usize = PITCH_FFT_LEN / 4;
+    const PAD: usize = PITCH_FFT_LEN;
+    let r = shape.radius_mm;
+    let bin_mm = 2.0 * r / BINS as f64;
     let mut power = vec![0.0f64; PAD / 2];
-    let mut buf = vec![Complex::new(0.0, 0.0); PAD];
     // Two runs' real weights share one complex transform (the first in the
     // real part, the second in the imaginary part): the sum of their
     // powers at bin k is (|Z_k|² + |Z_{N−k}|²)/2.
@@ -1142,7 +1180,7 @@ pub(crate) fn scan_pitch(
                 buf[k].im += v * proj;
             }
         }
-        fft.process(&mut buf);
+        fft.process_with_scratch(buf, scratch);
         for (k, p) in power.iter_mut().enumerate() {
             *p += if pair.len() == 2 {
                 0.5 * (buf[k].norm_sqr() + buf[(PAD - k) % PAD].norm_sqr())

@@ -282,11 +282,12 @@ fn feed(test: &Test, run: &RunPoints) -> Option<f64> {
 }
 
 /// Evaluates the runs.
+/// Also gives each run's residual from its own least-squares circle, µm.
 pub(crate) fn evaluate(
     test: &Test,
     runs: &[RunPoints],
     minimum_zone_too: bool,
-) -> Result<IsoEvaluation, FitError> {
+) -> Result<(IsoEvaluation, Vec<Vec<f64>>), FitError> {
     let l = test.nominal_length_mm;
     let mut out = IsoEvaluation {
         nominal_radius_mm: test.test_radius_mm,
@@ -341,7 +342,7 @@ pub(crate) fn evaluate(
             calculated_feed_mm_per_min: (feeds.len() == 2).then(|| 0.5 * (feeds[0] + feeds[1])),
         });
     }
-    Ok(out)
+    Ok((out, own))
 }
 
 /// Largest |a(θ) − b(θ)| over b's angles, with a interpolated linearly in
