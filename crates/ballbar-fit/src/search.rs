@@ -33,10 +33,12 @@ pub(crate) fn golden_min(
 }
 
 /// Newton's method for a minimum of `f`, which returns the value with its
-/// first and second derivatives, from `x` within `[lo, hi]`: the point
-/// where a step would move less than `tol`, with its value. `None` where
-/// `f` is not convex or a step leaves the bracket (the caller then
-/// brackets by golden section).
+/// first and second derivatives, from `x` within `[lo, hi]`. Once a step
+/// is below `tol` it is taken without another evaluation: the point and
+/// value the quadratic model predicts, `x − g/h` and `f − g²/2h`, whose
+/// errors are of the order of the step squared. `None` where `f` is not
+/// convex or a step leaves the bracket (the caller then brackets by golden
+/// section).
 pub(crate) fn newton_min(
     f: &dyn Fn(f64) -> (f64, f64, f64),
     mut x: f64,
@@ -50,7 +52,7 @@ pub(crate) fn newton_min(
             return None;
         }
         if (next - x).abs() <= tol {
-            return Some((x, fx));
+            return Some((next, fx - 0.5 * g * g / h));
         }
         x = next;
     }
@@ -72,8 +74,8 @@ mod tests {
     fn newton_converges_where_convex_and_declines_elsewhere() {
         // cosh(x − 0.7) has its minimum 1 at 0.7 and is convex everywhere.
         let f = |x: f64| ((x - 0.7).cosh(), (x - 0.7).sinh(), (x - 0.7).cosh());
-        let (x, fx) = newton_min(&f, 2.0, (-3.0, 3.0), 1e-12).unwrap();
-        assert!((x - 0.7).abs() < 1e-12 && (fx - 1.0).abs() < 1e-15);
+        let (x, fx) = newton_min(&f, 2.0, (-3.0, 3.0), 1e-6).unwrap();
+        assert!((x - 0.7).abs() < 1e-14 && (fx - 1.0).abs() < 1e-15, "{x} {fx}");
         // −cos x is concave at 2: no step.
         let g = |x: f64| (-x.cos(), x.sin(), x.cos());
         assert!(newton_min(&g, 2.0, (-3.0, 3.0), 1e-12).is_none());
