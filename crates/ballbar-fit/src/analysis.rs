@@ -223,9 +223,14 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         if s.len() < 16 {
             return Err(FitError::TooFewSamples { samples: s.len(), parameters: 16 });
         }
+        let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
+        let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
+        crate::trig::sin_cos_slice(&theta, &mut sin, &mut cos);
         out.push(RunPoints {
             direction: run.direction(),
-            theta: s.iter().map(|x| x.angle_deg.to_radians()).collect(),
+            theta,
+            cos,
+            sin,
             dev_um: s.iter().map(|x| x.deviation_um).collect(),
             rate_hz: run.sample_rate_hz(),
         });
@@ -237,9 +242,10 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
 }
 
 fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
-    let mut samples = Vec::new();
-    let mut y = Vec::new();
-    let mut run_of = Vec::new();
+    let total: usize = runs.iter().map(|r| r.theta.len()).sum();
+    let mut samples = Vec::with_capacity(total);
+    let mut y = Vec::with_capacity(total);
+    let mut run_of = Vec::with_capacity(total);
     for (k, r) in runs.iter().enumerate() {
         let n = r.theta.len();
         let rate = r.rate_hz.filter(|v| *v > 0.0);
@@ -248,8 +254,8 @@ fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
                 Some(hz) => (i as f64 - 0.5 * (n - 1) as f64) / hz / 60.0,
                 None => (i as f64 - 0.5 * (n - 1) as f64) / n as f64,
             };
-            let th = r.theta[i];
-            samples.push(Sample::new(th, r.direction.sign(), t_min));
+            let (th, sc) = (r.theta[i], (r.sin[i], r.cos[i]));
+            samples.push(Sample::with_sin_cos(th, sc, r.direction.sign(), t_min));
             y.push(r.dev_um[i]);
             run_of.push(k);
         }
@@ -286,8 +292,16 @@ impl AnalysisPlan {
     /// As [`crate::analyse`].
     pub fn new(test: &Test, config: &AnalysisConfig) -> Result<AnalysisPlan, FitError> {
         config.validate()?;
-        let runs = run_points(test)?;
-        let (samples, _, run_of) = samples_of(&runs);
+        AnalysisPlan::of_runs(test, config, &run_points(test)?)
+    }
+
+    /// [`AnalysisPlan::new`] for the test's runs already read.
+    fn of_runs(
+        test: &Test,
+        config: &AnalysisConfig,
+        runs: &[RunPoints],
+    ) -> Result<AnalysisPlan, FitError> {
+        let (samples, _, run_of) = samples_of(runs);
         let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
         let arc = test.arc();
         let Recipe { params, not_identifiable } =
@@ -351,8 +365,9 @@ fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
 
 /// Analyses a test: ISO evaluation and the error-term fit.
 pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
-    let plan = AnalysisPlan::new(test, config)?;
+    config.validate()?;
     let runs = run_points(test)?;
+    let plan = AnalysisPlan::of_runs(test, config, &runs)?;
     let y: Vec<f64> = runs.iter().flat_map(|r| r.dev_um.iter().copied()).collect();
     fit_planned(&plan, test, &runs, &y)
 }

@@ -32,6 +32,10 @@ pub(crate) struct RunPoints {
     pub direction: Direction,
     /// θ, rad.
     pub theta: Vec<f64>,
+    /// cos θ and sin θ ([`crate::trig::sin_cos`]'s bits).
+    pub cos: Vec<f64>,
+    /// See `cos`.
+    pub sin: Vec<f64>,
     /// Reading, µm.
     pub dev_um: Vec<f64>,
     /// Sample rate, Hz, when known.
@@ -55,12 +59,7 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
     // Work relative to the nominal circle, in µm, for precision.
     let pts: Vec<(f64, f64, f64)> = runs
         .iter()
-        .flat_map(|r| {
-            r.theta.iter().zip(&r.dev_um).map(|(&t, &d)| {
-                let (s, c) = crate::trig::sin_cos(t);
-                (c, s, d)
-            })
-        })
+        .flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um).map(|((&c, &s), &d)| (c, s, d)))
         .collect();
     let l_um = length_mm * 1000.0;
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.

@@ -230,9 +230,14 @@ pub(crate) struct Sample {
 }
 
 impl Sample {
+    #[cfg(test)]
     pub(crate) fn new(theta: f64, d: f64, t_min: f64) -> Sample {
-        // The harmonics by the multiple-angle formulas (one sin_cos).
-        let (s, c) = theta.sin_cos();
+        Sample::with_sin_cos(theta, crate::trig::sin_cos(theta), d, t_min)
+    }
+
+    /// The same from `(sin θ, cos θ)` already known.
+    pub(crate) fn with_sin_cos(theta: f64, (s, c): (f64, f64), d: f64, t_min: f64) -> Sample {
+        // The harmonics by the multiple-angle formulas.
         let (c2, s2) = (2.0 * c * c - 1.0, 2.0 * s * c);
         Sample {
             theta,
@@ -408,6 +413,7 @@ pub(crate) fn wrap_tau(x: f64) -> f64 {
 }
 
 /// The basis function of a parameter at a sample.
+#[inline]
 pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     let run = |d: i8| if (d > 0) == (s.d > 0.0) { 1.0 } else { 0.0 };
     // The cyclic terms see the sample where the table actually is (the
