@@ -520,23 +520,27 @@ fn fit_planned(
     let circ_without = |v: &[f64]| -> f64 {
         ranges
             .iter()
+            .zip(runs)
             .enumerate()
-            .map(|(k, r)| {
-                let (smp, v) = (&samples[r.clone()], &v[r.clone()]);
-                let w: Vec<f64> = v.iter().zip(&geo[k]).map(|(x, g)| g - x).collect();
+            .map(|(k, (r, run))| {
+                let (cos, sin) = (&run.cos[..], &run.sin[..]);
+                let w: Vec<f64> = v[r.clone()].iter().zip(&geo[k]).map(|(x, g)| g - x).collect();
                 let mut rhs = [0.0; 3];
-                for (s, x) in smp.iter().zip(&w) {
+                for ((x, c), s) in w.iter().zip(cos).zip(sin) {
                     rhs[0] += x;
-                    rhs[1] += x * s.cos;
-                    rhs[2] += x * s.sin;
+                    rhs[1] += x * c;
+                    rhs[2] += x * s;
                 }
                 let c = grams[k].map_or([0.0; 3], |g| {
                     [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
                 });
-                let (lo, hi) = smp.iter().zip(&w).fold((f64::MAX, f64::MIN), |(lo, hi), (s, x)| {
-                    let r = x - c[0] - c[1] * s.cos - c[2] * s.sin;
-                    (lo.min(r), hi.max(r))
-                });
+                let (lo, hi) = w.iter().zip(cos).zip(sin).fold(
+                    (f64::MAX, f64::MIN),
+                    |(lo, hi), ((x, cs), sn)| {
+                        let r = x - c[0] - c[1] * cs - c[2] * sn;
+                        (lo.min(r), hi.max(r))
+                    },
+                );
                 hi - lo
             })
             .fold(0.0, f64::max)

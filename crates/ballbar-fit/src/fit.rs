@@ -224,9 +224,30 @@ impl std::ops::Deref for Col {
 struct Products {
     with_base: std::collections::HashMap<u64, Vec<f64>>,
     pairs: std::collections::HashMap<(u64, u64), f64>,
+    /// The data the products below are with (every solve of an analysis
+    /// fits the same; another clears them).
+    y: Vec<f64>,
+    base_y: Vec<f64>,
+    with_y: std::collections::HashMap<u64, f64>,
 }
 
 impl Products {
+    /// `xᵀy` for every base column, then for each of `ecols`.
+    fn with_data(&mut self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
+        if self.y != y {
+            self.y = y.to_vec();
+            self.base_y = base.cols.iter().map(|c| dot(c, y)).collect();
+            self.with_y.clear();
+        }
+        let mut out = self.base_y.clone();
+        for c in ecols {
+            out.push(*self.with_y.entry(c.id).or_insert_with(|| {
+                c.sup.iter().map(|&(lo, hi)| dot(&c[lo..hi], &y[lo..hi])).sum()
+            }));
+        }
+        out
+    }
+
     /// `cᵀx` for every base column x.
     fn with_base(&mut self, base: &Base, c: &Col) -> &[f64] {
         self.with_base.entry(c.id).or_insert_with(|| {
@@ -385,7 +406,6 @@ impl Normal {
     ) -> Result<Normal, usize> {
         let (k0, m) = (base.cols.len(), ecols.len());
         let k = k0 + m;
-        let col = |j: usize| if j < k0 { &base.cols[j][..] } else { &ecols[j - k0][..] };
         let mut g = vec![0.0; k * k];
         for i in 0..k0 {
             g[i * k..i * k + k0].copy_from_slice(&base.gram[i * k0..(i + 1) * k0]);
@@ -410,7 +430,10 @@ impl Normal {
             }
         }
         let l = cholesky(&g, k, tol)?;
-        let mut coef: Vec<f64> = (0..k).map(|j| dot(col(j), y) * scale[j]).collect();
+        let mut coef: Vec<f64> = products.with_data(base, ecols, y);
+        for (c, s) in coef.iter_mut().zip(&scale) {
+            *c *= s;
+        }
         forward(&l, k, &mut coef);
         backward(&l, k, &mut coef);
         for (c, s) in coef.iter_mut().zip(&scale) {
@@ -481,10 +504,13 @@ impl Base {
         let mut dropped = Vec::new();
         loop {
             let k = params.len();
+            // Products over the overlaps of the columns' supports (a run's
+            // own columns are zero on the other run).
+            let support: Vec<Vec<(usize, usize)>> = cols.iter().map(|c| support(c)).collect();
             let mut gram = vec![0.0; k * k];
             for i in 0..k {
                 for j in 0..=i {
-                    gram[i * k + j] = dot(&cols[i], &cols[j]);
+                    gram[i * k + j] = dot_on(&cols[i], &support[i], &cols[j], &support[j]);
                     gram[j * k + i] = gram[i * k + j];
                 }
             }
@@ -506,7 +532,6 @@ impl Base {
                     continue;
                 }
             }
-            let support = cols.iter().map(|c| support(c)).collect();
             let cols = cols.into_iter().map(std::sync::Arc::new).collect();
             return Ok(Base { params, dropped, cols, norms, gram, support });
         }
@@ -793,7 +818,7 @@ impl<'a> Fixed<'a> {
         let mut g = vec![0.0; m * m];
         for a in 0..m {
             for c in 0..=a {
-                let vv = cols[a].col.dot(&cols[c].col);
+                let vv = if a == c { cols[a].scale } else { cols[a].col.dot(&cols[c].col) };
                 let ww: f64 = cols[a].w.iter().zip(&cols[c].w).map(|(x, y)| x * y).sum();
                 g[a * m + c] = vv - ww;
                 g[c * m + a] = vv - ww;
