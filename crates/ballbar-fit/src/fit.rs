@@ -1199,7 +1199,15 @@ fn pitch_spectrum(
     let bins = pad / 4;
     let r = shape.radius_mm;
     let bin_mm = 2.0 * r / bins as f64;
-    let mut power = vec![0.0f64; pad / 2];
+    // Bin k is k cycles over pad·bin mm: pitch = pad·bin/k. Only the bins
+    // of the pitch range and their neighbours are read.
+    let span = pad as f64 * bin_mm;
+    let k_lo = ((span / hi).ceil() as usize).max(1);
+    let k_hi = ((span / lo).floor() as usize).min(pad / 2 - 1);
+    if k_lo >= k_hi {
+        return None;
+    }
+    let mut power = vec![0.0f64; k_hi + 2];
     // Two runs' real weights share one complex transform (the first in the
     // real part, the second in the imaginary part): the sum of their
     // powers at bin k is (|Z_k|² + |Z_{N−k}|²)/2.
@@ -1218,20 +1226,13 @@ fn pitch_spectrum(
             }
         }
         fft.process_with_scratch(buf, scratch);
-        for (k, p) in power.iter_mut().enumerate() {
+        for (k, p) in power.iter_mut().enumerate().skip(k_lo - 1) {
             *p += if pair.len() == 2 {
                 0.5 * (buf[k].norm_sqr() + buf[(pad - k) % pad].norm_sqr())
             } else {
                 buf[k].norm_sqr()
             };
         }
-    }
-    // Bin k is k cycles over pad·bin mm: pitch = pad·bin/k.
-    let span = pad as f64 * bin_mm;
-    let k_lo = ((span / hi).ceil() as usize).max(1);
-    let k_hi = ((span / lo).floor() as usize).min(pad / 2 - 1);
-    if k_lo >= k_hi {
-        return None;
     }
     let mut peaks: Vec<usize> =
         (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]).collect();
@@ -1242,9 +1243,14 @@ fn pitch_spectrum(
     peaks
         .into_iter()
         .map(|k| {
-            // The exact residual's minimum between the neighbouring bins.
+            // The exact residual's minimum between the neighbouring bins,
+            // from the spectrum's own peak between them (a parabola through
+            // the three bins).
             let (a, b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
-            scan.refine_pitch(dirs, span / k as f64, (a, b))
+            let (pm, p0, pp) = (power[k - 1], power[k], power[k + 1]);
+            let curve = pm - 2.0 * p0 + pp;
+            let shift = if curve < 0.0 { (0.5 * (pm - pp) / curve).clamp(-0.5, 0.5) } else { 0.0 };
+            scan.refine_pitch(dirs, span / (k as f64 + shift), (a, b))
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(p, _)| p.clamp(lo, hi))

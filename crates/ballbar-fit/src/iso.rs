@@ -25,6 +25,7 @@ use ballbar_data::{Direction, Test};
 use serde::{Deserialize, Serialize};
 
 use crate::error::FitError;
+use crate::model::wrap;
 
 /// One direction's samples in the plane.
 #[derive(Clone, Debug)]
@@ -348,13 +349,24 @@ pub(crate) fn evaluate(
 /// angle (periodically for a full circle); returns (location°, value µm).
 fn max_difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> (f64, f64) {
     let mut pts: Vec<(f64, f64)> =
-        ta.iter().map(|t| t.to_degrees().rem_euclid(360.0)).zip(a.iter().copied()).collect();
+        ta.iter().map(|t| wrap(t.to_degrees(), 360.0)).zip(a.iter().copied()).collect();
     pts.sort_by(|x, y| x.0.total_cmp(&y.0));
     if pts.is_empty() {
         return (0.0, 0.0);
     }
-    let interp = |x: f64| -> f64 {
-        let i = pts.partition_point(|p| p.0 < x);
+    // The first point at or past x, found by walking from the last one: the
+    // other run's angles are monotonic, so the walk is short (a binary
+    // search mispredicts at every level).
+    let mut cursor = 0;
+    let mut interp = |x: f64| -> f64 {
+        let mut i = cursor;
+        while i > 0 && pts[i - 1].0 >= x {
+            i -= 1;
+        }
+        while i < pts.len() && pts[i].0 < x {
+            i += 1;
+        }
+        cursor = i;
         let (p0, p1) = if i == 0 {
             ((pts[pts.len() - 1].0 - 360.0, pts[pts.len() - 1].1), pts[0])
         } else if i == pts.len() {
@@ -367,7 +379,7 @@ fn max_difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> (f64, f64) {
     };
     let mut best = (0.0, -1.0);
     for (t, v) in tb.iter().zip(b) {
-        let x = t.to_degrees().rem_euclid(360.0);
+        let x = wrap(t.to_degrees(), 360.0);
         let d = (interp(x) - v).abs();
         if d > best.1 {
             best = (x, d);

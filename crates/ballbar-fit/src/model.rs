@@ -394,22 +394,27 @@ pub(crate) fn spike_phi(axis: u8, end: i8, s: &Sample) -> f64 {
     wrap_tau(s.d * (s.theta - reversal_angle(axis, end)))
 }
 
-/// `x.rem_euclid(2π)`, bit for bit, without the division for |x| < 4π
-/// (every angle of a test): there `x − 2π` is exact (Sterbenz), so the
-/// remainder is what `fmod` would give.
+/// `x.rem_euclid(2π)`, bit for bit ([`wrap`]).
 #[inline]
 pub(crate) fn wrap_tau(x: f64) -> f64 {
-    use std::f64::consts::TAU;
-    let r = if x.abs() < TAU {
+    wrap(x, std::f64::consts::TAU)
+}
+
+/// `x.rem_euclid(period)`, bit for bit, without the division for
+/// |x| < 2·period (every angle of a test): there `x − period` is exact
+/// (Sterbenz), so the remainder is what `fmod` would give.
+#[inline]
+pub(crate) fn wrap(x: f64, period: f64) -> f64 {
+    let r = if x.abs() < period {
         x
-    } else if x.abs() < 2.0 * TAU {
+    } else if x.abs() < 2.0 * period {
         // fmod's zero keeps the sign of x.
-        let r = x - TAU.copysign(x);
+        let r = x - period.copysign(x);
         if r == 0.0 { 0.0f64.copysign(x) } else { r }
     } else {
-        return x.rem_euclid(TAU);
+        return x.rem_euclid(period);
     };
-    if r < 0.0 { r + TAU } else { r }
+    if r < 0.0 { r + period } else { r }
 }
 
 /// The basis function of a parameter at a sample.
