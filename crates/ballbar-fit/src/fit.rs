@@ -927,6 +927,12 @@ impl Near {
         Near { axis: axis as usize, idx, phi, b_um }
     }
 
+    /// The samples of these within `reach_rad` of the reversal.
+    fn within(&self, reach_rad: f64) -> Near {
+        let (idx, phi) = self.idx.iter().zip(&self.phi).filter(|(_, p)| **p < reach_rad).unzip();
+        Near { axis: self.axis, idx, phi, b_um: self.b_um }
+    }
+
     /// The column of this spike under `spike`, its zeros left out.
     fn column(&self, spike: SpikeShape, radius_um: f64) -> Sparse {
         let mut out = Sparse::default();
@@ -970,13 +976,16 @@ pub(crate) fn scan_lag(
         }
         out
     };
-    let (at_zero, slope, _) = rss_d(0.0);
+    let (at_zero, slope, curve) = rss_d(0.0);
     if slope.is_nan() || slope >= 0.0 {
         return 0.0;
     }
     let bracket = (0.0, max_deg);
     let newton = |x: f64| crate::search::newton_min(&rss_d, x, bracket, 1e-4);
-    let found = newton(0.0).unwrap_or_else(|| {
+    // Newton's first step from zero, from the values already at hand.
+    let first = -slope / curve;
+    let from_zero = (curve > 0.0 && first <= max_deg).then(|| newton(first)).flatten();
+    let found = from_zero.unwrap_or_else(|| {
         let (x, r) = crate::search::golden_min(&|x| rss_d(x).0, 0.0, max_deg, 9);
         newton(x).filter(|f| f.1 <= r).unwrap_or((x, r))
     });
@@ -1294,12 +1303,19 @@ pub(crate) fn scan_spike_shape(
         .fold(0.0, f64::max);
     let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
     let near: Vec<Near> = all.iter().map(|&p| Near::new(p, samples, shape, reach)).collect();
+    // A stick reaches only its widest breakaway bracket.
+    let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
+    let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
     let radius_um = shape.radius_mm * 1000.0;
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
     let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Prepared>> {
         near.iter()
-            .map(|n| axes(n.axis).then(|| fixed.prepare(n.column(spike[n.axis], radius_um))))
+            .zip(&near_stick)
+            .map(|(n, ns)| {
+                let n = if matches!(spike[n.axis], SpikeShape::Stick { .. }) { ns } else { n };
+                axes(n.axis).then(|| fixed.prepare(n.column(spike[n.axis], radius_um)))
+            })
             .collect()
     };
     let mut best = (shape.spike, f64::MAX);
