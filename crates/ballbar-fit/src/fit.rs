@@ -76,7 +76,7 @@ pub(crate) struct Columns {
     /// Products of the cached columns, by their ids.
     products: Products,
     /// Each backlash column as a plain step.
-    steps: Vec<(Param, Vec<f64>)>,
+    steps: Vec<(Param, Col)>,
     /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
     travel: Vec<((u8, i8), Vec<f64>)>,
 }
@@ -115,7 +115,7 @@ impl Columns {
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
     /// differ from a column known beforehand (the same values as
     /// [`column`], tested).
-    fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
+    fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Col {
         // Reach past the reversal in radians, with a margin: basis decides
         // at every sample within it.
         let margin = |r: f64| r * (1.0 + 1e-9) + 1e-12;
@@ -123,24 +123,32 @@ impl Columns {
             Param::Backlash { axis, end } => {
                 let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
-                    Some(at) => at,
+                    Some(at) => self.steps[at].1.clone(),
                     None => {
                         let plain = Shape { backlash_um: [[0.0; 2]; 2], ..*shape };
-                        self.steps.push((p, column(p, samples, &plain)));
-                        self.steps.len() - 1
+                        let step = self.wrap(column(p, samples, &plain), None);
+                        self.steps.push((p, step.clone()));
+                        step
                     }
                 };
-                let mut col = self.steps[step].1.clone();
-                if b > 0.0 {
-                    // The take-up runs while 2R(φ/π)² < b (backlash_error).
-                    let radius_um = shape.radius_mm * 1000.0;
-                    let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
-                    let travel = self.travel(axis, end, samples);
-                    for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
-                        col[i] = basis(p, &samples[i], shape);
+                if b <= 0.0 {
+                    return step;
+                }
+                // The take-up runs while 2R(φ/π)² < b (backlash_error); the
+                // column is the step changed there, and its products are the
+                // step's changed by as much.
+                let radius_um = shape.radius_mm * 1000.0;
+                let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
+                let mut col = step.v.to_vec();
+                let mut delta = Vec::new();
+                let travel = self.travel(axis, end, samples);
+                for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
+                    col[i] = basis(p, &samples[i], shape);
+                    if col[i] != step[i] {
+                        delta.push((i, col[i] - step[i]));
                     }
                 }
-                col
+                self.wrap(col, Some(Patch { of: step, delta }))
             }
             Param::Spike { axis, end } => {
                 let reach = match shape.spike[axis as usize] {
@@ -153,9 +161,9 @@ impl Columns {
                 for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
                     col[i] = basis(p, &samples[i], shape);
                 }
-                col
+                self.wrap(col, None)
             }
-            _ => column(p, samples, shape),
+            _ => self.wrap(column(p, samples, shape), None),
         }
     }
 
@@ -178,14 +186,13 @@ impl Columns {
                     let other = Param::Cyclic { axis, d, cos: !cos };
                     self.cols.retain(|(q, _, _)| *q != p && *q != other);
                     let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
-                    let theirs = self.wrap(theirs);
+                    let theirs = self.wrap(theirs, None);
                     self.cols.push((other, key, theirs));
-                    let mine = self.wrap(mine);
+                    let mine = self.wrap(mine, None);
                     self.cols.push((p, key, mine.clone()));
                     return mine;
                 }
                 let c = self.compute(p, samples, shape);
-                let c = self.wrap(c);
                 self.cols.retain(|(q, _, _)| *q != p);
                 self.cols.push((p, key, c.clone()));
                 c
@@ -194,10 +201,11 @@ impl Columns {
     }
 
     /// A new column with its support and a new id.
-    fn wrap(&mut self, v: Vec<f64>) -> Col {
+    fn wrap(&mut self, v: Vec<f64>, patch: Option<Patch>) -> Col {
         self.next_id += 1;
         let sup = std::sync::Arc::new(support(&v));
-        Col { id: self.next_id, v: std::sync::Arc::new(v), sup }
+        let patch = patch.map(std::sync::Arc::new);
+        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch }
     }
 }
 
@@ -209,6 +217,15 @@ pub(crate) struct Col {
     id: u64,
     v: std::sync::Arc<Vec<f64>>,
     sup: std::sync::Arc<Vec<(usize, usize)>>,
+    /// The column it differs from at a few samples, when it does.
+    patch: Option<std::sync::Arc<Patch>>,
+}
+
+/// A column as another changed at a few samples: `v = of + Σ δᵢ·eᵢ`.
+#[derive(Debug)]
+pub(crate) struct Patch {
+    of: Col,
+    delta: Vec<(usize, f64)>,
 }
 
 impl std::ops::Deref for Col {
@@ -241,24 +258,66 @@ impl Products {
         }
         let mut out = self.base_y.clone();
         for c in ecols {
-            out.push(*self.with_y.entry(c.id).or_insert_with(|| {
-                c.sup.iter().map(|&(lo, hi)| dot(&c[lo..hi], &y[lo..hi])).sum()
-            }));
+            out.push(self.col_data(c, y));
         }
         out
     }
 
+    fn col_data(&mut self, c: &Col, y: &[f64]) -> f64 {
+        if let Some(v) = self.with_y.get(&c.id) {
+            return *v;
+        }
+        let v = match &c.patch {
+            Some(p) => {
+                self.col_data(&p.of, y) + p.delta.iter().map(|&(i, d)| d * y[i]).sum::<f64>()
+            }
+            None => c.sup.iter().map(|&(lo, hi)| dot(&c[lo..hi], &y[lo..hi])).sum(),
+        };
+        self.with_y.insert(c.id, v);
+        v
+    }
+
     /// `cᵀx` for every base column x.
-    fn with_base(&mut self, base: &Base, c: &Col) -> &[f64] {
-        self.with_base.entry(c.id).or_insert_with(|| {
-            base.cols.iter().zip(&base.support).map(|(x, sx)| dot_on(c, &c.sup, x, sx)).collect()
-        })
+    fn with_base(&mut self, base: &Base, c: &Col) -> Vec<f64> {
+        if let Some(v) = self.with_base.get(&c.id) {
+            return v.clone();
+        }
+        let v = match &c.patch {
+            Some(p) => {
+                let mut v = self.with_base(base, &p.of);
+                for (o, x) in v.iter_mut().zip(&base.cols) {
+                    *o += p.delta.iter().map(|&(i, d)| d * x[i]).sum::<f64>();
+                }
+                v
+            }
+            None => base
+                .cols
+                .iter()
+                .zip(&base.support)
+                .map(|(x, sx)| dot_on(c, &c.sup, x, sx))
+                .collect(),
+        };
+        self.with_base.insert(c.id, v.clone());
+        v
     }
 
     /// `aᵀb`.
     fn pair(&mut self, a: &Col, b: &Col) -> f64 {
         let key = (a.id.min(b.id), a.id.max(b.id));
-        *self.pairs.entry(key).or_insert_with(|| dot_on(a, &a.sup, b, &b.sup))
+        if let Some(v) = self.pairs.get(&key) {
+            return *v;
+        }
+        let v = match (&a.patch, &b.patch) {
+            (Some(p), _) => {
+                self.pair(&p.of, b) + p.delta.iter().map(|&(i, d)| d * b[i]).sum::<f64>()
+            }
+            (None, Some(p)) => {
+                self.pair(a, &p.of) + p.delta.iter().map(|&(i, d)| d * a[i]).sum::<f64>()
+            }
+            (None, None) => dot_on(a, &a.sup, b, &b.sup),
+        };
+        self.pairs.insert(key, v);
+        v
     }
 }
 
@@ -412,9 +471,9 @@ impl Normal {
         }
         for (a, ca) in ecols.iter().enumerate() {
             let i = k0 + a;
-            for (j, v) in products.with_base(base, ca).iter().enumerate() {
-                g[i * k + j] = *v;
-                g[j * k + i] = *v;
+            for (j, v) in products.with_base(base, ca).into_iter().enumerate() {
+                g[i * k + j] = v;
+                g[j * k + i] = v;
             }
             for (b, cb) in ecols[..=a].iter().enumerate() {
                 let v = products.pair(ca, cb);
