@@ -144,7 +144,7 @@ impl Columns {
                 let travel = self.travel(axis, end, samples);
                 for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
                     col[i] = basis(p, &samples[i], shape);
-                    if col[i] != step[i] {
+                    if col[i].to_bits() != step[i].to_bits() {
                         delta.push((i, col[i] - step[i]));
                     }
                 }
