@@ -358,14 +358,16 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// circle, a spike near its reversal, so their products need only overlaps.
 fn support(c: &[f64]) -> Vec<(usize, usize)> {
     let mut out: Vec<(usize, usize)> = Vec::new();
-    for (i, v) in c.iter().enumerate() {
-        if *v == 0.0 {
-            continue;
-        }
+    let mut i = 0;
+    // By runs: the next nonzero, then the next zero after it.
+    while let Some(off) = c[i..].iter().position(|v| *v != 0.0) {
+        let lo = i + off;
+        let hi = lo + c[lo..].iter().position(|v| *v == 0.0).unwrap_or(c.len() - lo);
         match out.last_mut() {
-            Some(last) if i - last.1 < 32 => last.1 = i + 1,
-            _ => out.push((i, i + 1)),
+            Some(last) if lo - last.1 < 32 => last.1 = hi,
+            _ => out.push((lo, hi)),
         }
+        i = hi;
     }
     out
 }
@@ -1541,6 +1543,22 @@ mod tests {
         let full: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
         assert!((dot_on(&a, &sa, &b, &sb) - full).abs() < 1e-12 * full.abs().max(1.0));
         assert!(sa.len() > 1 && sb.len() == 1);
+        // The ranges are those of the definition: every nonzero inside one,
+        // gaps of fewer than 32 zeros bridged.
+        let reference = |c: &[f64]| {
+            let mut out: Vec<(usize, usize)> = Vec::new();
+            for (i, v) in c.iter().enumerate().filter(|(_, v)| **v != 0.0) {
+                match out.last_mut() {
+                    Some(last) if i - last.1 < 32 => last.1 = i + 1,
+                    _ => out.push((i, i + 1)),
+                }
+            }
+            out
+        };
+        let c: Vec<f64> = (0..700).map(|i| if (i * 7919) % 97 < 60 { 0.0 } else { 1.0 }).collect();
+        for col in [&a, &b, &c, &vec![0.0; 50], &vec![1.0; 50]] {
+            assert_eq!(support(col), reference(col));
+        }
     }
 
     #[test]
