@@ -1547,7 +1547,7 @@ mod tests {
         // gaps of fewer than 32 zeros bridged.
         let reference = |c: &[f64]| {
             let mut out: Vec<(usize, usize)> = Vec::new();
-            for (i, v) in c.iter().enumerate().filter(|(_, v)| **v != 0.0) {
+            for (i, _) in c.iter().enumerate().filter(|(_, v)| **v != 0.0) {
                 match out.last_mut() {
                     Some(last) if i - last.1 < 32 => last.1 = i + 1,
                     _ => out.push((i, i + 1)),
