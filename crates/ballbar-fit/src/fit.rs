@@ -9,10 +9,11 @@
 //!    backlash refinements of the take-up zone, the residual the searches
 //!    start from) add the shape-dependent columns (backlash, cyclic errors,
 //!    spikes) and solve the unit-scaled normal equations by Cholesky
-//!    ([`Normal`]);
+//!    ([`Normal`]), their products cached per column ([`Columns`]);
 //! 2. the cyclic pitch of each axis comes from the FFT spectrum of the
-//!    base residual over axis position, refined by golden section;
-//! 3. the servo lag of the cyclic terms by golden section, and the spike
+//!    base residual over axis position, refined by Newton's method on the
+//!    exact residual ([`CyclicScan`]);
+//! 3. the servo lag of the cyclic terms by Newton's method, and the spike
 //!    shape on a grid by the residual it leaves: the decay φ₀ for both axes
 //!    together, then for each axis in turn a stick with its breakaway φ_b if
 //!    one leaves less. These searches hold the other columns fixed
