@@ -1437,19 +1437,25 @@ mod tests {
     use super::*;
     use crate::model::{Lag, recipe};
 
+    /// Both runs of a full circle from 45°, `n` samples each, the time from
+    /// −½ to ½ over each run.
+    fn full_circle(n: usize) -> Vec<Sample> {
+        (0..2 * n)
+            .map(|i| {
+                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
+                let th =
+                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
+                Sample::new(th, d, (k as f64 - 0.5 * n as f64) / n as f64)
+            })
+            .collect()
+    }
+
     #[test]
     fn the_pitch_residual_has_the_derivatives_newton_uses() {
         // One axis's cyclic error (3.7 mm, different phases per run) with a
         // smooth disturbance, both runs of a full circle of R = 100 mm.
         let n = 800;
-        let samples: Vec<Sample> = (0..2 * n)
-            .map(|i| {
-                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
-                let th =
-                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
-                Sample::new(th, d, 0.0)
-            })
-            .collect();
+        let samples = full_circle(n);
         let y: Vec<f64> = samples
             .iter()
             .map(|s| {
@@ -1493,14 +1499,7 @@ mod tests {
         // both runs of a full circle: the cache's columns, evaluated only
         // within reach of their reversal, equal the basis everywhere.
         let n = 700;
-        let samples: Vec<Sample> = (0..2 * n)
-            .map(|i| {
-                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
-                let th =
-                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
-                Sample::new(th, d, 0.0)
-            })
-            .collect();
+        let samples = full_circle(n);
         let mut cache = Columns::default();
         let params: Vec<Param> = (0..2u8)
             .flat_map(|axis| {
@@ -1569,14 +1568,7 @@ mod tests {
         // equations, the latter refined) give the coefficients, residual,
         // standard errors and condition of the Householder QR solve.
         let n = 600;
-        let samples: Vec<Sample> = (0..2 * n)
-            .map(|i| {
-                let (d, k) = if i < n { (1.0, i) } else { (-1.0, i - n) };
-                let th =
-                    45f64.to_radians() + d * (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
-                Sample::new(th, d, (k as f64 - 0.5 * n as f64) / n as f64)
-            })
-            .collect();
+        let samples = full_circle(n);
         let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
         let shape = Shape {
             radius_mm: 100.0,

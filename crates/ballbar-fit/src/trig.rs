@@ -11,6 +11,25 @@
 // The constants as fdlibm publishes them.
 #![allow(clippy::excessive_precision)]
 
+// Vector arithmetic on pulp's lanes, as macros so that it reads like the
+// scalar forms it repeats and expands inside the functions that carry the
+// target features.
+macro_rules! add {
+    ($s:ident, $a:expr, $b:expr) => {
+        $s.add_f64s($a, $b)
+    };
+}
+macro_rules! sub {
+    ($s:ident, $a:expr, $b:expr) => {
+        $s.sub_f64s($a, $b)
+    };
+}
+macro_rules! mul {
+    ($s:ident, $a:expr, $b:expr) => {
+        $s.mul_f64s($a, $b)
+    };
+}
+
 /// π/2 in two parts: the first 33 bits, exact when multiplied by an
 /// integer below 2²⁰, and the rest (fdlibm's `pio2_1`, `pio2_1t`).
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17e+00;
@@ -120,21 +139,6 @@ pub(crate) fn cyclic_sums<const M: u8>(
         type Output = [f64; 16];
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, simd: S) -> [f64; 16] {
-            macro_rules! add {
-                ($a:expr, $b:expr) => {
-                    simd.add_f64s($a, $b)
-                };
-            }
-            macro_rules! sub {
-                ($a:expr, $b:expr) => {
-                    simd.sub_f64s($a, $b)
-                };
-            }
-            macro_rules! mul {
-                ($a:expr, $b:expr) => {
-                    simd.mul_f64s($a, $b)
-                };
-            }
             let (ph, pt) = S::as_simd_f64s(self.0);
             let (yh, yt) = S::as_simd_f64s(self.2);
             // p′ is read only when differentiating by it.
@@ -147,42 +151,66 @@ pub(crate) fn cyclic_sums<const M: u8>(
             let mut acc = [simd.splat_f64s(0.0); 16];
             for ((p, v), dp) in ph.iter().zip(yh).zip(dh) {
                 let (p, v, dp) = (*p, *v, *dp);
-                let (sn, cs) = core_simd(simd, mul!(w, p));
-                let (a, b) = (mul!(p, sn), mul!(p, cs));
-                let t0 = [mul!(a, a), mul!(a, b), mul!(b, b), mul!(v, a), mul!(v, b), mul!(v, v)];
+                let (sn, cs) = core_simd(simd, mul!(simd, w, p));
+                let (a, b) = (mul!(simd, p, sn), mul!(simd, p, cs));
+                let t0 = [
+                    mul!(simd, a, a),
+                    mul!(simd, a, b),
+                    mul!(simd, b, b),
+                    mul!(simd, v, a),
+                    mul!(simd, v, b),
+                    mul!(simd, v, v),
+                ];
                 for (acc, x) in acc.iter_mut().zip(t0) {
-                    *acc = add!(*acc, x);
+                    *acc = add!(simd, *acc, x);
                 }
                 if M == by::NONE {
                     continue;
                 }
                 let (a1, b1, a2, b2) = if M == by::OMEGA {
-                    let (a1, b1) = (mul!(p, b), simd.neg_f64s(mul!(p, a)));
-                    (a1, b1, mul!(p, b1), simd.neg_f64s(mul!(p, a1)))
+                    let (a1, b1) = (mul!(simd, p, b), simd.neg_f64s(mul!(simd, p, a)));
+                    (a1, b1, mul!(simd, p, b1), simd.neg_f64s(mul!(simd, p, a1)))
                 } else {
-                    let (sp, cp) = (add!(sn, mul!(w, b)), sub!(cs, mul!(w, a)));
-                    let q = mul!(mul!(dp, dp), w);
+                    let (sp, cp) =
+                        (add!(simd, sn, mul!(simd, w, b)), sub!(simd, cs, mul!(simd, w, a)));
+                    let q = mul!(simd, mul!(simd, dp, dp), w);
                     (
-                        mul!(dp, sp),
-                        mul!(dp, cp),
-                        sub!(mul!(q, sub!(mul!(two, cs), mul!(w, a))), mul!(p, sp)),
-                        sub!(simd.neg_f64s(mul!(q, add!(mul!(two, sn), mul!(w, b)))), mul!(p, cp)),
+                        mul!(simd, dp, sp),
+                        mul!(simd, dp, cp),
+                        sub!(
+                            simd,
+                            mul!(simd, q, sub!(simd, mul!(simd, two, cs), mul!(simd, w, a))),
+                            mul!(simd, p, sp)
+                        ),
+                        sub!(
+                            simd,
+                            simd.neg_f64s(mul!(
+                                simd,
+                                q,
+                                add!(simd, mul!(simd, two, sn), mul!(simd, w, b))
+                            )),
+                            mul!(simd, p, cp)
+                        ),
                     )
                 };
                 let t1 = [
-                    mul!(a, a1),
-                    add!(mul!(a1, b), mul!(a, b1)),
-                    mul!(b, b1),
-                    mul!(v, a1),
-                    mul!(v, b1),
-                    add!(mul!(a1, a1), mul!(a, a2)),
-                    add!(add!(mul!(a2, b), mul!(two, mul!(a1, b1))), mul!(a, b2)),
-                    add!(mul!(b1, b1), mul!(b, b2)),
-                    mul!(v, a2),
-                    mul!(v, b2),
+                    mul!(simd, a, a1),
+                    add!(simd, mul!(simd, a1, b), mul!(simd, a, b1)),
+                    mul!(simd, b, b1),
+                    mul!(simd, v, a1),
+                    mul!(simd, v, b1),
+                    add!(simd, mul!(simd, a1, a1), mul!(simd, a, a2)),
+                    add!(
+                        simd,
+                        add!(simd, mul!(simd, a2, b), mul!(simd, two, mul!(simd, a1, b1))),
+                        mul!(simd, a, b2)
+                    ),
+                    add!(simd, mul!(simd, b1, b1), mul!(simd, b, b2)),
+                    mul!(simd, v, a2),
+                    mul!(simd, v, b2),
                 ];
                 for (acc, x) in acc[6..].iter_mut().zip(t1) {
-                    *acc = add!(*acc, x);
+                    *acc = add!(simd, *acc, x);
                 }
             }
             let mut out = acc.map(|v| simd.reduce_sum_f64s(v));
@@ -236,48 +264,34 @@ fn core(x: f64) -> (f64, f64) {
 /// gets the same bits as the scalar form.
 #[inline(always)]
 fn core_simd<S: pulp::Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {
-    // Macros, not closures: a closure is a function of its own without the
-    // caller's target features, so the intrinsics would not inline into it.
-    macro_rules! k {
-        ($v:expr) => {
-            simd.splat_f64s($v)
-        };
-    }
-    macro_rules! add {
-        ($a:expr, $b:expr) => {
-            simd.add_f64s($a, $b)
-        };
-    }
-    macro_rules! sub {
-        ($a:expr, $b:expr) => {
-            simd.sub_f64s($a, $b)
-        };
-    }
-    macro_rules! mul {
-        ($a:expr, $b:expr) => {
-            simd.mul_f64s($a, $b)
-        };
-    }
-    let shifted = add!(mul!(x, k!(std::f64::consts::FRAC_2_PI)), k!(ROUND));
-    let n = sub!(shifted, k!(ROUND));
-    let r = sub!(sub!(x, mul!(n, k!(PIO2_HI))), mul!(n, k!(PIO2_LO)));
-    let z = mul!(r, r);
+    let shifted = add!(
+        simd,
+        mul!(simd, x, simd.splat_f64s(std::f64::consts::FRAC_2_PI)),
+        simd.splat_f64s(ROUND)
+    );
+    let n = sub!(simd, shifted, simd.splat_f64s(ROUND));
+    let r = sub!(
+        simd,
+        sub!(simd, x, mul!(simd, n, simd.splat_f64s(PIO2_HI))),
+        mul!(simd, n, simd.splat_f64s(PIO2_LO))
+    );
+    let z = mul!(simd, r, r);
     // Horner from the inside out, as the scalar form evaluates it.
-    let mut poly_s = mul!(z, k!(S6));
+    let mut poly_s = mul!(simd, z, simd.splat_f64s(S6));
     for c in [S5, S4, S3, S2] {
-        poly_s = mul!(z, add!(k!(c), poly_s));
+        poly_s = mul!(simd, z, add!(simd, simd.splat_f64s(c), poly_s));
     }
-    let poly_s = add!(k!(S1), poly_s);
-    let sin = add!(r, mul!(mul!(z, r), poly_s));
-    let hz = mul!(k!(0.5), z);
-    let w = sub!(k!(1.0), hz);
-    let mut poly_c = mul!(z, k!(C6));
+    let poly_s = add!(simd, simd.splat_f64s(S1), poly_s);
+    let sin = add!(simd, r, mul!(simd, mul!(simd, z, r), poly_s));
+    let hz = mul!(simd, simd.splat_f64s(0.5), z);
+    let w = sub!(simd, simd.splat_f64s(1.0), hz);
+    let mut poly_c = mul!(simd, z, simd.splat_f64s(C6));
     for c in [C5, C4, C3, C2] {
-        poly_c = mul!(z, add!(k!(c), poly_c));
+        poly_c = mul!(simd, z, add!(simd, simd.splat_f64s(c), poly_c));
     }
-    let poly_c = add!(k!(C1), poly_c);
-    let tail = mul!(mul!(z, z), poly_c);
-    let cos = add!(w, add!(sub!(sub!(k!(1.0), w), hz), tail));
+    let poly_c = add!(simd, simd.splat_f64s(C1), poly_c);
+    let tail = mul!(simd, mul!(simd, z, z), poly_c);
+    let cos = add!(simd, w, add!(simd, sub!(simd, sub!(simd, simd.splat_f64s(1.0), w), hz), tail));
     let quadrant = simd.and_u64s(simd.transmute_u64s_f64s(shifted), simd.splat_u64s(3));
     let odd = simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(1)), simd.splat_u64s(1));
     let upper = simd.equal_u64s(simd.and_u64s(quadrant, simd.splat_u64s(2)), simd.splat_u64s(2));
