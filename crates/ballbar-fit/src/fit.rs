@@ -1076,18 +1076,13 @@ impl<'a> CyclicScan<'a> {
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
-        let (lc, ls) = lag.cos_sin();
-        // cos(θ − dφ) or sin(θ − dφ) by angle addition, and their
-        // derivatives by φ.
+        // cos(θ − dφ) or sin(θ − dφ), and their derivatives by φ:
+        // d·sin(θ − dφ) and −d·cos(θ − dφ).
         let (proj, dproj) = samples
             .iter()
             .map(|smp| {
-                let (c, s, d) = (smp.cos, smp.sin, smp.d);
-                if axis == 0 {
-                    (c * lc + s * (d * ls), d * s * lc - c * ls)
-                } else {
-                    (s * lc - c * (d * ls), -(d * c * lc) - s * ls)
-                }
+                let (c, s) = lag.turn(smp);
+                if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) }
             })
             .unzip();
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();

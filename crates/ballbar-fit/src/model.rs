@@ -317,9 +317,16 @@ impl Lag {
         Lag { rad, cos: rad.cos(), sin: rad.sin() }
     }
 
-    /// `(cos φ, sin φ)`, the values every lagged column uses.
-    pub(crate) fn cos_sin(self) -> (f64, f64) {
-        (self.cos, self.sin)
+    /// `(cos(θ − dφ), sin(θ − dφ))` at a sample, by angle addition
+    /// (d = ±1): where the table is when its command is at θ. Every lagged
+    /// column and search takes the angle from here.
+    #[inline]
+    pub(crate) fn turn(self, s: &Sample) -> (f64, f64) {
+        if self.rad == 0.0 {
+            return (s.cos, s.sin);
+        }
+        let (c, sn) = (self.cos, s.d * self.sin);
+        (s.cos * c + s.sin * sn, s.sin * c - s.cos * sn)
     }
 }
 
@@ -425,14 +432,8 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     // harmonics they do not use are left as they are).
     let lagged;
     let s = if shape.lag.rad != 0.0 && matches!(p, Param::Cyclic { .. }) {
-        // cos(θ − dφ), sin(θ − dφ) by angle addition (d = ±1).
-        let (c, sn) = (shape.lag.cos, s.d * shape.lag.sin);
-        lagged = Sample {
-            theta: s.theta - s.d * shape.lag.rad,
-            cos: s.cos * c + s.sin * sn,
-            sin: s.sin * c - s.cos * sn,
-            ..*s
-        };
+        let (cos, sin) = shape.lag.turn(s);
+        lagged = Sample { theta: s.theta - s.d * shape.lag.rad, cos, sin, ..*s };
         &lagged
     } else {
         s
@@ -497,12 +498,7 @@ pub(crate) fn cyclic_columns(
         if (d > 0) != (s.d > 0.0) {
             continue;
         }
-        let (c, sn) = if shape.lag.rad != 0.0 {
-            let (lc, ls) = (shape.lag.cos, s.d * shape.lag.sin);
-            (s.cos * lc + s.sin * ls, s.sin * lc - s.cos * ls)
-        } else {
-            (s.cos, s.sin)
-        };
+        let (c, sn) = shape.lag.turn(s);
         let pr = if axis == 0 { c } else { sn };
         idx.push(i);
         proj.push(pr);
