@@ -973,18 +973,24 @@ struct Near {
 }
 
 impl Near {
-    fn new(param: Param, samples: &[Sample], shape: &Shape, reach_rad: f64) -> Near {
+    /// From the travel past the reversal at every sample, which the
+    /// column cache keeps ([`Columns`]).
+    fn new(
+        param: Param,
+        cache: &mut Columns,
+        samples: &[Sample],
+        shape: &Shape,
+        reach_rad: f64,
+    ) -> Near {
         let Param::Spike { axis, end } = param else {
             return Near { axis: 0, idx: Vec::new(), phi: Vec::new(), b_um: 0.0 };
         };
-        let (mut idx, mut phi) = (Vec::new(), Vec::new());
-        for (i, s) in samples.iter().enumerate() {
-            let p = spike_phi(axis, end, s);
-            if p < reach_rad {
-                idx.push(i);
-                phi.push(p);
-            }
-        }
+        let (idx, phi) = cache
+            .travel(axis, end, samples)
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| **p < reach_rad)
+            .unzip();
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
         Near { axis: axis as usize, idx, phi, b_um }
     }
@@ -1359,7 +1365,7 @@ pub(crate) fn scan_spike_shape(
         .chain(breakaways_deg.iter().map(|b| 1.5 * b))
         .fold(0.0, f64::max);
     let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
-    let near: Vec<Near> = all.iter().map(|&p| Near::new(p, samples, shape, reach)).collect();
+    let near: Vec<Near> = all.iter().map(|&p| Near::new(p, cache, samples, shape, reach)).collect();
     // A stick reaches only its widest breakaway bracket.
     let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
     let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
