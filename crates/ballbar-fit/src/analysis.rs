@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::fit::{
-    Base, Columns, Solution, Stats, scan_lag, scan_pitch, scan_spike_shape, solve_with,
+    Base, Columns, Solution, Stats, dot, scan_lag, scan_pitch, scan_spike_shape, solve_with, sum,
 };
 use crate::iso::{IsoEvaluation, RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
@@ -467,17 +467,21 @@ fn fit_planned(
     }
     sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
 
-    // Contributions of each term, per sample, from the final design.
-    let contribution = |term: Term| -> Vec<f64> {
+    // Contributions of each term, per sample, from the final design, with
+    // the range of samples outside which they are zero.
+    let contribution = |term: Term| -> (Vec<f64>, std::ops::Range<usize>) {
         let mut out = vec![0.0; samples.len()];
+        let (mut lo, mut hi) = (samples.len(), 0);
         for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
-            if p.term() == term {
-                for (o, x) in out.iter_mut().zip(sol.columns[j].iter()) {
+            let e = sol.extents[j].clone();
+            if p.term() == term && !e.is_empty() {
+                (lo, hi) = (lo.min(e.start), hi.max(e.end));
+                for (o, x) in out[e.clone()].iter_mut().zip(&sol.columns[j][e]) {
                     *o += c * x;
                 }
             }
         }
-        out
+        (out, lo.min(hi)..hi)
     };
     // Each run's samples, consecutive in the design.
     let ranges: Vec<std::ops::Range<usize>> = (0..runs.len())
@@ -486,13 +490,23 @@ fn fit_planned(
             lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count()
         })
         .collect();
-    let per_run_pv = |v: &[f64]| -> f64 {
+    let overlap = |r: &std::ops::Range<usize>, e: &std::ops::Range<usize>| {
+        r.start.max(e.start)..r.end.min(e.end)
+    };
+    // The largest peak-to-valley of a contribution within a run (zero
+    // where it is not within the run).
+    let per_run_pv = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
         ranges
             .iter()
             .map(|r| {
-                let (lo, hi) = v[r.clone()]
-                    .iter()
-                    .fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+                let on = overlap(r, e);
+                if on.is_empty() {
+                    return 0.0;
+                }
+                let (mut lo, mut hi) = crate::trig::min_max(&v[on.clone()]);
+                if on != *r {
+                    (lo, hi) = (lo.min(0.0), hi.max(0.0));
+                }
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -501,7 +515,9 @@ fn fit_planned(
     // from the ISO evaluation), less the term's contribution, re-centred by
     // least squares on [1, cos θ, sin θ]. The large set-up offsets are
     // already in the geometric circle, so the linear re-centring of the
-    // small change is exact to well below 0.001 µm.
+    // small change is exact to well below 0.001 µm. The re-centring is
+    // linear: the circle's own part (and with it the what-if of a term
+    // absent from a run) is found once, the term's from its extent alone.
     let grams: Vec<Option<[[f64; 3]; 3]>> = ranges
         .iter()
         .map(|r| {
@@ -517,30 +533,51 @@ fn fit_planned(
             invert3(m)
         })
         .collect();
-    let circ_without = |v: &[f64]| -> f64 {
+    let recentre = |k: usize, v: &[f64], cos: &[f64], sin: &[f64]| -> [f64; 3] {
+        let rhs = [sum(v), dot(v, cos), dot(v, sin)];
+        grams[k].map_or([0.0; 3], |g| {
+            [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
+        })
+    };
+    let own: Vec<(Vec<f64>, f64)> = runs
+        .iter()
+        .enumerate()
+        .map(|(k, run)| {
+            let c = recentre(k, &geo[k], &run.cos, &run.sin);
+            let w: Vec<f64> = geo[k]
+                .iter()
+                .zip(&run.cos)
+                .zip(&run.sin)
+                .map(|((g, cs), sn)| g - c[0] - c[1] * cs - c[2] * sn)
+                .collect();
+            let (lo, hi) = crate::trig::min_max(&w);
+            (w, hi - lo)
+        })
+        .collect();
+    let mut w: Vec<f64> = Vec::new();
+    let mut circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
         ranges
             .iter()
             .zip(runs)
             .enumerate()
             .map(|(k, (r, run))| {
-                let (cos, sin) = (&run.cos[..], &run.sin[..]);
-                let w: Vec<f64> = v[r.clone()].iter().zip(&geo[k]).map(|(x, g)| g - x).collect();
-                let mut rhs = [0.0; 3];
-                for ((x, c), s) in w.iter().zip(cos).zip(sin) {
-                    rhs[0] += x;
-                    rhs[1] += x * c;
-                    rhs[2] += x * s;
+                let on = overlap(r, e);
+                if on.is_empty() {
+                    return own[k].1;
                 }
-                let c = grams[k].map_or([0.0; 3], |g| {
-                    [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
-                });
-                let (lo, hi) = w.iter().zip(cos).zip(sin).fold(
-                    (f64::MAX, f64::MIN),
-                    |(lo, hi), ((x, cs), sn)| {
-                        let r = x - c[0] - c[1] * cs - c[2] * sn;
-                        (lo.min(r), hi.max(r))
-                    },
+                let at = on.start - r.start..on.end - r.start;
+                let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
+                w.clear();
+                w.extend(
+                    own[k]
+                        .0
+                        .iter()
+                        .zip(&v[r.clone()])
+                        .zip(&run.cos)
+                        .zip(&run.sin)
+                        .map(|(((g, x), cs), sn)| g - x + c[0] + c[1] * cs + c[2] * sn),
                 );
+                let (lo, hi) = crate::trig::min_max(&w);
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -579,16 +616,16 @@ fn fit_planned(
             });
             continue;
         }
-        let c = contribution(term);
+        let (c, e) = contribution(term);
         terms.push(TermReport {
             term,
             identifiable: true,
             reason: None,
-            influence_um: Some(per_run_pv(&c)),
+            influence_um: Some(per_run_pv(&c, &e)),
             share_percent: None,
             rank: None,
             // What-if only for the machine errors that are ranked.
-            circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c)),
+            circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c, &e)),
         });
     }
     // Ranking and shares among the ranked terms.

@@ -57,6 +57,16 @@ pub(crate) struct Solution {
     pub dropped: Vec<Param>,
     /// The design's columns (unscaled, shared), for contributions.
     pub columns: Vec<std::sync::Arc<Vec<f64>>>,
+    /// The sample range outside which each column is zero.
+    pub extents: Vec<std::ops::Range<usize>>,
+}
+
+/// The range a support spans.
+fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
+    match (sup.first(), sup.last()) {
+        (Some(a), Some(b)) => a.0..b.1,
+        _ => 0..0,
+    }
 }
 
 /// One column of the design.
@@ -340,9 +350,22 @@ pub(crate) struct Base {
     support: Vec<Vec<(usize, usize)>>,
 }
 
+/// `Σ aᵢ`, in four lanes like [`dot`].
+pub(crate) fn sum(a: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let tail: f64 = ca.remainder().iter().sum();
+    for x in ca {
+        for t in 0..4 {
+            acc[t] += x[t];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// `aᵀb` with four partial sums (the order the compiler cannot choose
 /// for itself), several times faster than a single running sum.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
@@ -359,16 +382,45 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// circle, a spike near its reversal, so their products need only overlaps.
 fn support(c: &[f64]) -> Vec<(usize, usize)> {
     let mut out: Vec<(usize, usize)> = Vec::new();
-    let mut i = 0;
-    // By runs: the next nonzero, then the next zero after it.
-    while let Some(off) = c[i..].iter().position(|v| *v != 0.0) {
-        let lo = i + off;
-        let hi = lo + c[lo..].iter().position(|v| *v == 0.0).unwrap_or(c.len() - lo);
-        match out.last_mut() {
-            Some(last) if lo - last.1 < 32 => last.1 = hi,
-            _ => out.push((lo, hi)),
+    let mut push = |lo: usize, hi: usize| match out.last_mut() {
+        Some(last) if lo - last.1 < 32 => last.1 = hi,
+        _ => out.push((lo, hi)),
+    };
+    // 64 samples at a time: a block that does not end the current run or
+    // start one is passed over by one branch-free test, which the compiler
+    // vectorises; in the others the runs' ends come from a mask's bits.
+    let mut start: Option<usize> = None;
+    for (b, chunk) in c.chunks(64).enumerate() {
+        let base = 64 * b;
+        let uniform = if start.is_some() {
+            !chunk.iter().fold(false, |a, v| a | (*v == 0.0))
+        } else {
+            !chunk.iter().fold(false, |a, v| a | (*v != 0.0))
+        };
+        if uniform {
+            continue;
         }
-        i = hi;
+        let mut m = 0u64;
+        for (j, v) in chunk.iter().enumerate() {
+            m |= u64::from(*v != 0.0) << j;
+        }
+        let valid = if chunk.len() == 64 { !0u64 } else { (1u64 << chunk.len()) - 1 };
+        let mut pos = 0u32;
+        loop {
+            let from = valid & (!0u64 << pos);
+            let rest = if start.is_some() { !m & from } else { m & from };
+            if rest == 0 {
+                break;
+            }
+            pos = rest.trailing_zeros();
+            match start.take() {
+                Some(lo) => push(lo, base + pos as usize),
+                None => start = Some(base + pos as usize),
+            }
+        }
+    }
+    if let Some(lo) = start {
+        push(lo, c.len());
     }
     out
 }
@@ -639,6 +691,7 @@ pub(crate) fn solve_with(
                     condition: f64::NAN,
                     dropped,
                     columns: Vec::new(),
+                    extents: Vec::new(),
                 });
             }
             // The reported fit: Lᵀ is the R of the unit-norm design's QR.
@@ -665,6 +718,12 @@ pub(crate) fn solve_with(
                         .iter()
                         .cloned()
                         .chain(ecols.iter().map(|c| c.v.clone()))
+                        .collect(),
+                    extents: base
+                        .support
+                        .iter()
+                        .map(|s| extent(s))
+                        .chain(ecols.iter().map(|c| extent(&c.sup)))
                         .collect(),
                 });
             }
@@ -736,13 +795,21 @@ fn solve_qr(
         };
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
-        let columns: Vec<std::sync::Arc<Vec<f64>>> = if stats == Stats::Full {
-            base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect()
+        let (columns, extents) = if stats == Stats::Full {
+            (
+                base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect(),
+                base.support
+                    .iter()
+                    .map(|s| extent(s))
+                    .chain(ecols.iter().map(|c| extent(&c.sup)))
+                    .collect(),
+            )
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         return Ok(Solution {
             columns,
+            extents,
             params,
             coef,
             std_err,

@@ -78,6 +78,41 @@ pub fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// The least and greatest of `v` (`f64::MAX` and `f64::MIN` when empty),
+/// on pulp's lanes: the analysis takes the peak-to-valley of every term's
+/// contribution and what-if residual, and a scalar fold is four times
+/// slower. Exact (a minimum is one of its inputs); inputs are finite.
+pub(crate) fn min_max(v: &[f64]) -> (f64, f64) {
+    struct Op<'a>(&'a [f64]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = (f64, f64);
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, f64) {
+            let (head, tail) = S::as_simd_f64s(self.0);
+            // Two accumulators each, to hide the instructions' latency.
+            let (mut lo, mut hi) = (simd.splat_f64s(f64::MAX), simd.splat_f64s(f64::MIN));
+            let (mut lo2, mut hi2) = (lo, hi);
+            let pairs = head.chunks_exact(2);
+            for x in pairs.remainder() {
+                (lo, hi) = (simd.min_f64s(lo, *x), simd.max_f64s(hi, *x));
+            }
+            for x in pairs {
+                (lo, hi) = (simd.min_f64s(lo, x[0]), simd.max_f64s(hi, x[0]));
+                (lo2, hi2) = (simd.min_f64s(lo2, x[1]), simd.max_f64s(hi2, x[1]));
+            }
+            let mut out = (
+                simd.reduce_min_f64s(simd.min_f64s(lo, lo2)),
+                simd.reduce_max_f64s(simd.max_f64s(hi, hi2)),
+            );
+            for &x in tail {
+                out = (out.0.min(x), out.1.max(x));
+            }
+            out
+        }
+    }
+    pulp::Arch::new().dispatch(Op(v))
+}
+
 /// What [`cyclic_sums`] differentiates by.
 pub(crate) mod by {
     /// No derivatives.
@@ -336,6 +371,23 @@ mod tests {
             (s - s0).abs().max((c - c0).abs())
         })
         .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn min_max_finds_the_extremes_at_every_length_and_place() {
+        for n in [0usize, 1, 3, 4, 7, 8, 9, 31, 64, 1507] {
+            let v: Vec<f64> = (0..n).map(|i| ((i * 7919) % 97) as f64 - 40.5).collect();
+            let want = v.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+            assert_eq!(min_max(&v), want, "n = {n}");
+            // An extreme in each lane and in the tail.
+            for at in (0..n).step_by(5) {
+                let mut w = v.clone();
+                w[at] = 1e9;
+                assert_eq!(min_max(&w).1.to_bits(), 1e9f64.to_bits(), "n = {n}, at {at}");
+                w[at] = -1e9;
+                assert_eq!(min_max(&w).0.to_bits(), (-1e9f64).to_bits(), "n = {n}, at {at}");
+            }
+        }
     }
 
     #[test]
