@@ -599,10 +599,7 @@ impl Normal {
 
 fn unit_norm(cols: &[Vec<f64>]) -> (Mat<f64>, Vec<f64>) {
     let n = cols.first().map_or(0, Vec::len);
-    let norms: Vec<f64> = cols
-        .iter()
-        .map(|c| c.iter().map(|v| v * v).sum::<f64>().sqrt().max(f64::MIN_POSITIVE))
-        .collect();
+    let norms: Vec<f64> = cols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
     (Mat::from_fn(n, cols.len(), |i, j| cols[j][i] / norms[j]), norms)
 }
 
@@ -681,7 +678,7 @@ pub(crate) fn solve_with(
             let mut residual = ne.residual(base, &ecols, y);
             let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
             if stats == Stats::Fast {
-                let rss: f64 = residual.iter().map(|v| v * v).sum();
+                let rss: f64 = dot(&residual, &residual);
                 return Ok(Solution {
                     params,
                     coef: ne.coef,
@@ -703,7 +700,7 @@ pub(crate) fn solve_with(
             let condition = condition_of(r.as_ref())?;
             if condition <= 1e4 {
                 ne.refine(base, &ecols, &mut residual);
-                let rss: f64 = residual.iter().map(|v| v * v).sum();
+                let rss: f64 = dot(&residual, &residual);
                 let norms: Vec<f64> = ne.scale.iter().map(|s| 1.0 / s).collect();
                 return Ok(Solution {
                     params,
@@ -787,7 +784,7 @@ fn solve_qr(
                 *ri -= c * v;
             }
         }
-        let rss: f64 = residual.iter().map(|v| v * v).sum();
+        let rss: f64 = dot(&residual, &residual);
         let (std_err, condition) = if stats == Stats::Full {
             (std_errors(r.as_ref(), &norms, rss, n), condition_of(r.as_ref())?)
         } else {
@@ -901,12 +898,12 @@ impl<'a> Fixed<'a> {
         let Some(ne) = ne else {
             // Unreachable for a factored base; score against nothing fixed
             // rather than fail.
-            let rss = y.iter().map(|v| v * v).sum();
+            let rss = dot(y, y);
             let (ecols, scale, l, residual) = (Vec::new(), Vec::new(), Vec::new(), y.to_vec());
             return Fixed { base, ecols, scale, k: 0, l, residual, rss };
         };
         let residual = ne.residual(base, &ecols, y);
-        let rss = residual.iter().map(|r| r * r).sum();
+        let rss = dot(&residual, &residual);
         Fixed { base, ecols, scale: ne.scale, k: ne.k, l: ne.l, residual, rss }
     }
 
@@ -1116,7 +1113,7 @@ pub(crate) fn scan_lag(
         return 0.0;
     }
     let bracket = (0.0, max_deg);
-    let newton = |x: f64| crate::search::newton_min(&rss_d, x, bracket, 1e-4);
+    let newton = |x: f64| crate::search::newton_min(&rss_d, x, None, bracket, 1e-4);
     // Newton's first step from zero, from the values already at hand.
     let first = -slope / curve;
     let from_zero = (curve > 0.0 && first <= max_deg).then(|| newton(first)).flatten();
@@ -1240,31 +1237,40 @@ impl<'a> CyclicScan<'a> {
         (rss, g, h)
     }
 
+    /// The residual and its first two derivatives by ω at the phase rate
+    /// of pitch `pitch_mm` ([`CyclicScan::rss_d`]).
+    pub(crate) fn at_pitch(&self, dirs: &[i8], pitch_mm: f64) -> (f64, f64, f64) {
+        self.rss_d::<{ by::OMEGA }>(dirs, self.omega(pitch_mm))
+    }
+
     /// The pitch within `[lo_mm, hi_mm]` that leaves the least residual,
-    /// by Newton's method on ω from `start_mm`, with golden section (then
+    /// by Newton's method on ω from `start_mm` (whose values `at_start`,
+    /// [`CyclicScan::at_pitch`], may be known), with golden section (then
     /// polished by Newton) where the residual is not convex there or a step
     /// leaves the bracket.
     pub(crate) fn refine_pitch(
         &self,
         dirs: &[i8],
         start_mm: f64,
+        at_start: Option<(f64, f64, f64)>,
         (lo_mm, hi_mm): (f64, f64),
     ) -> (f64, f64) {
         let bracket = (self.omega(hi_mm), self.omega(lo_mm));
-        let newton = |w: f64| {
+        let newton = |w: f64, at_w| {
             crate::search::newton_min(
                 &|w| self.rss_d::<{ by::OMEGA }>(dirs, w),
                 w,
+                at_w,
                 bracket,
                 1e-5 * w,
             )
             .map(|(w, r)| (std::f64::consts::TAU * self.radius_mm / w, r))
         };
-        if let Some(found) = newton(self.omega(start_mm)) {
+        if let Some(found) = newton(self.omega(start_mm), at_start) {
             return found;
         }
         let (p, r) = crate::search::golden_min(&|p| self.rss(dirs, p), lo_mm, hi_mm, 7);
-        newton(self.omega(p)).filter(|f| f.1 <= r).unwrap_or((p, r))
+        newton(self.omega(p), None).filter(|f| f.1 <= r).unwrap_or((p, r))
     }
 }
 
@@ -1379,20 +1385,50 @@ fn pitch_spectrum(
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
     let scan = CyclicScan::new(axis, samples, y, r, shape.lag);
-    peaks
+    let starts: Vec<_> = peaks
         .into_iter()
         .map(|k| {
             // The exact residual's minimum between the neighbouring bins,
             // from the spectrum's own peak between them (a parabola through
             // the three bins).
-            let (a, b) = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
+            let bracket = (span / (k as f64 + 1.0), span / (k as f64 - 1.0).max(0.5));
             let (pm, p0, pp) = (power[k - 1], power[k], power[k + 1]);
             let curve = pm - 2.0 * p0 + pp;
             let shift = if curve < 0.0 { (0.5 * (pm - pp) / curve).clamp(-0.5, 0.5) } else { 0.0 };
-            scan.refine_pitch(dirs, span / (k as f64 + shift), (a, b))
+            let start = span / (k as f64 + shift);
+            let at = scan.at_pitch(dirs, start);
+            // What Newton's first step predicts: the least residual and
+            // the gain on the start; none where it cannot step.
+            let w = scan.omega(start);
+            let (f, g, h) = at;
+            let step_in =
+                h > 0.0 && (scan.omega(bracket.1)..=scan.omega(bracket.0)).contains(&(w - g / h));
+            let gain = if step_in { 0.5 * g * g / h } else { f64::INFINITY };
+            (start, at, bracket, f - gain, gain)
         })
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(p, _)| p.clamp(lo, hi))
+        .collect();
+    // The peak that predicts the lesser residual first; the other only
+    // where it could still do better: where it cannot be predicted, or
+    // where twice its predicted gain would pass the first's minimum (the
+    // start lies within half a padded bin of the peak, where the quadratic
+    // model's gain is within a few percent of the true one).
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| starts[a].3.total_cmp(&starts[b].3));
+    let mut best: Option<(f64, f64)> = None;
+    for i in order {
+        let (start, at, bracket, _, gain) = starts[i];
+        if let Some((_, r)) = best
+            && gain.is_finite()
+            && at.0 - 2.0 * gain >= r
+        {
+            continue;
+        }
+        let found = scan.refine_pitch(dirs, start, Some(at), bracket);
+        if best.is_none_or(|b| found.1 < b.1) {
+            best = Some(found);
+        }
+    }
+    best.map(|(p, _)| p.clamp(lo, hi))
 }
 
 /// Chooses the spike shapes by the residual the whole model leaves: one
@@ -1528,7 +1564,7 @@ mod tests {
             .iter()
             .map(|s| {
                 let x = 100.0 * s.cos;
-                s.cos * (std::f64::consts::TAU * x / 3.7 + 0.4 * s.d).sin() + 0.3 * s.h[1]
+                s.cos * (std::f64::consts::TAU * x / 3.7 + 0.4 * s.d).sin() + 0.3 * s.h()[1]
             })
             .collect();
         let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
@@ -1551,12 +1587,61 @@ mod tests {
         let (pg, rg) = crate::search::golden_min(&|p| scan.rss(&dirs, p), bracket.0, bracket.1, 60);
         assert!((pg - 3.7).abs() < 1e-3, "{pg}");
         for start in [3.699, 3.69, 3.687, 3.714] {
-            let (p, r) = scan.refine_pitch(&dirs, start, bracket);
+            let (p, r) = scan.refine_pitch(&dirs, start, None, bracket);
             // The last step is the quadratic model's: pitch within 1e-6 mm,
             // residual within 1e-6 of its own.
             assert!(
                 (p - pg).abs() < 1e-6 && (r - rg).abs() < 1e-6 * rg,
                 "{p} ({r}) vs {pg} ({rg})"
+            );
+        }
+    }
+
+    #[test]
+    fn the_pitch_scan_keeps_the_better_of_two_rival_peaks() {
+        // Two cyclic errors on one axis, 4.1 mm and 6.3 mm, with amplitude
+        // ratios around one, where either peak may be the answer: the
+        // scan, which refines the second peak only where its first Newton
+        // step says it could still win, finds the pitch of the least
+        // residual that golden section finds around either.
+        let n = 1200;
+        let samples = full_circle(n);
+        let scan_range = (2.0, 50.0);
+        for (k, ratio) in [0.6, 0.9, 0.97, 1.0, 1.03, 1.1, 1.6].into_iter().enumerate() {
+            let y: Vec<f64> = samples
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let x = 100.0 * s.cos;
+                    let noise = 0.05 * (((i * 7919 + k * 104_729) % 1000) as f64 / 500.0 - 1.0);
+                    s.cos * (std::f64::consts::TAU * x / 4.1 + 0.3).sin()
+                        + ratio * s.cos * (std::f64::consts::TAU * x / 6.3 - 1.1 * s.d).sin()
+                        + noise
+                })
+                .collect();
+            let shape = Shape {
+                radius_mm: 100.0,
+                spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+                lag: Lag::new(0.0),
+                pitch_mm: [5.0, 5.0],
+                backlash_um: [[0.0; 2]; 2],
+            };
+            let dirs = [1i8, -1];
+            let found = scan_pitch(0, &dirs, &samples, &y, &shape, scan_range).unwrap();
+            let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
+            let best = [4.1, 6.3]
+                .map(|p: f64| {
+                    crate::search::golden_min(&|q| scan.rss(&dirs, q), 0.98 * p, 1.02 * p, 60)
+                })
+                .into_iter()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            let r = scan.rss(&dirs, found);
+            assert!(
+                (found - best.0).abs() < 1e-5 && r <= best.1 * (1.0 + 1e-9),
+                "ratio {ratio}: {found} ({r}) vs {} ({})",
+                best.0,
+                best.1
             );
         }
     }
@@ -1655,7 +1740,7 @@ mod tests {
             .iter()
             .enumerate()
             .map(|(i, s)| {
-                3.0 * s.h[1] - 1.5 * s.cos
+                3.0 * s.h()[1] - 1.5 * s.cos
                     + 0.8 * s.d * s.sin.abs()
                     + ((i * 7919) % 13) as f64 * 0.01
             })

@@ -225,8 +225,6 @@ pub(crate) struct Sample {
     pub sin: f64,
     pub d: f64,
     pub t_min: f64,
-    /// cos 2θ, sin 2θ, sin 3θ, cos 3θ, sin 4θ, computed once.
-    pub h: [f64; 5],
 }
 
 impl Sample {
@@ -237,16 +235,18 @@ impl Sample {
 
     /// The same from `(sin θ, cos θ)` already known.
     pub(crate) fn with_sin_cos(theta: f64, (s, c): (f64, f64), d: f64, t_min: f64) -> Sample {
-        // The harmonics by the multiple-angle formulas.
+        Sample { theta, cos: c, sin: s, d, t_min }
+    }
+
+    /// cos 2θ, sin 2θ, sin 3θ, cos 3θ, sin 4θ by the multiple-angle
+    /// formulas. Computed where used rather than stored: the passes over
+    /// the samples are bound by the memory they read, and a basis reads
+    /// one of them (the compiler computes only that one).
+    #[inline(always)]
+    pub(crate) fn h(&self) -> [f64; 5] {
+        let (s, c) = (self.sin, self.cos);
         let (c2, s2) = (2.0 * c * c - 1.0, 2.0 * s * c);
-        Sample {
-            theta,
-            cos: c,
-            sin: s,
-            d,
-            t_min,
-            h: [c2, s2, s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0), 2.0 * s2 * c2],
-        }
+        [c2, s2, s * (3.0 - 4.0 * s * s), c * (4.0 * c * c - 3.0), 2.0 * s2 * c2]
     }
 }
 
@@ -442,12 +442,12 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::Radius { d } => run(d),
         Param::CentreA { d } => s.cos * run(d),
         Param::CentreB { d } => s.sin * run(d),
-        Param::Cos2 => s.h[0],
-        Param::Sin2 => s.h[1],
-        Param::DirSin2 => s.d * s.h[1],
-        Param::StraightA => -s.h[2] / 4.0,
-        Param::StraightB => s.h[3] / 4.0,
-        Param::Sin4 => s.h[4],
+        Param::Cos2 => s.h()[0],
+        Param::Sin2 => s.h()[1],
+        Param::DirSin2 => s.d * s.h()[1],
+        Param::StraightA => -s.h()[2] / 4.0,
+        Param::StraightB => s.h()[3] / 4.0,
+        Param::Sin4 => s.h()[4],
         Param::Backlash { axis: 0, end } => {
             let side = if s.cos != 0.0 && (s.cos > 0.0) == (end > 0) { 1.0 } else { 0.0 };
             backlash_error(s, 0, end, shape) * s.cos * side

@@ -38,15 +38,16 @@ pub(crate) fn golden_min(
 /// value the quadratic model predicts, `x − g/h` and `f − g²/2h`, whose
 /// errors are of the order of the step squared. `None` where `f` is not
 /// convex or a step leaves the bracket (the caller then brackets by golden
-/// section).
+/// section). `at_x` is `f(x)` where the caller has it already.
 pub(crate) fn newton_min(
     f: &dyn Fn(f64) -> (f64, f64, f64),
     mut x: f64,
+    mut at_x: Option<(f64, f64, f64)>,
     (lo, hi): (f64, f64),
     tol: f64,
 ) -> Option<(f64, f64)> {
     for _ in 0..12 {
-        let (fx, g, h) = f(x);
+        let (fx, g, h) = at_x.take().unwrap_or_else(|| f(x));
         let next = x - g / h;
         if h.is_nan() || h <= 0.0 || !(lo..=hi).contains(&next) {
             return None;
@@ -74,12 +75,23 @@ mod tests {
     fn newton_converges_where_convex_and_declines_elsewhere() {
         // cosh(x − 0.7) has its minimum 1 at 0.7 and is convex everywhere.
         let f = |x: f64| ((x - 0.7).cosh(), (x - 0.7).sinh(), (x - 0.7).cosh());
-        let (x, fx) = newton_min(&f, 2.0, (-3.0, 3.0), 1e-6).unwrap();
+        let (x, fx) = newton_min(&f, 2.0, None, (-3.0, 3.0), 1e-6).unwrap();
         assert!((x - 0.7).abs() < 1e-14 && (fx - 1.0).abs() < 1e-15, "{x} {fx}");
+        // The same from the start's values given: f is not asked for them.
+        let counted = std::cell::Cell::new(0);
+        let g = |x: f64| {
+            counted.set(counted.get() + 1);
+            f(x)
+        };
+        let (y, _) = newton_min(&g, 2.0, Some(f(2.0)), (-3.0, 3.0), 1e-6).unwrap();
+        let calls = counted.get();
+        counted.set(0);
+        newton_min(&g, 2.0, None, (-3.0, 3.0), 1e-6).unwrap();
+        assert!(y.to_bits() == x.to_bits() && calls + 1 == counted.get(), "{calls}");
         // −cos x is concave at 2: no step.
         let g = |x: f64| (-x.cos(), x.sin(), x.cos());
-        assert!(newton_min(&g, 2.0, (-3.0, 3.0), 1e-12).is_none());
+        assert!(newton_min(&g, 2.0, None, (-3.0, 3.0), 1e-12).is_none());
         // A step out of the bracket is refused.
-        assert!(newton_min(&f, 2.0, (1.0, 3.0), 1e-12).is_none());
+        assert!(newton_min(&f, 2.0, None, (1.0, 3.0), 1e-12).is_none());
     }
 }
