@@ -502,7 +502,8 @@ struct Normal {
     k: usize,
     /// 1/‖column‖ of each column.
     scale: Vec<f64>,
-    /// Cholesky factor of the scaled Gram matrix.
+    /// The scaled Gram matrix, row-major, and its Cholesky factor.
+    g: Vec<f64>,
     l: Vec<f64>,
     /// Coefficients of the unscaled columns.
     coef: Vec<f64>,
@@ -553,7 +554,7 @@ impl Normal {
         for (c, s) in coef.iter_mut().zip(&scale) {
             *c *= s;
         }
-        Ok(Normal { k, scale, l, coef })
+        Ok(Normal { k, scale, g, l, coef })
     }
 
     /// One step of iterative refinement: the normal equations solved again
@@ -697,7 +698,7 @@ pub(crate) fn solve_with(
             // accurate as Householder QR; a worse design goes to QR.
             let k = ne.k;
             let r = Mat::from_fn(k, k, |i, j| if i <= j { ne.l[j * k + i] } else { 0.0 });
-            let condition = condition_of(r.as_ref())?;
+            let condition = condition_of_gram(&ne.g, k)?;
             if condition <= 1e4 {
                 ne.refine(base, &ecols, &mut residual);
                 let rss: f64 = dot(&residual, &residual);
@@ -837,6 +838,21 @@ fn condition_of(r: faer::MatRef<'_, f64>) -> Result<f64, FitError> {
     let sv = r.singular_values().map_err(|_| FitError::Numerical { what: "singular values" })?;
     let (smax, smin) = sv.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
     Ok(smax / smin.max(f64::MIN_POSITIVE))
+}
+
+/// The condition number of the unit-norm design from its Gram matrix
+/// `G = XᵀX` (`k × k`, row-major): `√(λmax/λmin)`, by nalgebra's symmetric
+/// eigenvalues (a third of the time of the singular values of R, faer's or
+/// nalgebra's, at k ≈ 40). The eigenvalues carry an absolute error of
+/// about ε·λmax, so κ is good to κ²·ε relative: used only where κ ≤ 10⁴.
+fn condition_of_gram(g: &[f64], k: usize) -> Result<f64, FitError> {
+    let m = nalgebra::DMatrix::from_row_slice(k, k, g);
+    let ev = m.symmetric_eigenvalues();
+    let (lmax, lmin) = ev.iter().fold((0.0f64, f64::MAX), |(a, b), &v| (a.max(v), b.min(v)));
+    if !(lmin > 0.0 && lmax.is_finite()) {
+        return Err(FitError::Numerical { what: "eigenvalues of the Gram matrix" });
+    }
+    Ok((lmax / lmin).sqrt())
 }
 
 fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
