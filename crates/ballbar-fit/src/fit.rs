@@ -350,7 +350,7 @@ pub(crate) struct Base {
     support: Vec<Vec<(usize, usize)>>,
 }
 
-/// `Σ aᵢ`, in four lanes like [`dot`].
+/// `Σ aᵢ` in four partial sums, several times faster than one running sum.
 pub(crate) fn sum(a: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let ca = a.chunks_exact(4);
@@ -363,19 +363,7 @@ pub(crate) fn sum(a: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// `aᵀb` with four partial sums (the order the compiler cannot choose
-/// for itself), several times faster than a single running sum.
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in ca.zip(cb) {
-        for t in 0..4 {
-            acc[t] += x[t] * y[t];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
+pub(crate) use crate::trig::dot;
 
 /// The index ranges where a column is not zero (gaps of fewer than 32 zeros
 /// bridged): a cyclic column lives on one run, a backlash column on half the
@@ -575,9 +563,7 @@ impl Normal {
             let c = d * s;
             self.coef[j] += c;
             for &(lo, hi) in sup(j) {
-                for (ri, x) in r[lo..hi].iter_mut().zip(&col(j)[lo..hi]) {
-                    *ri -= c * x;
-                }
+                crate::trig::sub_scaled(&mut r[lo..hi], c, &col(j)[lo..hi]);
             }
         }
     }
@@ -589,9 +575,7 @@ impl Normal {
         let sups = base.support.iter().map(|s| &s[..]).chain(ecols.iter().map(|c| &c.sup[..]));
         for ((c, col), sup) in self.coef.iter().zip(cols).zip(sups) {
             for &(lo, hi) in sup {
-                for (ri, x) in r[lo..hi].iter_mut().zip(&col[lo..hi]) {
-                    *ri -= c * x;
-                }
+                crate::trig::sub_scaled(&mut r[lo..hi], *c, &col[lo..hi]);
             }
         }
         r

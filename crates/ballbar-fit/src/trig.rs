@@ -78,6 +78,66 @@ pub fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// `aᵀb` over the shorter length, on pulp's lanes in sixteen partial
+/// sums whatever the lane width (four registers of AVX2, two of AVX-512,
+/// sixteen scalars without either), each summed in order and the sixteen
+/// then added pairwise, the tail last: the same bits on every processor.
+/// No fused multiply-add, for the same reason. Four times the speed of the
+/// compiler's two-lane loop for the baseline target.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    struct Op<'a>(&'a [f64], &'a [f64]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = f64;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> f64 {
+            let n = self.0.len().min(self.1.len());
+            let full = n / 16 * 16;
+            let (ah, _) = S::as_simd_f64s(&self.0[..full]);
+            let (bh, _) = S::as_simd_f64s(&self.1[..full]);
+            let regs = 16 / S::F64_LANES;
+            let mut acc = [simd.splat_f64s(0.0); 16];
+            for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
+                for r in 0..regs {
+                    acc[r] = add!(simd, acc[r], mul!(simd, ca[r], cb[r]));
+                }
+            }
+            let mut lanes = [0.0f64; 16];
+            lanes.copy_from_slice(pulp::bytemuck::cast_slice(&acc[..regs]));
+            for w in [8, 4, 2, 1] {
+                for i in 0..w {
+                    lanes[i] += lanes[i + w];
+                }
+            }
+            let tail: f64 = self.0[full..n].iter().zip(&self.1[full..n]).map(|(x, y)| x * y).sum();
+            lanes[0] + tail
+        }
+    }
+    pulp::Arch::new().dispatch(Op(a, b))
+}
+
+/// `r −= c·x` elementwise over the shorter length, on pulp's lanes (the
+/// same bits as the scalar loop: one product and one difference each).
+pub(crate) fn sub_scaled(r: &mut [f64], c: f64, x: &[f64]) {
+    struct Op<'a>(&'a mut [f64], f64, &'a [f64]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) {
+            let n = self.0.len().min(self.2.len());
+            let (rh, rt) = S::as_mut_simd_f64s(&mut self.0[..n]);
+            let (xh, xt) = S::as_simd_f64s(&self.2[..n]);
+            let c = simd.splat_f64s(self.1);
+            for (r, x) in rh.iter_mut().zip(xh) {
+                *r = sub!(simd, *r, mul!(simd, c, *x));
+            }
+            for (r, x) in rt.iter_mut().zip(xt) {
+                *r -= self.1 * x;
+            }
+        }
+    }
+    pulp::Arch::new().dispatch(Op(r, c, x));
+}
+
 /// The least and greatest of `v` (`f64::MAX` and `f64::MIN` when empty),
 /// on pulp's lanes: the analysis takes the peak-to-valley of every term's
 /// contribution and what-if residual, and a scalar fold is four times
@@ -371,6 +431,35 @@ mod tests {
             (s - s0).abs().max((c - c0).abs())
         })
         .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn dot_and_sub_scaled_are_their_definitions() {
+        // Every length around the sixteen lanes, against the sum in
+        // sixteen lanes written out, and against a plain sum.
+        for n in [0usize, 1, 5, 15, 16, 17, 31, 32, 33, 100, 1507] {
+            let a: Vec<f64> = (0..n).map(|i| ((i * 37) % 11) as f64 * 0.37 - 1.1).collect();
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
+            let full = n / 16 * 16;
+            let mut lanes = [0.0f64; 16];
+            for i in 0..full {
+                lanes[i % 16] += a[i] * b[i];
+            }
+            for w in [8, 4, 2, 1] {
+                for i in 0..w {
+                    lanes[i] += lanes[i + w];
+                }
+            }
+            let tail: f64 = (full..n).map(|i| a[i] * b[i]).sum();
+            assert_eq!(dot(&a, &b).to_bits(), (lanes[0] + tail).to_bits(), "n = {n}");
+            let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((dot(&a, &b) - plain).abs() < 1e-12 * (1.0 + plain.abs()));
+            let mut r = b.clone();
+            sub_scaled(&mut r, 0.3, &a);
+            assert!(
+                r.iter().zip(&a).zip(&b).all(|((r, x), y)| r.to_bits() == (y - 0.3 * x).to_bits())
+            );
+        }
     }
 
     #[test]
