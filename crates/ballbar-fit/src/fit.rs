@@ -71,7 +71,35 @@ fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
 
 /// One column of the design.
 pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
-    samples.iter().map(|s| basis(p, s, shape)).collect()
+    // Each kind named once more, so that each loop sees a constant kind;
+    // plain loops, which the compiler keeps inline where an iterator chain
+    // per arm was left as calls.
+    macro_rules! of {
+        ($p:expr) => {{
+            let p = $p;
+            let mut out = vec![0.0; samples.len()];
+            for (o, s) in out.iter_mut().zip(samples) {
+                *o = basis(p, s, shape);
+            }
+            out
+        }};
+    }
+    match p {
+        Param::Radius { d } => of!(Param::Radius { d }),
+        Param::CentreA { d } => of!(Param::CentreA { d }),
+        Param::CentreB { d } => of!(Param::CentreB { d }),
+        Param::Cos2 => of!(Param::Cos2),
+        Param::Sin2 => of!(Param::Sin2),
+        Param::DirSin2 => of!(Param::DirSin2),
+        Param::StraightA => of!(Param::StraightA),
+        Param::StraightB => of!(Param::StraightB),
+        Param::Sin4 => of!(Param::Sin4),
+        Param::Backlash { axis, end } => of!(Param::Backlash { axis, end }),
+        Param::LateralPlay { axis } => of!(Param::LateralPlay { axis }),
+        Param::Spike { axis, end } => of!(Param::Spike { axis, end }),
+        Param::Cyclic { axis, d, cos } => of!(Param::Cyclic { axis, d, cos }),
+        Param::Drift => of!(Param::Drift),
+    }
 }
 
 /// Design columns kept across the solves of one analysis: a column is

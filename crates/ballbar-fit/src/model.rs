@@ -424,8 +424,11 @@ pub(crate) fn wrap(x: f64, period: f64) -> f64 {
     if r < 0.0 { r + period } else { r }
 }
 
-/// The basis function of a parameter at a sample.
-#[inline]
+/// The basis function of a parameter at a sample. Always inlined, so that
+/// a loop over the samples for one constant kind ([`crate::fit`]'s
+/// `column`) resolves the match once, not per sample (a call per sample
+/// costs four times the evaluation).
+#[inline(always)]
 pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     let run = |d: i8| if (d > 0) == (s.d > 0.0) { 1.0 } else { 0.0 };
     // The cyclic terms see the sample where the table actually is (the
