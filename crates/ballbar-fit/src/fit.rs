@@ -962,6 +962,39 @@ impl<'a> Fixed<'a> {
         Prepared { col, w, b, scale }
     }
 
+    /// The fixed columns (unit-scaled) and the residual at the samples
+    /// `idx`, one row of `k + 1` values per sample: the products of short
+    /// candidate columns from rows are one pass instead of `k + 1` dot
+    /// products of a few samples each ([`Fixed::prepare_rows`]).
+    fn rows(&self, idx: &[usize]) -> Vec<f64> {
+        let k0 = self.base.cols.len();
+        let mut rows = Vec::with_capacity(idx.len() * (self.k + 1));
+        for &i in idx {
+            for j in 0..self.k {
+                let f = if j < k0 { &self.base.cols[j][..] } else { &self.ecols[j - k0][..] };
+                rows.push(f[i] * self.scale[j]);
+            }
+            rows.push(self.residual[i]);
+        }
+        rows
+    }
+
+    /// [`Fixed::prepare`] from the rows ([`Fixed::rows`]) of the samples
+    /// of a column, `at[t]` the row of its `t`-th value.
+    fn prepare_rows(&self, col: Sparse, rows: &[f64], at: &[usize]) -> Prepared {
+        let k = self.k;
+        let mut acc = vec![0.0; k + 1];
+        for (&v, &t) in col.val.iter().zip(at) {
+            for (a, x) in acc.iter_mut().zip(&rows[t * (k + 1)..(t + 1) * (k + 1)]) {
+                *a += v * x;
+            }
+        }
+        let b = acc.pop().unwrap_or(0.0);
+        forward(&self.l, k, &mut acc);
+        let scale = col.val.iter().map(|v| v * v).sum();
+        Prepared { col, w: acc, b, scale }
+    }
+
     /// The residual sum of squares with `cols` added to the fixed model.
     /// A column within 1e-6 (relative) of the span of the others adds
     /// nothing, as a dependent column in the solve.
@@ -1061,6 +1094,8 @@ struct Near {
     axis: usize,
     idx: Vec<usize>,
     phi: Vec<f64>,
+    /// cos φ, for the stick shapes (empty where only decays are tried).
+    cos_phi: Vec<f64>,
     b_um: f64,
 }
 
@@ -1075,7 +1110,13 @@ impl Near {
         reach_rad: f64,
     ) -> Near {
         let Param::Spike { axis, end } = param else {
-            return Near { axis: 0, idx: Vec::new(), phi: Vec::new(), b_um: 0.0 };
+            return Near {
+                axis: 0,
+                idx: Vec::new(),
+                phi: Vec::new(),
+                cos_phi: Vec::new(),
+                b_um: 0.0,
+            };
         };
         let (idx, phi) = cache
             .travel(axis, end, samples)
@@ -1084,26 +1125,34 @@ impl Near {
             .filter(|(_, p)| **p < reach_rad)
             .unzip();
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
-        Near { axis: axis as usize, idx, phi, b_um }
+        Near { axis: axis as usize, idx, phi, cos_phi: Vec::new(), b_um }
     }
 
-    /// The samples of these within `reach_rad` of the reversal.
+    /// The samples of these within `reach_rad` of the reversal, with their
+    /// cos φ for the stick shapes.
     fn within(&self, reach_rad: f64) -> Near {
-        let (idx, phi) = self.idx.iter().zip(&self.phi).filter(|(_, p)| **p < reach_rad).unzip();
-        Near { axis: self.axis, idx, phi, b_um: self.b_um }
+        let (idx, phi): (Vec<usize>, Vec<f64>) =
+            self.idx.iter().zip(&self.phi).filter(|(_, p)| **p < reach_rad).unzip();
+        let cos_phi = phi.iter().map(|p| p.cos()).collect();
+        Near { axis: self.axis, idx, phi, cos_phi, b_um: self.b_um }
     }
 
-    /// The column of this spike under `spike`, its zeros left out.
-    fn column(&self, spike: SpikeShape, radius_um: f64) -> Sparse {
-        let mut out = Sparse::default();
-        for (&i, &p) in self.idx.iter().zip(&self.phi) {
-            let v = spike.at(p, radius_um, self.b_um);
+    /// The column of this spike under `spike`, its zeros left out, with
+    /// the place in these samples of each value it keeps.
+    fn column(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
+        let n = self.idx.len();
+        let mut out = Sparse { idx: Vec::with_capacity(n), val: Vec::with_capacity(n) };
+        let mut at = Vec::with_capacity(n);
+        let on = spike.on(radius_um, self.b_um);
+        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi).enumerate() {
+            let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.idx.push(i);
                 out.val.push(v);
+                at.push(t);
             }
         }
-        out
+        (out, at)
     }
 }
 
@@ -1500,15 +1549,24 @@ pub(crate) fn scan_spike_shape(
     // A stick reaches only its widest breakaway bracket.
     let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
     let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
+    // A stick column spans a few samples per run: its products come from
+    // rows of the fixed model at the samples it can reach.
+    let stick_rows: Vec<Vec<f64>> = near_stick.iter().map(|n| fixed.rows(&n.idx)).collect();
     let radius_um = shape.radius_mm * 1000.0;
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
     let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Prepared>> {
         near.iter()
-            .zip(&near_stick)
-            .map(|(n, ns)| {
-                let n = if matches!(spike[n.axis], SpikeShape::Stick { .. }) { ns } else { n };
-                axes(n.axis).then(|| fixed.prepare(n.column(spike[n.axis], radius_um)))
+            .zip(near_stick.iter().zip(&stick_rows))
+            .map(|(n, (ns, rows))| {
+                axes(n.axis).then(|| {
+                    if matches!(spike[n.axis], SpikeShape::Stick { .. }) {
+                        let (col, at) = ns.column(spike[n.axis], radius_um);
+                        fixed.prepare_rows(col, rows, &at)
+                    } else {
+                        fixed.prepare(n.column(spike[n.axis], radius_um).0)
+                    }
+                })
             })
             .collect()
     };

@@ -274,20 +274,18 @@ impl SpikeShape {
     /// lost motion `b_um` ends, since until then the backlash step already
     /// holds the table; from there the error grows as `R·(1 − cos φ) − b`.
     pub(crate) fn at(self, phi: f64, radius_um: f64, b_um: f64) -> f64 {
+        self.on(radius_um, b_um).at(phi, || phi.cos())
+    }
+
+    /// The shape at one reversal, its constants worked out once for a
+    /// column's samples.
+    pub(crate) fn on(self, radius_um: f64, b_um: f64) -> SpikeAt {
         match self {
-            // Exactly zero past 36 widths (e^−36 ≈ 2·10⁻¹⁶), so the column is
-            // zero away from its reversal and the searches skip those rows.
-            SpikeShape::Decay { width_deg } => {
-                let x = phi / width_deg.to_radians();
-                if x > 36.0 { 0.0 } else { (-x).exp() }
-            }
+            SpikeShape::Decay { width_deg } => SpikeAt::Decay { width_rad: width_deg.to_radians() },
             SpikeShape::Stick { breakaway_deg } => {
                 let b = breakaway_deg.to_radians();
-                if phi >= b {
-                    return 0.0;
-                }
                 let top = radius_um * (1.0 - b.cos()) - b_um;
-                if top > 0.0 { (radius_um * (1.0 - phi.cos()) - b_um).max(0.0) / top } else { 0.0 }
+                SpikeAt::Stick { breakaway_rad: b, top, radius_um, b_um }
             }
         }
     }
@@ -298,6 +296,35 @@ impl SpikeShape {
         match self {
             SpikeShape::Decay { width_deg } => [width_deg, -1.0],
             SpikeShape::Stick { breakaway_deg } => [breakaway_deg, b_um],
+        }
+    }
+}
+
+/// A [`SpikeShape`] at one reversal ([`SpikeShape::on`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum SpikeAt {
+    Decay { width_rad: f64 },
+    Stick { breakaway_rad: f64, top: f64, radius_um: f64, b_um: f64 },
+}
+
+impl SpikeAt {
+    /// [`SpikeShape::at`] at `phi`, `cos_phi` giving cos φ (a stick's
+    /// travel needs it; callers that keep it pass it in).
+    #[inline]
+    pub(crate) fn at(self, phi: f64, cos_phi: impl FnOnce() -> f64) -> f64 {
+        match self {
+            // Exactly zero past 36 widths (e^−36 ≈ 2·10⁻¹⁶), so the column is
+            // zero away from its reversal and the searches skip those rows.
+            SpikeAt::Decay { width_rad } => {
+                let x = phi / width_rad;
+                if x > 36.0 { 0.0 } else { (-x).exp() }
+            }
+            SpikeAt::Stick { breakaway_rad, top, radius_um, b_um } => {
+                if phi >= breakaway_rad {
+                    return 0.0;
+                }
+                if top > 0.0 { (radius_um * (1.0 - cos_phi()) - b_um).max(0.0) / top } else { 0.0 }
+            }
         }
     }
 }
@@ -495,23 +522,28 @@ pub(crate) fn cyclic_columns(
 ) -> (Vec<f64>, Vec<f64>) {
     let n = samples.len();
     let (mut sin_col, mut cos_col) = (vec![0.0; n], vec![0.0; n]);
-    let mut idx = Vec::with_capacity(n);
-    let (mut proj, mut arg) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for (i, s) in samples.iter().enumerate() {
-        if (d > 0) != (s.d > 0.0) {
-            continue;
-        }
-        let (c, sn) = shape.lag.turn(s);
-        let pr = if axis == 0 { c } else { sn };
-        idx.push(i);
-        proj.push(pr);
-        arg.push(std::f64::consts::TAU * (shape.radius_mm * pr) / shape.pitch_mm[axis as usize]);
-    }
+    // The run's samples are consecutive (as the design lays them out);
+    // samples of the other run inside its range are left at zero.
+    let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
+    let lo = samples.iter().position(on_run).unwrap_or(n);
+    let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
+    let run = &samples[lo..hi];
+    let pitch = shape.pitch_mm[axis as usize];
+    let (proj, arg): (Vec<f64>, Vec<f64>) = run
+        .iter()
+        .map(|s| {
+            let (c, sn) = shape.lag.turn(s);
+            let pr = if axis == 0 { c } else { sn };
+            (pr, std::f64::consts::TAU * (shape.radius_mm * pr) / pitch)
+        })
+        .unzip();
     let (mut sv, mut cv) = (vec![0.0; arg.len()], vec![0.0; arg.len()]);
     crate::trig::sin_cos_slice(&arg, &mut sv, &mut cv);
-    for (j, &i) in idx.iter().enumerate() {
-        sin_col[i] = proj[j] * sv[j];
-        cos_col[i] = proj[j] * cv[j];
+    for (j, s) in run.iter().enumerate() {
+        if on_run(s) {
+            sin_col[lo + j] = proj[j] * sv[j];
+            cos_col[lo + j] = proj[j] * cv[j];
+        }
     }
     (sin_col, cos_col)
 }
