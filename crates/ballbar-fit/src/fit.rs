@@ -1339,7 +1339,7 @@ impl<'a> CyclicScan<'a> {
                 w,
                 at_w,
                 bracket,
-                1e-5 * w,
+                1e-4 * w,
             )
             .map(|(w, r)| (std::f64::consts::TAU * self.radius_mm / w, r))
         };
