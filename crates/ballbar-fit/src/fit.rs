@@ -1461,6 +1461,14 @@ fn pitch_spectrum(
     peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
+    // The power is the explained sum of squares to within the spectrum's
+    // scalloping and binning (a few percent), so a rival with a quarter of
+    // the power cannot win and is not looked at.
+    if let [first, second] = peaks[..]
+        && power[second] < 0.25 * power[first]
+    {
+        peaks.truncate(1);
+    }
     let scan = CyclicScan::new(axis, samples, y, r, shape.lag);
     let starts: Vec<_> = peaks
         .into_iter()
