@@ -66,23 +66,20 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
     let (mut a, mut b, mut r) = limacon(&pts);
     for _ in 0..20 {
-        // Gauss–Newton on f_i = |p_i − c| − ρ, in the 3 unknowns (a, b, ρ).
-        let mut jtj = [[0.0f64; 3]; 3];
-        let mut jtf = [0.0f64; 3];
-        for &(c, s, d) in &pts {
-            let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
-            // sqrt, not hypot: the coordinates are near 10⁵ µm, far from
-            // overflow, and hypot's care costs a fifth of the evaluation.
-            let dist = (x * x + y * y).sqrt();
-            let f = dist - (l_um + r);
-            let j = [-x / dist, -y / dist, -1.0];
-            for p in 0..3 {
-                jtf[p] += j[p] * f;
-                for q in 0..3 {
-                    jtj[p][q] += j[p] * j[q];
-                }
+        // Gauss–Newton on f_i = |p_i − c| − ρ, in the 3 unknowns (a, b, ρ),
+        // with Jacobian rows (−uₓ, −u_y, −1), u the unit vector from the
+        // centre.
+        let mut sums = [0.0f64; 8];
+        for run in runs {
+            let got = gauss_newton_sums(run, l_um, (a, b, r));
+            for (s, g) in sums.iter_mut().zip(got) {
+                *s += g;
             }
         }
+        let [uxx, uxy, uyy, ux, uy, uxf, uyf, f] = sums;
+        let n = pts.len() as f64;
+        let jtj = [[uxx, uxy, ux], [uxy, uyy, uy], [ux, uy, n]];
+        let jtf = [-uxf, -uyf, -f];
         let Some(step) = solve3(jtj, jtf) else { break };
         a -= step[0];
         b -= step[1];
@@ -107,6 +104,41 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
         })
         .collect();
     (Circle { centre_a_um: a, centre_b_um: b, radius_mm: length_mm + r / 1000.0 }, residuals)
+}
+
+/// One Gauss–Newton pass of [`lsq_circle`] over a run: `Σuₓ², Σuₓu_y,
+/// Σu_y², Σuₓ, Σu_y, Σuₓf, Σu_yf, Σf`. Four partial sums each, in a fixed
+/// order (the compiler vectorises the four lanes; the result does not
+/// depend on the processor), one square root and one division per sample.
+fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> [f64; 8] {
+    let terms = |c: f64, s: f64, d: f64| -> [f64; 8] {
+        // sqrt, not hypot: the coordinates are near 10⁵ µm, far from
+        // overflow, and hypot's care costs a fifth of the evaluation.
+        let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
+        let dist = (x * x + y * y).sqrt();
+        let inv = 1.0 / dist;
+        let (ux, uy) = (x * inv, y * inv);
+        let f = dist - (l_um + r);
+        [ux * ux, ux * uy, uy * uy, ux, uy, ux * f, uy * f, f]
+    };
+    let n = run.cos.len().min(run.sin.len()).min(run.dev_um.len());
+    let full = n / 4 * 4;
+    let mut acc = [[0.0f64; 4]; 8];
+    for i in (0..full).step_by(4) {
+        for t in 0..4 {
+            let v = terms(run.cos[i + t], run.sin[i + t], run.dev_um[i + t]);
+            for (acc, v) in acc.iter_mut().zip(v) {
+                acc[t] += v;
+            }
+        }
+    }
+    let mut out = acc.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
+    for i in full..n {
+        for (o, v) in out.iter_mut().zip(terms(run.cos[i], run.sin[i], run.dev_um[i])) {
+            *o += v;
+        }
+    }
+    out
 }
 
 fn limacon(pts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
