@@ -407,12 +407,12 @@ fn fit_planned(
     let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
     let base = &plan.base;
     let mut cache = Columns::default();
-    let mut base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
+    // (The first solve's coefficients shape the second; its products are
+    // kept, so where no take-up is found the second costs the residual.)
+    let first = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
+    update_backlash(&first, &mut shape);
+    let base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
-    if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
-        base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
-        update_backlash(&base_sol, &mut shape);
-    }
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
     //    shortest pitch keeps four samples per period where the axis moves
     //    fastest.
@@ -461,11 +461,11 @@ fn fit_planned(
         )?;
     }
     // 5. The whole model, and a last refinement of the take-up zone.
-    let mut sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
     }
-    sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
+    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
 
     // Contributions of each term, per sample, from the final design, with
     // the range of samples outside which they are zero.

@@ -39,6 +39,9 @@ use crate::trig::by;
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Stats {
+    /// Coefficients only, the residual left empty and the RMS NaN (solves
+    /// whose coefficients shape the next one).
+    Coefficients,
     /// Coefficients and residual only (intermediate solves).
     Fast,
     /// Also standard errors and condition (the final solve).
@@ -191,7 +194,9 @@ impl Columns {
             }
             Param::Spike { axis, end } => {
                 let reach = match shape.spike[axis as usize] {
-                    SpikeShape::Decay { width_deg } => 36.0 * width_deg.to_radians(),
+                    SpikeShape::Decay { width_deg } => {
+                        crate::model::DECAY_REACH * width_deg.to_radians()
+                    }
                     SpikeShape::Stick { breakaway_deg } => breakaway_deg.to_radians(),
                 };
                 let reach = margin(reach);
@@ -688,8 +693,21 @@ pub(crate) fn solve_with(
         // Pivots below 1e-12 (R's diagonal below 1e-6) go to QR, which
         // decides what is dependent.
         if let Ok(mut ne) = Normal::new(base, &ecols, &mut cache.products, y, 1e-12) {
-            let mut residual = ne.residual(base, &ecols, y);
             let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
+            if stats == Stats::Coefficients {
+                return Ok(Solution {
+                    params,
+                    coef: ne.coef,
+                    std_err: vec![f64::NAN; ne.k],
+                    rms: f64::NAN,
+                    residual: Vec::new(),
+                    condition: f64::NAN,
+                    dropped,
+                    columns: Vec::new(),
+                    extents: Vec::new(),
+                });
+            }
+            let mut residual = ne.residual(base, &ecols, y);
             if stats == Stats::Fast {
                 let rss: f64 = dot(&residual, &residual);
                 return Ok(Solution {
@@ -1545,11 +1563,11 @@ pub(crate) fn scan_spike_shape(
     };
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
-    // Every candidate reaches at most 36 decay widths or the widest
+    // Every candidate reaches at most DECAY_REACH widths or the widest
     // breakaway bracket past its reversal.
     let reach_deg = widths_deg
         .iter()
-        .map(|w| 36.0 * w)
+        .map(|w| crate::model::DECAY_REACH * w)
         .chain(breakaways_deg.iter().map(|b| 1.5 * b))
         .fold(0.0, f64::max);
     let reach = reach_deg.to_radians().min(std::f64::consts::TAU);

@@ -300,6 +300,11 @@ impl SpikeShape {
     }
 }
 
+/// How many decay widths past its reversal a decaying spike reaches: there
+/// `e^−18 ≈ 1.5·10⁻⁸` of its height is left, 10⁻⁶ µm of a 100 µm spike,
+/// far below what a ballbar resolves; beyond it the column is zero.
+pub(crate) const DECAY_REACH: f64 = 18.0;
+
 /// A [`SpikeShape`] at one reversal ([`SpikeShape::on`]).
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum SpikeAt {
@@ -313,11 +318,11 @@ impl SpikeAt {
     #[inline]
     pub(crate) fn at(self, phi: f64, cos_phi: impl FnOnce() -> f64) -> f64 {
         match self {
-            // Exactly zero past 36 widths (e^−36 ≈ 2·10⁻¹⁶), so the column is
-            // zero away from its reversal and the searches skip those rows.
+            // Exactly zero past DECAY_REACH widths, so the column is zero
+            // away from its reversal and the searches skip those rows.
             SpikeAt::Decay { width_rad } => {
                 let x = phi / width_rad;
-                if x > 36.0 { 0.0 } else { (-x).exp() }
+                if x > DECAY_REACH { 0.0 } else { (-x).exp() }
             }
             SpikeAt::Stick { breakaway_rad, top, radius_um, b_um } => {
                 if phi >= breakaway_rad {
