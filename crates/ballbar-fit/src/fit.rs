@@ -1374,12 +1374,12 @@ impl<'a> CyclicScan<'a> {
 /// The cyclic term is `proj(θ)·sin(2π·x/p + φ)` with `x` the axis position,
 /// so its fit against every pitch at once is a Fourier transform of the
 /// weights `y·proj` over x. They are binned on a uniform grid of x with at
-/// least 16 bins to a period of the shortest pitch (2048 bins over the
+/// least 8 bins to a period of the shortest pitch (256 bins over the
 /// diameter at least, a power of two), zero-padded four times, and
 /// transformed with one FFT per pair of runs: the padded bins are
 /// 8R/k apart in pitch whatever the bin count. The two strongest peaks of the summed
 /// power within the pitch range are then refined by Newton's method on the
-/// exact residual, and the better kept.
+/// exact residual, and the better kept: the spectrum only starts the search.
 pub(crate) fn scan_pitch(
     axis: u8,
     dirs: &[i8],
@@ -1393,9 +1393,11 @@ pub(crate) fn scan_pitch(
     if !(lo > 0.0 && hi > lo) {
         return None;
     }
-    // Binning puts a sample at most half a bin from its place: a 16th of
-    // the shortest period is a phase error of at most π/16.
-    let bins = (32.0 * shape.radius_mm / lo).clamp(2048.0, 1048576.0) as usize;
+    // Binning puts a sample at most half a bin from its place: an 8th of
+    // the shortest period is a phase error of at most π/8 there (a power
+    // lost of 5 % at most, which moves no peak far; the exact residual
+    // decides the pitch).
+    let bins = (16.0 * shape.radius_mm / lo).clamp(256.0, 1048576.0) as usize;
     let len = 4 * bins.next_power_of_two();
     // Planned once per length and process (the twiddles cost more than a
     // transform); the planner keeps the plans.
@@ -1480,8 +1482,8 @@ fn pitch_spectrum(
     peaks.truncate(2);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
     // The power is the explained sum of squares to within the spectrum's
-    // scalloping and binning (a few percent), so a rival with a quarter of
-    // the power cannot win and is not looked at.
+    // scalloping and binning (about ten percent together), so a rival with
+    // a quarter of the power cannot win and is not looked at.
     if let [first, second] = peaks[..]
         && power[second] < 0.25 * power[first]
     {
