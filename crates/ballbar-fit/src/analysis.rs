@@ -469,8 +469,8 @@ fn fit_planned(
 
     // Contributions of each term, per sample, from the final design, with
     // the range of samples outside which they are zero.
-    let contribution = |term: Term| -> (Vec<f64>, std::ops::Range<usize>) {
-        let mut out = vec![0.0; samples.len()];
+    // `out` is zero on entry; the caller zeroes the range again after use.
+    let contribution = |term: Term, out: &mut [f64]| -> std::ops::Range<usize> {
         let (mut lo, mut hi) = (samples.len(), 0);
         for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
             let e = sol.extents[j].clone();
@@ -481,8 +481,9 @@ fn fit_planned(
                 }
             }
         }
-        (out, lo.min(hi)..hi)
+        lo.min(hi)..hi
     };
+    let mut c = vec![0.0; samples.len()];
     // Each run's samples, consecutive in the design.
     let ranges: Vec<std::ops::Range<usize>> = (0..runs.len())
         .map(|k| {
@@ -616,7 +617,7 @@ fn fit_planned(
             });
             continue;
         }
-        let (c, e) = contribution(term);
+        let e = contribution(term, &mut c);
         terms.push(TermReport {
             term,
             identifiable: true,
@@ -627,6 +628,7 @@ fn fit_planned(
             // What-if only for the machine errors that are ranked.
             circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c, &e)),
         });
+        c[e].fill(0.0);
     }
     // Ranking and shares among the ranked terms.
     let total: f64 =

@@ -1191,12 +1191,14 @@ pub(crate) fn scan_lag(
     max_deg: f64,
 ) -> f64 {
     let k = 1f64.to_radians();
+    let unlagged: Vec<Option<Unlagged>> =
+        (0..2u8).zip(pitches).map(|(axis, p)| p.map(|_| Unlagged::new(axis, samples))).collect();
     let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
         let lag = crate::model::Lag::new(lag_deg * k);
         let mut out = (0.0, 0.0, 0.0);
-        for (axis, p) in (0..2u8).zip(pitches) {
-            let Some(p) = p else { continue };
-            let scan = CyclicScan::new(axis, samples, y, radius_mm, lag);
+        for (un, p) in unlagged.iter().zip(pitches) {
+            let (Some(un), Some(p)) = (un, p) else { continue };
+            let scan = CyclicScan::at_lag(un, y, radius_mm, lag);
             let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
             // Derivatives by the lag in degrees.
             out = (out.0 + r, out.1 + g * k, out.2 + h * k * k);
@@ -1233,22 +1235,24 @@ pub(crate) struct CyclicScan<'a> {
     radius_mm: f64,
 }
 
-impl<'a> CyclicScan<'a> {
-    pub(crate) fn new(
-        axis: u8,
-        samples: &[Sample],
-        y: &'a [f64],
-        radius_mm: f64,
-        lag: crate::model::Lag,
-    ) -> CyclicScan<'a> {
-        // cos(θ − dφ) or sin(θ − dφ), and their derivatives by φ:
-        // d·sin(θ − dφ) and −d·cos(θ − dφ).
-        let (proj, dproj) = samples
+/// One axis's projections at no lag, from which those at any lag follow by
+/// angle addition without reading the samples again: at lag φ the
+/// projection is `u·cos φ + v·sin φ` and its derivative by φ is
+/// `v·cos φ − u·sin φ` (for A `u = cos θ`, `v = d·sin θ`; for B
+/// `u = sin θ`, `v = −d·cos θ`), the same bits as [`Lag::turn`] since
+/// d = ±1 only changes signs.
+pub(crate) struct Unlagged {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    /// Index ranges of consecutive samples of one run, with its direction.
+    runs: Vec<(usize, usize, i8)>,
+}
+
+impl Unlagged {
+    pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
+        let (u, v) = samples
             .iter()
-            .map(|smp| {
-                let (c, s) = lag.turn(smp);
-                if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) }
-            })
+            .map(|s| if axis == 0 { (s.cos, s.d * s.sin) } else { (s.sin, -(s.d * s.cos)) })
             .unzip();
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();
         for (i, smp) in samples.iter().enumerate() {
@@ -1258,7 +1262,35 @@ impl<'a> CyclicScan<'a> {
                 _ => runs.push((i, i + 1, d)),
             }
         }
-        CyclicScan { proj, dproj, y, runs, radius_mm }
+        Unlagged { u, v, runs }
+    }
+}
+
+impl<'a> CyclicScan<'a> {
+    pub(crate) fn new(
+        axis: u8,
+        samples: &[Sample],
+        y: &'a [f64],
+        radius_mm: f64,
+        lag: crate::model::Lag,
+    ) -> CyclicScan<'a> {
+        CyclicScan::at_lag(&Unlagged::new(axis, samples), y, radius_mm, lag)
+    }
+
+    /// The scan at `lag` from the projections at none.
+    pub(crate) fn at_lag(
+        un: &Unlagged,
+        y: &'a [f64],
+        radius_mm: f64,
+        lag: crate::model::Lag,
+    ) -> CyclicScan<'a> {
+        let (proj, dproj) = if lag.rad == 0.0 {
+            (un.u.clone(), un.v.clone())
+        } else {
+            let (c, s) = lag.cos_sin();
+            un.u.iter().zip(&un.v).map(|(u, v)| (u * c + v * s, v * c - u * s)).unzip()
+        };
+        CyclicScan { proj, dproj, y, runs: un.runs.clone(), radius_mm }
     }
 
     /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
@@ -1708,6 +1740,32 @@ mod tests {
                 (p - pg).abs() < 1e-6 && (r - rg).abs() < 1e-6 * rg,
                 "{p} ({r}) vs {pg} ({rg})"
             );
+        }
+    }
+
+    #[test]
+    fn projections_at_a_lag_are_those_of_the_lagged_angle() {
+        // Both axes, both runs, lags of either sign and none: the angle
+        // addition from the unlagged projections gives Lag::turn's bits,
+        // and the derivative by the lag is the turned angle's.
+        let samples = full_circle(500);
+        let y = vec![0.0; samples.len()];
+        for axis in 0..2u8 {
+            let un = Unlagged::new(axis, &samples);
+            for rad in [0.0, 0.013, -0.4, 1.1] {
+                let lag = Lag::new(rad);
+                let scan = CyclicScan::at_lag(&un, &y, 100.0, lag);
+                for (i, smp) in samples.iter().enumerate() {
+                    let (c, s) = lag.turn(smp);
+                    let (p, dp) = if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) };
+                    assert_eq!(scan.proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
+                    assert_eq!(
+                        scan.dproj[i].to_bits(),
+                        dp.to_bits(),
+                        "axis {axis}, lag {rad}, {i}"
+                    );
+                }
+            }
         }
     }
 

@@ -349,6 +349,11 @@ impl Lag {
         Lag { rad, cos: rad.cos(), sin: rad.sin() }
     }
 
+    /// `(cos φ, sin φ)`.
+    pub(crate) fn cos_sin(self) -> (f64, f64) {
+        (self.cos, self.sin)
+    }
+
     /// `(cos(θ − dφ), sin(θ − dφ))` at a sample, by angle addition
     /// (d = ±1): where the table is when its command is at θ. Every lagged
     /// column and search takes the angle from here.
