@@ -80,10 +80,11 @@ pub fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
 
 /// `aᵀb` over the shorter length, on pulp's lanes in sixteen partial
 /// sums whatever the lane width (four registers of AVX2, two of AVX-512,
-/// sixteen scalars without either), each summed in order and the sixteen
-/// then added pairwise, the tail last: the same bits on every processor.
-/// No fused multiply-add, for the same reason. Four times the speed of the
-/// compiler's two-lane loop for the baseline target.
+/// sixteen scalars without either), each summed in order by fused
+/// multiply-adds and the sixteen then added pairwise, the tail last: the
+/// same bits on every processor (pulp's scalar fallback fuses with
+/// `f64::mul_add` too). Several times the speed of the compiler's two-lane
+/// loop for the baseline target.
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     struct Op<'a>(&'a [f64], &'a [f64]);
     impl pulp::WithSimd for Op<'_> {
@@ -98,7 +99,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
             let mut acc = [simd.splat_f64s(0.0); 16];
             for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
                 for r in 0..regs {
-                    acc[r] = add!(simd, acc[r], mul!(simd, ca[r], cb[r]));
+                    acc[r] = simd.mul_add_f64s(ca[r], cb[r], acc[r]);
                 }
             }
             let mut lanes = [0.0f64; 16];
@@ -108,7 +109,10 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
                     lanes[i] += lanes[i + w];
                 }
             }
-            let tail: f64 = self.0[full..n].iter().zip(&self.1[full..n]).map(|(x, y)| x * y).sum();
+            let tail = self.0[full..n]
+                .iter()
+                .zip(&self.1[full..n])
+                .fold(0.0, |t, (x, y)| x.mul_add(*y, t));
             lanes[0] + tail
         }
     }
@@ -443,14 +447,14 @@ mod tests {
             let full = n / 16 * 16;
             let mut lanes = [0.0f64; 16];
             for i in 0..full {
-                lanes[i % 16] += a[i] * b[i];
+                lanes[i % 16] = a[i].mul_add(b[i], lanes[i % 16]);
             }
             for w in [8, 4, 2, 1] {
                 for i in 0..w {
                     lanes[i] += lanes[i + w];
                 }
             }
-            let tail: f64 = (full..n).map(|i| a[i] * b[i]).sum();
+            let tail = (full..n).fold(0.0, |t, i| a[i].mul_add(b[i], t));
             assert_eq!(dot(&a, &b).to_bits(), (lanes[0] + tail).to_bits(), "n = {n}");
             let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
             assert!((dot(&a, &b) - plain).abs() < 1e-12 * (1.0 + plain.abs()));
