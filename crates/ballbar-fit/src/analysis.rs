@@ -646,18 +646,16 @@ fn fit_planned(
     }
 
     let errors = error_values(test, &sol, runs, samples, run_of, &shape, pitches);
-    let fitted: Vec<f64> = y.iter().zip(&sol.residual).map(|(a, r)| a - r).collect();
     let model_trace = runs
         .iter()
-        .enumerate()
-        .map(|(k, r)| ModelTrace {
+        .zip(&ranges)
+        .map(|(r, at)| ModelTrace {
             direction: r.direction,
             angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),
-            model_um: fitted
+            model_um: y[at.clone()]
                 .iter()
-                .zip(run_of)
-                .filter(|(_, rk)| **rk == k)
-                .map(|(v, _)| *v)
+                .zip(&sol.residual[at.clone()])
+                .map(|(a, e)| a - e)
                 .collect(),
             measured_um: r.dev_um.clone(),
         })
