@@ -1,6 +1,9 @@
-//! `sin_cos` for the cyclic-error columns and the pitch and lag searches,
-//! which evaluate it hundreds of thousands of times per analysis (a fifth of
-//! the analysis time went to the C library's `sincos`).
+//! The analysis's vector kernels on pulp's lanes: `sin_cos` for the
+//! cyclic-error columns and the pitch and lag searches, which evaluate it
+//! hundreds of thousands of times per analysis (a fifth of the analysis time
+//! went to the C library's `sincos`), the searches' `cyclic_sums`, and the
+//! plain `dot`, `sub_scaled` and `min_max` of the solves and the influence
+//! passes, each giving the same bits on every processor.
 //!
 //! Cody–Waite reduction by π/2 in two parts (exact for |x| < 2²⁰·π/2, far
 //! beyond any phase a test reaches: 2π·R/p is at most a few thousand) and
