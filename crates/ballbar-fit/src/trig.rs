@@ -3,7 +3,8 @@
 //! hundreds of thousands of times per analysis (a fifth of the analysis time
 //! went to the C library's `sincos`), the searches' `cyclic_sums`, and the
 //! plain `dot`, `sub_scaled` and `min_max` of the solves and the influence
-//! passes, each giving the same bits on every processor.
+//! passes. All but `cyclic_sums` give the same bits on every processor; its
+//! per-lane sums depend on the lane width, to rounding.
 //!
 //! Cody–Waite reduction by π/2 in two parts (exact for |x| < 2²⁰·π/2, far
 //! beyond any phase a test reaches: 2π·R/p is at most a few thousand) and
