@@ -64,6 +64,27 @@ pub(crate) struct Solution {
     pub extents: Vec<std::ops::Range<usize>>,
 }
 
+/// A solution's columns with their extents.
+#[derive(Default)]
+struct Design {
+    columns: Vec<std::sync::Arc<Vec<f64>>>,
+    extents: Vec<std::ops::Range<usize>>,
+}
+
+/// The final design's columns (shared, not copied) and where each is not
+/// zero, for the contributions of the terms.
+fn design(base: &Base, ecols: &[Col]) -> Design {
+    Design {
+        columns: base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect(),
+        extents: base
+            .support
+            .iter()
+            .map(|s| extent(s))
+            .chain(ecols.iter().map(|c| extent(&c.sup)))
+            .collect(),
+    }
+}
+
 /// The range a support spans.
 fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
     match (sup.first(), sup.last()) {
@@ -733,6 +754,7 @@ pub(crate) fn solve_with(
                 ne.refine(base, &ecols, &mut residual);
                 let rss: f64 = dot(&residual, &residual);
                 let norms: Vec<f64> = ne.scale.iter().map(|s| 1.0 / s).collect();
+                let Design { columns, extents } = design(base, &ecols);
                 return Ok(Solution {
                     params,
                     std_err: std_errors(r.as_ref(), &norms, rss, n),
@@ -741,18 +763,8 @@ pub(crate) fn solve_with(
                     residual,
                     condition,
                     dropped,
-                    columns: base
-                        .cols
-                        .iter()
-                        .cloned()
-                        .chain(ecols.iter().map(|c| c.v.clone()))
-                        .collect(),
-                    extents: base
-                        .support
-                        .iter()
-                        .map(|s| extent(s))
-                        .chain(ecols.iter().map(|c| extent(&c.sup)))
-                        .collect(),
+                    columns,
+                    extents,
                 });
             }
         }
@@ -823,18 +835,8 @@ fn solve_qr(
         };
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
-        let (columns, extents) = if stats == Stats::Full {
-            (
-                base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect(),
-                base.support
-                    .iter()
-                    .map(|s| extent(s))
-                    .chain(ecols.iter().map(|c| extent(&c.sup)))
-                    .collect(),
-            )
-        } else {
-            (Vec::new(), Vec::new())
-        };
+        let Design { columns, extents } =
+            if stats == Stats::Full { design(base, &ecols) } else { Design::default() };
         return Ok(Solution {
             columns,
             extents,
