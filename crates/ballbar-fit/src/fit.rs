@@ -126,6 +126,58 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
     }
 }
 
+/// The samples' coordinates as separate arrays, for [`geometry_column`].
+struct Coordinates {
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+    d: Vec<f64>,
+    t_min: Vec<f64>,
+}
+
+impl Coordinates {
+    fn of(samples: &[Sample]) -> Coordinates {
+        Coordinates {
+            cos: samples.iter().map(|s| s.cos).collect(),
+            sin: samples.iter().map(|s| s.sin).collect(),
+            d: samples.iter().map(|s| s.d).collect(),
+            t_min: samples.iter().map(|s| s.t_min).collect(),
+        }
+    }
+}
+
+/// The column of a geometry-only parameter from the coordinates as
+/// arrays: [`basis`]'s formula, operation for operation (the same bits,
+/// tested), in loops over plain arrays that the compiler vectorises where
+/// the samples' records defeat it. `None` for the shaped parameters.
+fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
+    fn map1(a: &[f64], f: impl Fn(f64) -> f64) -> Vec<f64> {
+        a.iter().map(|&a| f(a)).collect()
+    }
+    fn map2(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
+        a.iter().zip(b).map(|(&a, &b)| f(a, b)).collect()
+    }
+    fn map3(a: &[f64], b: &[f64], c: &[f64], f: impl Fn(f64, f64, f64) -> f64) -> Vec<f64> {
+        a.iter().zip(b).zip(c).map(|((&a, &b), &c)| f(a, b, c)).collect()
+    }
+    let run = |dir: i8, d: f64| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
+    let (c, s, d) = (&x.cos[..], &x.sin[..], &x.d[..]);
+    Some(match p {
+        Param::Radius { d: dir } => map1(d, |d| run(dir, d)),
+        Param::CentreA { d: dir } => map2(c, d, |c, d| c * run(dir, d)),
+        Param::CentreB { d: dir } => map2(s, d, |s, d| s * run(dir, d)),
+        Param::Cos2 => map1(c, |c| 2.0 * c * c - 1.0),
+        Param::Sin2 => map2(s, c, |s, c| 2.0 * s * c),
+        Param::DirSin2 => map3(s, c, d, |s, c, d| d * (2.0 * s * c)),
+        Param::StraightA => map1(s, |s| -(s * (3.0 - 4.0 * s * s)) / 4.0),
+        Param::StraightB => map1(c, |c| c * (4.0 * c * c - 3.0) / 4.0),
+        Param::Sin4 => map2(s, c, |s, c| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
+        Param::LateralPlay { axis: 0 } => map2(c, d, |c, d| 0.5 * d * c.abs()),
+        Param::LateralPlay { .. } => map2(s, d, |s, d| 0.5 * d * s.abs()),
+        Param::Drift => x.t_min.clone(),
+        Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. } => return None,
+    })
+}
+
 /// Design columns kept across the solves of one analysis: a column is
 /// computed again only when the shape constant it depends on changed, and
 /// then only where that constant matters: a spike column is zero beyond its
@@ -145,19 +197,22 @@ pub(crate) struct Columns {
 }
 
 impl Columns {
-    /// The shape constants a column depends on.
+    /// The shape constants a column depends on. Only the cyclic columns
+    /// see the servo lag ([`basis`]): a new lag leaves the reversal
+    /// columns and their products as they were.
     fn key(p: Param, shape: &Shape) -> [f64; 3] {
-        let lag = shape.lag.rad;
         match p {
             Param::Backlash { axis, end } => {
-                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0, lag]
+                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0, 0.0]
             }
             Param::Spike { axis, end } => {
                 let [a, b] = shape.spike[axis as usize]
                     .key(shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }]);
-                [a, b, lag]
+                [a, b, 0.0]
             }
-            Param::Cyclic { axis, .. } => [shape.pitch_mm[axis as usize], shape.radius_mm, lag],
+            Param::Cyclic { axis, .. } => {
+                [shape.pitch_mm[axis as usize], shape.radius_mm, shape.lag.rad]
+            }
             _ => [0.0; 3],
         }
     }
@@ -304,13 +359,36 @@ impl std::ops::Deref for Col {
 /// across the solves of one analysis: most solves change a few columns.
 #[derive(Debug, Default)]
 struct Products {
-    with_base: std::collections::HashMap<u64, Vec<f64>>,
-    pairs: std::collections::HashMap<(u64, u64), f64>,
+    with_base: IdMap<u64, Vec<f64>>,
+    pairs: IdMap<(u64, u64), f64>,
     /// The data the products below are with (every solve of an analysis
     /// fits the same; another clears them).
     y: Vec<f64>,
     base_y: Vec<f64>,
-    with_y: std::collections::HashMap<u64, f64>,
+    with_y: IdMap<u64, f64>,
+}
+
+/// A map keyed by column ids: small sequential integers from this
+/// analysis, not input an adversary chooses, so a multiplicative hash
+/// serves (SipHash took a tenth of the products' time).
+type IdMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<IdHasher>>;
+
+/// Fibonacci hashing of the ids written into it.
+#[derive(Debug, Default)]
+struct IdHasher(u64);
+
+impl std::hash::Hasher for IdHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.write_u64(u64::from(*b));
+        }
+    }
+    fn write_u64(&mut self, id: u64) {
+        self.0 = (self.0.rotate_left(5) ^ id).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
 }
 
 impl Products {
@@ -650,7 +728,11 @@ impl Base {
         shape: &Shape,
     ) -> Result<Base, FitError> {
         let mut params = params.to_vec();
-        let mut cols: Vec<Vec<f64>> = params.iter().map(|&p| column(p, samples, shape)).collect();
+        let coords = Coordinates::of(samples);
+        let mut cols: Vec<Vec<f64>> = params
+            .iter()
+            .map(|&p| geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)))
+            .collect();
         let mut dropped = Vec::new();
         loop {
             let k = params.len();
@@ -1855,6 +1937,37 @@ mod tests {
                 assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
             }
         }
+    }
+
+    #[test]
+    fn geometry_columns_are_the_basis_bit_for_bit() {
+        // Every geometry-only parameter of a two-run recipe, with a lag set
+        // (which they must not see): the array form equals the basis.
+        let samples = full_circle(501);
+        let coords = Coordinates::of(&samples);
+        let shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            lag: Lag::new(0.01),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[0.0; 2]; 2],
+        };
+        let recipe = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let mut seen = 0;
+        for p in recipe.params {
+            let Some(got) = geometry_column(p, &coords) else {
+                assert!(matches!(
+                    p,
+                    Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. }
+                ));
+                continue;
+            };
+            let want = column(p, &samples, &shape);
+            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{p:?}");
+            assert_eq!(got.len(), want.len());
+            seen += 1;
+        }
+        assert!(seen >= 15, "{seen} geometry columns");
     }
 
     #[test]
