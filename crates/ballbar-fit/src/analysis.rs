@@ -476,9 +476,7 @@ fn fit_planned(
             let e = sol.extents[j].clone();
             if p.term() == term && !e.is_empty() {
                 (lo, hi) = (lo.min(e.start), hi.max(e.end));
-                for (o, x) in out[e.clone()].iter_mut().zip(&sol.columns[j][e]) {
-                    *o += c * x;
-                }
+                crate::trig::add_scaled(&mut out[e.clone()], *c, &sol.columns[j][e]);
             }
         }
         lo.min(hi)..hi
@@ -555,8 +553,7 @@ fn fit_planned(
             (w, hi - lo)
         })
         .collect();
-    let mut w: Vec<f64> = Vec::new();
-    let mut circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
+    let circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
         ranges
             .iter()
             .zip(runs)
@@ -568,17 +565,8 @@ fn fit_planned(
                 }
                 let at = on.start - r.start..on.end - r.start;
                 let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                w.clear();
-                w.extend(
-                    own[k]
-                        .0
-                        .iter()
-                        .zip(&v[r.clone()])
-                        .zip(&run.cos)
-                        .zip(&run.sin)
-                        .map(|(((g, x), cs), sn)| g - x + c[0] + c[1] * cs + c[2] * sn),
-                );
-                let (lo, hi) = crate::trig::min_max(&w);
+                let (lo, hi) =
+                    crate::trig::recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
                 hi - lo
             })
             .fold(0.0, f64::max)

@@ -127,6 +127,7 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
 }
 
 /// The samples' coordinates as separate arrays, for [`geometry_column`].
+#[derive(Debug, Default)]
 struct Coordinates {
     cos: Vec<f64>,
     sin: Vec<f64>,
@@ -178,6 +179,31 @@ fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
     })
 }
 
+/// The backlash column of (`axis`, `end`) as a plain step (no take-up
+/// zone) from the coordinates as arrays: [`basis`] with no lost motion,
+/// operation for operation (tested).
+fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
+    let sign = |v: f64| {
+        if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    // The axis's own projection and the other's, whose sign the step takes.
+    let (own, other, half) = if axis == 0 { (&x.cos, &x.sin, 0.5) } else { (&x.sin, &x.cos, -0.5) };
+    own.iter()
+        .zip(other)
+        .zip(&x.d)
+        .map(|((&p, &q), &d)| {
+            let side = if p != 0.0 && (p > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+            half * d * sign(q) * p * side
+        })
+        .collect()
+}
+
 /// Design columns kept across the solves of one analysis: a column is
 /// computed again only when the shape constant it depends on changed, and
 /// then only where that constant matters: a spike column is zero beyond its
@@ -194,6 +220,8 @@ pub(crate) struct Columns {
     steps: Vec<(Param, Col)>,
     /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
     travel: Vec<((u8, i8), Vec<f64>)>,
+    /// The samples' coordinates as arrays, for the plain steps.
+    coords: Option<Coordinates>,
 }
 
 impl Columns {
@@ -243,8 +271,9 @@ impl Columns {
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
                     Some(at) => self.steps[at].1.clone(),
                     None => {
-                        let plain = Shape { backlash_um: [[0.0; 2]; 2], ..*shape };
-                        let step = self.wrap(column(p, samples, &plain), None);
+                        let coords = self.coords.get_or_insert_with(|| Coordinates::of(samples));
+                        let v = step_column(axis, end, coords);
+                        let step = self.wrap(v, None);
                         self.steps.push((p, step.clone()));
                         step
                     }
@@ -1310,12 +1339,13 @@ pub(crate) fn scan_lag(
 /// sample: each sample's projection on the axis (at the lagged angle) and
 /// its deviation, in runs of one direction.
 pub(crate) struct CyclicScan<'a> {
-    proj: Vec<f64>,
+    /// Borrowed from the [`Unlagged`] projections at no lag.
+    proj: std::borrow::Cow<'a, [f64]>,
     /// The projections' derivative by the lag, for the lag's Newton steps.
-    dproj: Vec<f64>,
+    dproj: std::borrow::Cow<'a, [f64]>,
     y: &'a [f64],
     /// Index ranges of consecutive samples of one run, with its direction.
-    runs: Vec<(usize, usize, i8)>,
+    runs: std::borrow::Cow<'a, [(usize, usize, i8)]>,
     radius_mm: f64,
 }
 
@@ -1333,11 +1363,23 @@ pub(crate) struct Unlagged {
 }
 
 impl Unlagged {
+    /// The projections and their derivatives at `lag`.
+    fn turned(&self, lag: crate::model::Lag) -> (Vec<f64>, Vec<f64>) {
+        let (c, s) = lag.cos_sin();
+        let proj = self.u.iter().zip(&self.v).map(|(u, v)| u * c + v * s).collect();
+        let dproj = self.u.iter().zip(&self.v).map(|(u, v)| v * c - u * s).collect();
+        (proj, dproj)
+    }
+
     pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
-        let (u, v) = samples
-            .iter()
-            .map(|s| if axis == 0 { (s.cos, s.d * s.sin) } else { (s.sin, -(s.d * s.cos)) })
-            .unzip();
+        let (u, v) = if axis == 0 {
+            (samples.iter().map(|s| s.cos).collect(), samples.iter().map(|s| s.d * s.sin).collect())
+        } else {
+            (
+                samples.iter().map(|s| s.sin).collect(),
+                samples.iter().map(|s| -(s.d * s.cos)).collect(),
+            )
+        };
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();
         for (i, smp) in samples.iter().enumerate() {
             let d = if smp.d < 0.0 { -1 } else { 1 };
@@ -1358,29 +1400,49 @@ impl<'a> CyclicScan<'a> {
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
-        CyclicScan::at_lag(&Unlagged::new(axis, samples), y, radius_mm, lag)
+        use std::borrow::Cow;
+        let un = Unlagged::new(axis, samples);
+        if lag.rad == 0.0 {
+            let Unlagged { u, v, runs } = un;
+            return CyclicScan {
+                proj: Cow::Owned(u),
+                dproj: Cow::Owned(v),
+                y,
+                runs: Cow::Owned(runs),
+                radius_mm,
+            };
+        }
+        let (proj, dproj) = un.turned(lag);
+        CyclicScan {
+            proj: Cow::Owned(proj),
+            dproj: Cow::Owned(dproj),
+            y,
+            runs: Cow::Owned(un.runs),
+            radius_mm,
+        }
     }
 
-    /// The scan at `lag` from the projections at none.
+    /// The scan at `lag` from the projections at none (borrowed at none).
     pub(crate) fn at_lag(
-        un: &Unlagged,
+        un: &'a Unlagged,
         y: &'a [f64],
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
+        use std::borrow::Cow;
         let (proj, dproj) = if lag.rad == 0.0 {
-            (un.u.clone(), un.v.clone())
+            (Cow::Borrowed(&un.u[..]), Cow::Borrowed(&un.v[..]))
         } else {
-            let (c, s) = lag.cos_sin();
-            un.u.iter().zip(&un.v).map(|(u, v)| (u * c + v * s, v * c - u * s)).unzip()
+            let (p, d) = un.turned(lag);
+            (Cow::Owned(p), Cow::Owned(d))
         };
-        CyclicScan { proj, dproj, y, runs: un.runs.clone(), radius_mm }
+        CyclicScan { proj, dproj, y, runs: Cow::Borrowed(&un.runs[..]), radius_mm }
     }
 
     /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
     fn sums<const M: u8>(&self, omega: f64) -> [[f64; 16]; 2] {
         let mut sums = [[0.0f64; 16]; 2];
-        for &(lo, hi, d) in &self.runs {
+        for &(lo, hi, d) in self.runs.iter() {
             let dproj = if M == by::PROJ { &self.dproj[lo..hi] } else { &[][..] };
             let got =
                 crate::trig::cyclic_sums::<M>(&self.proj[lo..hi], dproj, &self.y[lo..hi], omega);
@@ -1968,6 +2030,14 @@ mod tests {
             seen += 1;
         }
         assert!(seen >= 15, "{seen} geometry columns");
+        for axis in 0..2u8 {
+            for end in [1i8, -1] {
+                let got = step_column(axis, end, &coords);
+                let want = column(Param::Backlash { axis, end }, &samples, &shape);
+                assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert_eq!(got.len(), want.len());
+            }
+        }
     }
 
     #[test]

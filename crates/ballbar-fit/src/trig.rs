@@ -146,6 +146,68 @@ pub(crate) fn sub_scaled(r: &mut [f64], c: f64, x: &[f64]) {
     pulp::Arch::new().dispatch(Op(r, c, x));
 }
 
+/// `r += c·x` elementwise over the shorter length, on pulp's lanes (the
+/// same bits as the scalar loop: one product and one sum each).
+pub(crate) fn add_scaled(r: &mut [f64], c: f64, x: &[f64]) {
+    struct Op<'a>(&'a mut [f64], f64, &'a [f64]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) {
+            let n = self.0.len().min(self.2.len());
+            let (rh, rt) = S::as_mut_simd_f64s(&mut self.0[..n]);
+            let (xh, xt) = S::as_simd_f64s(&self.2[..n]);
+            let c = simd.splat_f64s(self.1);
+            for (r, x) in rh.iter_mut().zip(xh) {
+                *r = add!(simd, *r, mul!(simd, c, *x));
+            }
+            for (r, x) in rt.iter_mut().zip(xt) {
+                *r += self.1 * x;
+            }
+        }
+    }
+    pulp::Arch::new().dispatch(Op(r, c, x));
+}
+
+/// [`min_max`] of `g − x + c₀ + c₁·cos + c₂·sin` elementwise (over the
+/// shortest length), evaluated left to right as written, without storing
+/// it: the what-if's residual of a run re-centred after a term's removal.
+pub(crate) fn recentred_min_max(
+    g: &[f64],
+    x: &[f64],
+    cos: &[f64],
+    sin: &[f64],
+    c: [f64; 3],
+) -> (f64, f64) {
+    struct Op<'a>(&'a [f64], &'a [f64], &'a [f64], &'a [f64], [f64; 3]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = (f64, f64);
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, f64) {
+            let n = self.0.len().min(self.1.len()).min(self.2.len()).min(self.3.len());
+            let (gh, gt) = S::as_simd_f64s(&self.0[..n]);
+            let (xh, xt) = S::as_simd_f64s(&self.1[..n]);
+            let (ch, ct) = S::as_simd_f64s(&self.2[..n]);
+            let (sh, st) = S::as_simd_f64s(&self.3[..n]);
+            let [c0, c1, c2] = self.4;
+            let (v0, v1, v2) = (simd.splat_f64s(c0), simd.splat_f64s(c1), simd.splat_f64s(c2));
+            let (mut lo, mut hi) = (simd.splat_f64s(f64::MAX), simd.splat_f64s(f64::MIN));
+            for (((g, x), cs), sn) in gh.iter().zip(xh).zip(ch).zip(sh) {
+                let w = add!(simd, add!(simd, sub!(simd, *g, *x), v0), mul!(simd, v1, *cs));
+                let w = add!(simd, w, mul!(simd, v2, *sn));
+                (lo, hi) = (simd.min_f64s(lo, w), simd.max_f64s(hi, w));
+            }
+            let mut out = (simd.reduce_min_f64s(lo), simd.reduce_max_f64s(hi));
+            for (((g, x), cs), sn) in gt.iter().zip(xt).zip(ct).zip(st) {
+                let w = g - x + c0 + c1 * cs + c2 * sn;
+                out = (out.0.min(w), out.1.max(w));
+            }
+            out
+        }
+    }
+    pulp::Arch::new().dispatch(Op(g, x, cos, sin, c))
+}
+
 /// The least and greatest of `v` (`f64::MAX` and `f64::MIN` when empty),
 /// on pulp's lanes: the analysis takes the peak-to-valley of every term's
 /// contribution and what-if residual, and a scalar fold is four times
@@ -483,6 +545,27 @@ mod tests {
                 assert_eq!(min_max(&w).1.to_bits(), 1e9f64.to_bits(), "n = {n}, at {at}");
                 w[at] = -1e9;
                 assert_eq!(min_max(&w).0.to_bits(), (-1e9f64).to_bits(), "n = {n}, at {at}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_fused_kernels_equal_their_scalar_loops() {
+        for n in [0usize, 1, 3, 4, 7, 9, 64, 1507] {
+            let f = |k: usize| -> Vec<f64> {
+                (0..n).map(|i| (((i + k) * 7919) % 97) as f64 / 7.0 - 6.5).collect()
+            };
+            let (g, x, cs, sn) = (f(1), f(2), f(3), f(4));
+            let c = [0.3, -1.7, 2.9];
+            let w: Vec<f64> =
+                (0..n).map(|i| g[i] - x[i] + c[0] + c[1] * cs[i] + c[2] * sn[i]).collect();
+            let want = w.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            let got = recentred_min_max(&g, &x, &cs, &sn, c);
+            assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()));
+            let mut r = g.clone();
+            add_scaled(&mut r, 0.37, &x);
+            for i in 0..n {
+                assert_eq!(r[i].to_bits(), (g[i] + 0.37 * x[i]).to_bits(), "n = {n}, {i}");
             }
         }
     }
