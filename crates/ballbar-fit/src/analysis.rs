@@ -420,10 +420,15 @@ fn fit_planned(
     let nyquist_mm = 4.0 * radius * arc.span_deg().to_radians() / n_min;
     let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
     let mut pitches: [Option<f64>; 2] = [None, None];
-    for axis in 0..2u8 {
+    // Each axis's projections at no lag, for the pitch and lag searches.
+    let unlagged = params
+        .iter()
+        .any(is_cyc)
+        .then(|| [0u8, 1].map(|axis| crate::fit::Unlagged::new(axis, samples)));
+    for (axis, un) in (0..2u8).zip(unlagged.iter().flatten()) {
         if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
             pitches[axis as usize] =
-                scan_pitch(axis, dirs, samples, &base_sol.residual, &shape, range);
+                scan_pitch(axis, un, dirs, samples, &base_sol.residual, &shape, range);
         }
         if let Some(p) = pitches[axis as usize] {
             shape.pitch_mm[axis as usize] = p;
@@ -442,9 +447,11 @@ fn fit_planned(
     //    cyclic error is fitted: a servo axis is one lag behind its command,
     //    which shifts the phase of a cyclic error by 2π·v·T/p. Scored on the
     //    base residual like the pitch.
-    if config.max_lag_deg > 0.0 && extra.iter().any(is_cyc) {
-        let lag_deg =
-            scan_lag(dirs, samples, &base_sol.residual, radius, pitches, config.max_lag_deg);
+    if let Some(un) = &unlagged
+        && config.max_lag_deg > 0.0
+        && extra.iter().any(is_cyc)
+    {
+        let lag_deg = scan_lag(dirs, un, &base_sol.residual, radius, pitches, config.max_lag_deg);
         shape.lag = Lag::new(lag_deg.to_radians());
     }
     // 4. Spike shapes.

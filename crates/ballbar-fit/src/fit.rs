@@ -1297,20 +1297,18 @@ impl Near {
 /// less than none.
 pub(crate) fn scan_lag(
     dirs: &[i8],
-    samples: &[Sample],
+    unlagged: &[Unlagged; 2],
     y: &[f64],
     radius_mm: f64,
     pitches: [Option<f64>; 2],
     max_deg: f64,
 ) -> f64 {
     let k = 1f64.to_radians();
-    let unlagged: Vec<Option<Unlagged>> =
-        (0..2u8).zip(pitches).map(|(axis, p)| p.map(|_| Unlagged::new(axis, samples))).collect();
     let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
         let lag = crate::model::Lag::new(lag_deg * k);
         let mut out = (0.0, 0.0, 0.0);
         for (un, p) in unlagged.iter().zip(pitches) {
-            let (Some(un), Some(p)) = (un, p) else { continue };
+            let Some(p) = p else { continue };
             let scan = CyclicScan::at_lag(un, y, radius_mm, lag);
             let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
             // Derivatives by the lag in degrees.
@@ -1372,14 +1370,12 @@ impl Unlagged {
     }
 
     pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
-        let (u, v) = if axis == 0 {
-            (samples.iter().map(|s| s.cos).collect(), samples.iter().map(|s| s.d * s.sin).collect())
-        } else {
-            (
-                samples.iter().map(|s| s.sin).collect(),
-                samples.iter().map(|s| -(s.d * s.cos)).collect(),
-            )
-        };
+        let (mut u, mut v) = (Vec::with_capacity(samples.len()), Vec::with_capacity(samples.len()));
+        for s in samples {
+            let (a, b) = if axis == 0 { (s.cos, s.d * s.sin) } else { (s.sin, -(s.d * s.cos)) };
+            u.push(a);
+            v.push(b);
+        }
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();
         for (i, smp) in samples.iter().enumerate() {
             let d = if smp.d < 0.0 { -1 } else { 1 };
@@ -1393,6 +1389,7 @@ impl Unlagged {
 }
 
 impl<'a> CyclicScan<'a> {
+    #[cfg(test)]
     pub(crate) fn new(
         axis: u8,
         samples: &[Sample],
@@ -1560,6 +1557,7 @@ impl<'a> CyclicScan<'a> {
 /// exact residual, and the better kept: the spectrum only starts the search.
 pub(crate) fn scan_pitch(
     axis: u8,
+    unlagged: &Unlagged,
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1595,14 +1593,14 @@ pub(crate) fn scan_pitch(
     BUFFERS.with_borrow_mut(|[buf, scratch]| {
         buf.resize(len, Complex::new(0.0, 0.0));
         scratch.resize(fft.get_inplace_scratch_len(), Complex::new(0.0, 0.0));
-        pitch_spectrum(axis, dirs, samples, y, shape, range_mm, (&*fft, buf, scratch))
+        pitch_spectrum((axis, unlagged), dirs, samples, y, shape, range_mm, (&*fft, buf, scratch))
     })
 }
 
 /// The spectrum and refinement of [`scan_pitch`], with its FFT and buffers.
 #[allow(clippy::type_complexity)] // the FFT with its two buffers
 fn pitch_spectrum(
-    axis: u8,
+    (axis, unlagged): (u8, &Unlagged),
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1667,7 +1665,7 @@ fn pitch_spectrum(
     {
         peaks.truncate(1);
     }
-    let scan = CyclicScan::new(axis, samples, y, r, shape.lag);
+    let scan = CyclicScan::at_lag(unlagged, y, r, shape.lag);
     let starts: Vec<_> = peaks
         .into_iter()
         .map(|k| {
@@ -1945,7 +1943,8 @@ mod tests {
                 backlash_um: [[0.0; 2]; 2],
             };
             let dirs = [1i8, -1];
-            let found = scan_pitch(0, &dirs, &samples, &y, &shape, scan_range).unwrap();
+            let un = Unlagged::new(0, &samples);
+            let found = scan_pitch(0, &un, &dirs, &samples, &y, &shape, scan_range).unwrap();
             let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
             let best = [4.1, 6.3]
                 .map(|p: f64| {
