@@ -1202,10 +1202,14 @@ impl Sparse {
         // reversals rarely overlap, and then nothing is walked.
         let (mut a, mut b, mut sum) =
             (self.idx.partition_point(|&i| i < b0), other.idx.partition_point(|&i| i < a0), 0.0);
+        // Past a run of indices the other lacks by binary search: the
+        // columns of two reversals share no samples, and each holds a block
+        // per run, so a step at a time would walk a whole block.
         while a < self.idx.len() && b < other.idx.len() {
-            match self.idx[a].cmp(&other.idx[b]) {
-                std::cmp::Ordering::Less => a += 1,
-                std::cmp::Ordering::Greater => b += 1,
+            let (x, y) = (self.idx[a], other.idx[b]);
+            match x.cmp(&y) {
+                std::cmp::Ordering::Less => a += self.idx[a..].partition_point(|&i| i < y),
+                std::cmp::Ordering::Greater => b += other.idx[b..].partition_point(|&i| i < x),
                 std::cmp::Ordering::Equal => {
                     sum += self.val[a] * other.val[b];
                     a += 1;
@@ -2035,6 +2039,39 @@ mod tests {
                 let want = column(Param::Backlash { axis, end }, &samples, &shape);
                 assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
                 assert_eq!(got.len(), want.len());
+            }
+        }
+    }
+
+    #[test]
+    fn sparse_products_equal_the_dense_ones() {
+        // Blocks per run that overlap in part, not at all, or in one sample.
+        let dense = |blocks: &[(usize, usize)], k: usize| -> Vec<f64> {
+            let mut v = vec![0.0; 400];
+            for &(lo, hi) in blocks {
+                for (i, x) in v.iter_mut().enumerate().take(hi).skip(lo) {
+                    *x = ((i * 31 + k) % 17) as f64 - 8.0;
+                }
+            }
+            v
+        };
+        let sparse = |v: &[f64]| {
+            let idx: Vec<usize> = (0..v.len()).filter(|&i| v[i] != 0.0).collect();
+            Sparse { val: idx.iter().map(|&i| v[i]).collect(), idx }
+        };
+        let cases: [&[(usize, usize)]; 5] = [
+            &[(10, 60), (210, 260)],
+            &[(40, 90), (240, 300)],
+            &[(100, 150), (350, 390)],
+            &[(59, 60)],
+            &[],
+        ];
+        for (i, a) in cases.iter().enumerate() {
+            for (j, b) in cases.iter().enumerate() {
+                let (da, db) = (dense(a, i), dense(b, j));
+                let want: f64 = da.iter().zip(&db).map(|(x, y)| x * y).sum();
+                let got = sparse(&da).dot(&sparse(&db));
+                assert_eq!(got.to_bits(), want.to_bits(), "{a:?} · {b:?}");
             }
         }
     }
