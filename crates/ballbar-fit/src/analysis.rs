@@ -248,17 +248,15 @@ fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
     let mut run_of = Vec::with_capacity(total);
     for (k, r) in runs.iter().enumerate() {
         let n = r.theta.len();
-        let rate = r.rate_hz.filter(|v| *v > 0.0);
-        for i in 0..n {
-            let t_min = match rate {
-                Some(hz) => (i as f64 - 0.5 * (n - 1) as f64) / hz / 60.0,
-                None => (i as f64 - 0.5 * (n - 1) as f64) / n as f64,
-            };
-            let (th, sc) = (r.theta[i], (r.sin[i], r.cos[i]));
-            samples.push(Sample::with_sin_cos(th, sc, r.direction.sign(), t_min));
-            y.push(r.dev_um[i]);
-            run_of.push(k);
-        }
+        // Minutes from the run's middle sample: one division per sample.
+        let per = r.rate_hz.filter(|v| *v > 0.0).map_or(n as f64, |hz| hz * 60.0);
+        let mid = 0.5 * (n - 1) as f64;
+        let d = r.direction.sign();
+        samples.extend(r.theta.iter().zip(&r.sin).zip(&r.cos).enumerate().map(
+            |(i, ((&th, &sn), &cs))| Sample::with_sin_cos(th, (sn, cs), d, (i as f64 - mid) / per),
+        ));
+        y.extend_from_slice(&r.dev_um[..n]);
+        run_of.extend(std::iter::repeat_n(k, n));
     }
     (samples, y, run_of)
 }

@@ -1374,19 +1374,19 @@ impl Unlagged {
     }
 
     pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
-        let (mut u, mut v) = (Vec::with_capacity(samples.len()), Vec::with_capacity(samples.len()));
-        for s in samples {
-            let (a, b) = if axis == 0 { (s.cos, s.d * s.sin) } else { (s.sin, -(s.d * s.cos)) };
-            u.push(a);
-            v.push(b);
-        }
+        let (u, v) = if axis == 0 {
+            (samples.iter().map(|s| s.cos).collect(), samples.iter().map(|s| s.d * s.sin).collect())
+        } else {
+            (
+                samples.iter().map(|s| s.sin).collect(),
+                samples.iter().map(|s| -(s.d * s.cos)).collect(),
+            )
+        };
         let mut runs: Vec<(usize, usize, i8)> = Vec::new();
-        for (i, smp) in samples.iter().enumerate() {
-            let d = if smp.d < 0.0 { -1 } else { 1 };
-            match runs.last_mut() {
-                Some(last) if last.2 == d => last.1 = i + 1,
-                _ => runs.push((i, i + 1, d)),
-            }
+        let mut lo = 0;
+        for run in samples.chunk_by(|a, b| (a.d < 0.0) == (b.d < 0.0)) {
+            runs.push((lo, lo + run.len(), if run[0].d < 0.0 { -1 } else { 1 }));
+            lo += run.len();
         }
         Unlagged { u, v, runs }
     }
