@@ -638,7 +638,7 @@ fn fit_planned(
             (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
     }
 
-    let errors = error_values(test, &sol, runs, samples, run_of, &shape, pitches);
+    let errors = error_values(test, &sol, runs, run_of, &shape, pitches);
     let model_trace = runs
         .iter()
         .zip(&ranges)
@@ -675,12 +675,10 @@ fn fit_planned(
     })
 }
 
-#[allow(clippy::too_many_arguments)]
 fn error_values(
     test: &Test,
     sol: &Solution,
     runs: &[RunPoints],
-    samples: &[Sample],
     run_of: &[usize],
     shape: &Shape,
     pitches: [Option<f64>; 2],
@@ -705,8 +703,12 @@ fn error_values(
             col(Param::Cyclic { axis, d, cos: false })?,
             col(Param::Cyclic { axis, d, cos: true })?,
         );
-        let contrib = (0..samples.len()).filter(|&i| run_of[i] == k).map(|i| s * cs[i] + c * cc[i]);
-        let (lo, hi) = contrib.fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        // The run's samples, consecutive in the design.
+        let lo = run_of.iter().position(|&r| r == k)?;
+        let on = lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count();
+        let contrib: Vec<f64> =
+            cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
+        let (lo, hi) = crate::trig::min_max(&contrib);
         Some(CyclicValues {
             amplitude_um: s.hypot(c),
             phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),

@@ -220,6 +220,8 @@ pub(crate) struct Columns {
     steps: Vec<(Param, Col)>,
     /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
     travel: Vec<((u8, i8), Vec<f64>)>,
+    /// The samples within a reach of each reversal ([`Columns::within`]).
+    near: Vec<((u8, i8), f64, Vec<usize>)>,
     /// The samples' coordinates as arrays, for the plain steps.
     coords: Option<Coordinates>,
 }
@@ -243,6 +245,28 @@ impl Columns {
             }
             _ => [0.0; 3],
         }
+    }
+
+    /// The samples whose travel past reversal (axis, end) is below `reach`
+    /// rad, in order: from the shortest list kept that reaches as far, so
+    /// that a column near its reversal does not scan every sample.
+    fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
+        let kept = self.near.iter().position(|(k, r, _)| *k == (axis, end) && *r >= reach);
+        let at = match kept {
+            Some(at) => at,
+            None => {
+                // Kept a little wider than asked: the refinements ask again
+                // with a lost motion a little larger.
+                let wide = 2.0 * reach;
+                let travel = self.travel(axis, end, samples);
+                let idx: Vec<usize> = (0..travel.len()).filter(|&i| travel[i] < wide).collect();
+                self.near.retain(|(k, _, _)| *k != (axis, end));
+                self.near.push(((axis, end), wide, idx));
+                self.near.len() - 1
+            }
+        };
+        let travel = &self.travel.iter().find(|(k, _)| *k == (axis, end)).expect("kept above").1;
+        self.near[at].2.iter().copied().filter(|&i| travel[i] < reach).collect()
     }
 
     /// The travel past reversal (axis, end) at every sample.
@@ -288,8 +312,7 @@ impl Columns {
                 let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
                 let mut col = step.v.to_vec();
                 let mut delta = Vec::new();
-                let travel = self.travel(axis, end, samples);
-                for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
+                for i in self.within(axis, end, samples, reach) {
                     col[i] = basis(p, &samples[i], shape);
                     if col[i].to_bits() != step[i].to_bits() {
                         delta.push((i, col[i] - step[i]));
@@ -306,11 +329,14 @@ impl Columns {
                 };
                 let reach = margin(reach);
                 let mut col = vec![0.0; samples.len()];
-                let travel = self.travel(axis, end, samples);
-                for (i, _) in travel.iter().enumerate().filter(|(_, phi)| **phi < reach) {
+                let mut nonzero = Vec::new();
+                for i in self.within(axis, end, samples, reach) {
                     col[i] = basis(p, &samples[i], shape);
+                    if col[i] != 0.0 {
+                        nonzero.push(i);
+                    }
                 }
-                self.wrap(col, None)
+                self.wrap_sparse(col, &nonzero)
             }
             _ => self.wrap(column(p, samples, shape), None),
         }
@@ -347,6 +373,14 @@ impl Columns {
                 c
             })
             .collect()
+    }
+
+    /// [`Columns::wrap`] for a column whose nonzero samples are known, in
+    /// order: its support from them (the same as [`support`]'s).
+    fn wrap_sparse(&mut self, v: Vec<f64>, nonzero: &[usize]) -> Col {
+        self.next_id += 1;
+        let sup = std::sync::Arc::new(support_of(nonzero));
+        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch: None }
     }
 
     /// A new column with its support and a new id.
@@ -570,6 +604,19 @@ fn support(c: &[f64]) -> Vec<(usize, usize)> {
     }
     if let Some(lo) = start {
         push(lo, c.len());
+    }
+    out
+}
+
+/// [`support`] from the indices of the nonzero values, ascending.
+fn support_of(nonzero: &[usize]) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for &i in nonzero {
+        match out.last_mut() {
+            // Gaps of fewer than 32 zeros bridged, as `support` does.
+            Some(last) if i - last.1 < 32 => last.1 = i + 1,
+            _ => out.push((i, i + 1)),
+        }
     }
     out
 }
@@ -2041,6 +2088,24 @@ mod tests {
                 assert_eq!(got.len(), want.len());
             }
         }
+    }
+
+    #[test]
+    fn supports_from_the_nonzero_indices_equal_the_scanned_ones() {
+        for seed in 0..40usize {
+            // Runs and gaps of every length around the 32 that is bridged.
+            let v: Vec<f64> = (0..700)
+                .map(|i| {
+                    if ((i * (seed + 3)) / (seed % 7 + 5)) % 3 == 0 { 1.0 + i as f64 } else { 0.0 }
+                })
+                .collect();
+            let nonzero: Vec<usize> = (0..v.len()).filter(|&i| v[i] != 0.0).collect();
+            assert_eq!(support_of(&nonzero), support(&v), "seed {seed}");
+        }
+        let long_gaps: Vec<f64> = (0..700).map(|i| if i % 97 < 40 { 2.0 } else { 0.0 }).collect();
+        let nonzero: Vec<usize> = (0..700).filter(|&i| long_gaps[i] != 0.0).collect();
+        assert_eq!(support_of(&nonzero), support(&long_gaps));
+        assert!(support(&long_gaps).len() > 1);
     }
 
     #[test]
