@@ -122,19 +122,36 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
         [ux * ux, ux * uy, uy * uy, ux, uy, ux * f, uy * f, f]
     };
     let n = run.cos.len().min(run.sin.len()).min(run.dev_um.len());
-    let full = n / 4 * 4;
-    let mut acc = [[0.0f64; 4]; 8];
-    for i in (0..full).step_by(4) {
-        for t in 0..4 {
-            let v = terms(run.cos[i + t], run.sin[i + t], run.dev_um[i + t]);
-            for (acc, v) in acc.iter_mut().zip(v) {
-                acc[t] += v;
+    let (cs, sn, dv) = (&run.cos[..n], &run.sin[..n], &run.dev_um[..n]);
+    // The four lanes as one vector where the processor has AVX: the loop
+    // is compiled inside pulp's dispatch, with its target features (the
+    // square roots and divisions are correctly rounded either way, and no
+    // multiply-add is formed, so the bits do not change).
+    struct Lanes<'a, F>(&'a [f64], &'a [f64], &'a [f64], F);
+    impl<F: Fn(f64, f64, f64) -> [f64; 8]> pulp::WithSimd for Lanes<'_, F> {
+        type Output = [[f64; 4]; 8];
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> [[f64; 4]; 8] {
+            let Lanes(cs, sn, dv, terms) = self;
+            let mut acc = [[0.0f64; 4]; 8];
+            // Blocks of four by chunks, which the compiler sees are in bounds.
+            let blocks = cs.chunks_exact(4).zip(sn.chunks_exact(4)).zip(dv.chunks_exact(4));
+            for ((c4, s4), d4) in blocks {
+                for t in 0..4 {
+                    let v = terms(c4[t], s4[t], d4[t]);
+                    for (acc, v) in acc.iter_mut().zip(v) {
+                        acc[t] += v;
+                    }
+                }
             }
+            acc
         }
     }
+    let acc = pulp::Arch::new().dispatch(Lanes(cs, sn, dv, terms));
     let mut out = acc.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
+    let full = n / 4 * 4;
     for i in full..n {
-        for (o, v) in out.iter_mut().zip(terms(run.cos[i], run.sin[i], run.dev_um[i])) {
+        for (o, v) in out.iter_mut().zip(terms(cs[i], sn[i], dv[i])) {
             *o += v;
         }
     }
