@@ -151,29 +151,21 @@ impl Coordinates {
 /// tested), in loops over plain arrays that the compiler vectorises where
 /// the samples' records defeat it. `None` for the shaped parameters.
 fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
-    fn map1(a: &[f64], f: impl Fn(f64) -> f64) -> Vec<f64> {
-        a.iter().map(|&a| f(a)).collect()
-    }
-    fn map2(a: &[f64], b: &[f64], f: impl Fn(f64, f64) -> f64) -> Vec<f64> {
-        a.iter().zip(b).map(|(&a, &b)| f(a, b)).collect()
-    }
-    fn map3(a: &[f64], b: &[f64], c: &[f64], f: impl Fn(f64, f64, f64) -> f64) -> Vec<f64> {
-        a.iter().zip(b).zip(c).map(|((&a, &b), &c)| f(a, b, c)).collect()
-    }
+    use crate::trig::map3;
     let run = |dir: i8, d: f64| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
     let (c, s, d) = (&x.cos[..], &x.sin[..], &x.d[..]);
     Some(match p {
-        Param::Radius { d: dir } => map1(d, |d| run(dir, d)),
-        Param::CentreA { d: dir } => map2(c, d, |c, d| c * run(dir, d)),
-        Param::CentreB { d: dir } => map2(s, d, |s, d| s * run(dir, d)),
-        Param::Cos2 => map1(c, |c| 2.0 * c * c - 1.0),
-        Param::Sin2 => map2(s, c, |s, c| 2.0 * s * c),
+        Param::Radius { d: dir } => map3(d, d, d, |d, _, _| run(dir, d)),
+        Param::CentreA { d: dir } => map3(c, d, d, |c, d, _| c * run(dir, d)),
+        Param::CentreB { d: dir } => map3(s, d, d, |s, d, _| s * run(dir, d)),
+        Param::Cos2 => map3(c, c, c, |c, _, _| 2.0 * c * c - 1.0),
+        Param::Sin2 => map3(s, c, c, |s, c, _| 2.0 * s * c),
         Param::DirSin2 => map3(s, c, d, |s, c, d| d * (2.0 * s * c)),
-        Param::StraightA => map1(s, |s| -(s * (3.0 - 4.0 * s * s)) / 4.0),
-        Param::StraightB => map1(c, |c| c * (4.0 * c * c - 3.0) / 4.0),
-        Param::Sin4 => map2(s, c, |s, c| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
-        Param::LateralPlay { axis: 0 } => map2(c, d, |c, d| 0.5 * d * c.abs()),
-        Param::LateralPlay { .. } => map2(s, d, |s, d| 0.5 * d * s.abs()),
+        Param::StraightA => map3(s, s, s, |s, _, _| -(s * (3.0 - 4.0 * s * s)) / 4.0),
+        Param::StraightB => map3(c, c, c, |c, _, _| c * (4.0 * c * c - 3.0) / 4.0),
+        Param::Sin4 => map3(s, c, c, |s, c, _| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
+        Param::LateralPlay { axis: 0 } => map3(c, d, d, |c, d, _| 0.5 * d * c.abs()),
+        Param::LateralPlay { .. } => map3(s, d, d, |s, d, _| 0.5 * d * s.abs()),
         Param::Drift => x.t_min.clone(),
         Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. } => return None,
     })
@@ -194,14 +186,10 @@ fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
     };
     // The axis's own projection and the other's, whose sign the step takes.
     let (own, other, half) = if axis == 0 { (&x.cos, &x.sin, 0.5) } else { (&x.sin, &x.cos, -0.5) };
-    own.iter()
-        .zip(other)
-        .zip(&x.d)
-        .map(|((&p, &q), &d)| {
-            let side = if p != 0.0 && (p > 0.0) == (end > 0) { 1.0 } else { 0.0 };
-            half * d * sign(q) * p * side
-        })
-        .collect()
+    crate::trig::map3(own, other, &x.d, |p, q, d| {
+        let side = if p != 0.0 && (p > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+        half * d * sign(q) * p * side
+    })
 }
 
 /// Design columns kept across the solves of one analysis: a column is
@@ -564,6 +552,22 @@ pub(crate) use crate::trig::dot;
 /// bridged): a cyclic column lives on one run, a backlash column on half the
 /// circle, a spike near its reversal, so their products need only overlaps.
 fn support(c: &[f64]) -> Vec<(usize, usize)> {
+    // Compiled inside pulp's dispatch: the block tests four or eight lanes
+    // wide where the processor has AVX.
+    struct Op<'a>(&'a [f64]);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = Vec<(usize, usize)>;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> Vec<(usize, usize)> {
+            support_scan(self.0)
+        }
+    }
+    pulp::Arch::new().dispatch(Op(c))
+}
+
+/// [`support`]'s scan, inlined into its dispatch.
+#[inline(always)]
+fn support_scan(c: &[f64]) -> Vec<(usize, usize)> {
     let mut out: Vec<(usize, usize)> = Vec::new();
     let mut push = |lo: usize, hi: usize| match out.last_mut() {
         Some(last) if lo - last.1 < 32 => last.1 = hi,
@@ -1222,12 +1226,24 @@ impl<'a> Fixed<'a> {
     /// of a column, `at[t]` the row of its `t`-th value.
     fn prepare_rows(&self, col: Sparse, rows: &[f64], at: &[usize]) -> Prepared {
         let k = self.k;
-        let mut acc = vec![0.0; k + 1];
-        for (&v, &t) in col.val.iter().zip(at) {
-            for (a, x) in acc.iter_mut().zip(&rows[t * (k + 1)..(t + 1) * (k + 1)]) {
-                *a += v * x;
+        // Compiled inside pulp's dispatch: each row's update four or eight
+        // lanes wide where the processor has AVX (the same bits).
+        struct Op<'a>(&'a [f64], &'a [usize], &'a [f64], usize);
+        impl pulp::WithSimd for Op<'_> {
+            type Output = Vec<f64>;
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) -> Vec<f64> {
+                let Op(val, at, rows, w) = self;
+                let mut acc = vec![0.0; w];
+                for (&v, &t) in val.iter().zip(at) {
+                    for (a, x) in acc.iter_mut().zip(&rows[t * w..(t + 1) * w]) {
+                        *a += v * x;
+                    }
+                }
+                acc
             }
         }
+        let mut acc = pulp::Arch::new().dispatch(Op(&col.val, at, rows, k + 1));
         let b = acc.pop().unwrap_or(0.0);
         forward(&self.l, k, &mut acc);
         let scale = col.val.iter().map(|v| v * v).sum();

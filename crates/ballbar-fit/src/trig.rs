@@ -82,6 +82,25 @@ pub fn sin_cos_slice(xs: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// `f` at each element of `a`, `b` and `c` (over the shortest), the loop
+/// compiled inside pulp's dispatch so that the compiler vectorises it for
+/// the processor's widest lanes (AVX2 or AVX-512) instead of the baseline's
+/// two. `f` is inlined into the loop; its elementwise arithmetic keeps its
+/// bits at any width (each operation correctly rounded, no multiply-add
+/// formed), so the values are those of the plain loop.
+pub(crate) fn map3(a: &[f64], b: &[f64], c: &[f64], f: impl Fn(f64, f64, f64) -> f64) -> Vec<f64> {
+    struct Op<'a, F>(&'a [f64], &'a [f64], &'a [f64], F);
+    impl<F: Fn(f64, f64, f64) -> f64> pulp::WithSimd for Op<'_, F> {
+        type Output = Vec<f64>;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> Vec<f64> {
+            let Op(a, b, c, f) = self;
+            a.iter().zip(b).zip(c).map(|((&a, &b), &c)| f(a, b, c)).collect()
+        }
+    }
+    pulp::Arch::new().dispatch(Op(a, b, c, f))
+}
+
 /// `aᵀb` over the shorter length, on pulp's lanes in sixteen partial
 /// sums whatever the lane width (four registers of AVX2, two of AVX-512,
 /// sixteen scalars without either), each summed in order by fused
