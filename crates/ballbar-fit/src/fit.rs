@@ -1064,9 +1064,9 @@ fn extreme_eigenvalues(d: &[f64], e: &[f64]) -> (f64, f64) {
     }
     let off = |i: usize| if i < e.len() { e[i].abs() } else { 0.0 };
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
-    for i in 0..k {
+    for (i, &di) in d.iter().enumerate() {
         let r = off(i) + if i > 0 { off(i - 1) } else { 0.0 };
-        (lo, hi) = (lo.min(d[i] - r), hi.max(d[i] + r));
+        (lo, hi) = (lo.min(di - r), hi.max(di + r));
     }
     let norm = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
     // A zero pivot is replaced by a tiny one of the same scale.
