@@ -1210,14 +1210,17 @@ impl<'a> Fixed<'a> {
     /// candidate columns from rows are one pass instead of `k + 1` dot
     /// products of a few samples each ([`Fixed::prepare_rows`]).
     fn rows(&self, idx: &[usize]) -> Vec<f64> {
-        let k0 = self.base.cols.len();
-        let mut rows = Vec::with_capacity(idx.len() * (self.k + 1));
-        for &i in idx {
-            for j in 0..self.k {
-                let f = if j < k0 { &self.base.cols[j][..] } else { &self.ecols[j - k0][..] };
-                rows.push(f[i] * self.scale[j]);
+        // The columns resolved once, not per value.
+        let cols: Vec<&[f64]> = (self.base.cols.iter().map(|c| &c[..]))
+            .chain(self.ecols.iter().map(|c| &c[..]))
+            .take(self.k)
+            .collect();
+        let mut rows = vec![0.0; idx.len() * (self.k + 1)];
+        for (row, &i) in rows.chunks_exact_mut(self.k + 1).zip(idx) {
+            for ((r, f), s) in row.iter_mut().zip(&cols).zip(&self.scale) {
+                *r = f[i] * s;
             }
-            rows.push(self.residual[i]);
+            row[self.k] = self.residual[i];
         }
         rows
     }
