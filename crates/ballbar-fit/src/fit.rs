@@ -1777,7 +1777,8 @@ fn pitch_spectrum(
         fft.process_with_scratch(buf, scratch);
         for (k, p) in power.iter_mut().enumerate().skip(k_lo - 1) {
             *p += if pair.len() == 2 {
-                0.5 * (buf[k].norm_sqr() + buf[(pad - k) % pad].norm_sqr())
+                // Bin N − k, read without an integer division per bin.
+                0.5 * (buf[k].norm_sqr() + buf[if k == 0 { 0 } else { pad - k }].norm_sqr())
             } else {
                 buf[k].norm_sqr()
             };
