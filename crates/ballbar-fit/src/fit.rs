@@ -175,15 +175,7 @@ fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
 /// zone) from the coordinates as arrays: [`basis`] with no lost motion,
 /// operation for operation (tested).
 fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
-    let sign = |v: f64| {
-        if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        }
-    };
+    use crate::model::sign;
     // The axis's own projection and the other's, whose sign the step takes.
     let (own, other, half) = if axis == 0 { (&x.cos, &x.sin, 0.5) } else { (&x.sin, &x.cos, -0.5) };
     crate::trig::map3(own, other, &x.d, |p, q, d| {

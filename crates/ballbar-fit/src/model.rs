@@ -385,19 +385,23 @@ pub(crate) struct Shape {
     pub backlash_um: [[f64; 2]; 2],
 }
 
+/// The sign of `v`, zero at zero (the step of a backlash column is zero
+/// exactly where the other axis's projection is, as `basis` defines it).
+#[inline]
+pub(crate) fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 /// The axis error per unit of lost motion at a reversal, with the take-up
 /// zone: after the reversal the table stands still until the nut has come
 /// back by the lost motion `b`, which takes `R·(1 − cos φ) = b`.
 fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
-    let sign = |v: f64| {
-        if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        }
-    };
     // The step basis: the table lags the nut by half the lost motion.
     let e = if axis == 0 { 0.5 * s.d * sign(s.sin) } else { -0.5 * s.d * sign(s.cos) };
     let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];

@@ -142,27 +142,11 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     pulp::Arch::new().dispatch(Op(a, b))
 }
 
-/// `r −= c·x` elementwise over the shorter length, on pulp's lanes (the
-/// same bits as the scalar loop: one product and one difference each).
+/// `r −= c·x` elementwise over the shorter length, on pulp's lanes: the
+/// same bits as the scalar loop, as [`add_scaled`] of `−c` (`a − b` is
+/// `a + (−b)` exactly, and `(−c)·x` is `−(c·x)`).
 pub(crate) fn sub_scaled(r: &mut [f64], c: f64, x: &[f64]) {
-    struct Op<'a>(&'a mut [f64], f64, &'a [f64]);
-    impl pulp::WithSimd for Op<'_> {
-        type Output = ();
-        #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, simd: S) {
-            let n = self.0.len().min(self.2.len());
-            let (rh, rt) = S::as_mut_simd_f64s(&mut self.0[..n]);
-            let (xh, xt) = S::as_simd_f64s(&self.2[..n]);
-            let c = simd.splat_f64s(self.1);
-            for (r, x) in rh.iter_mut().zip(xh) {
-                *r = sub!(simd, *r, mul!(simd, c, *x));
-            }
-            for (r, x) in rt.iter_mut().zip(xt) {
-                *r -= self.1 * x;
-            }
-        }
-    }
-    pulp::Arch::new().dispatch(Op(r, c, x));
+    add_scaled(r, -c, x);
 }
 
 /// `r += c·x` elementwise over the shorter length, on pulp's lanes (the
@@ -585,6 +569,11 @@ mod tests {
             add_scaled(&mut r, 0.37, &x);
             for i in 0..n {
                 assert_eq!(r[i].to_bits(), (g[i] + 0.37 * x[i]).to_bits(), "n = {n}, {i}");
+            }
+            let mut r = g.clone();
+            sub_scaled(&mut r, 0.37, &x);
+            for i in 0..n {
+                assert_eq!(r[i].to_bits(), (g[i] - 0.37 * x[i]).to_bits(), "n = {n}, {i}");
             }
         }
     }
