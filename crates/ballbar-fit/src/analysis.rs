@@ -404,7 +404,7 @@ fn fit_planned(
     let is_bl = |p: &Param| matches!(p, Param::Backlash { .. });
     let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
     let base = &plan.base;
-    let mut cache = Columns::default();
+    let mut cache = Columns::for_base(base);
     // (The first solve's coefficients shape the second; its products are
     // kept, so where no take-up is found the second costs the residual.)
     let first = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Coefficients)?;

@@ -202,8 +202,9 @@ pub(crate) struct Columns {
     travel: Vec<((u8, i8), Vec<f64>)>,
     /// The samples within a reach of each reversal ([`Columns::within`]).
     near: Vec<((u8, i8), f64, Vec<usize>)>,
-    /// The samples' coordinates as arrays, for the plain steps.
-    coords: Option<Coordinates>,
+    /// The samples' coordinates as arrays, for the plain steps (the
+    /// base's, or made on first use).
+    coords: Option<std::sync::Arc<Coordinates>>,
 }
 
 impl Columns {
@@ -231,6 +232,8 @@ impl Columns {
     /// rad, in order: from the shortest list kept that reaches as far, so
     /// that a column near its reversal does not scan every sample.
     fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
+        let t = self.travel_at(axis, end, samples);
+        let travel = &self.travel[t].1;
         let kept = self.near.iter().position(|(k, r, _)| *k == (axis, end) && *r >= reach);
         let at = match kept {
             Some(at) => at,
@@ -238,28 +241,32 @@ impl Columns {
                 // Kept a little wider than asked: the refinements ask again
                 // with a lost motion a little larger.
                 let wide = 2.0 * reach;
-                let travel = self.travel(axis, end, samples);
                 let idx: Vec<usize> = (0..travel.len()).filter(|&i| travel[i] < wide).collect();
                 self.near.retain(|(k, _, _)| *k != (axis, end));
                 self.near.push(((axis, end), wide, idx));
                 self.near.len() - 1
             }
         };
-        let travel = &self.travel.iter().find(|(k, _)| *k == (axis, end)).expect("kept above").1;
         self.near[at].2.iter().copied().filter(|&i| travel[i] < reach).collect()
     }
 
     /// The travel past reversal (axis, end) at every sample.
     fn travel(&mut self, axis: u8, end: i8, samples: &[Sample]) -> &[f64] {
-        let at = match self.travel.iter().position(|(k, _)| *k == (axis, end)) {
+        let at = self.travel_at(axis, end, samples);
+        &self.travel[at].1
+    }
+
+    /// Where [`Columns::travel`] keeps that of (axis, end), computed on the
+    /// first call.
+    fn travel_at(&mut self, axis: u8, end: i8, samples: &[Sample]) -> usize {
+        match self.travel.iter().position(|(k, _)| *k == (axis, end)) {
             Some(at) => at,
             None => {
                 let phi = samples.iter().map(|s| spike_phi(axis, end, s)).collect();
                 self.travel.push(((axis, end), phi));
                 self.travel.len() - 1
             }
-        };
-        &self.travel[at].1
+        }
     }
 
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
@@ -275,7 +282,9 @@ impl Columns {
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
                     Some(at) => self.steps[at].1.clone(),
                     None => {
-                        let coords = self.coords.get_or_insert_with(|| Coordinates::of(samples));
+                        let coords = self
+                            .coords
+                            .get_or_insert_with(|| std::sync::Arc::new(Coordinates::of(samples)));
                         let v = step_column(axis, end, coords);
                         let step = self.wrap(v, None);
                         self.steps.push((p, step.clone()));
@@ -320,6 +329,11 @@ impl Columns {
             }
             _ => self.wrap(column(p, samples, shape), None),
         }
+    }
+
+    /// A cache for the solves on `base`, sharing its samples' coordinates.
+    pub(crate) fn for_base(base: &Base) -> Columns {
+        Columns { coords: Some(base.coords.clone()), ..Columns::default() }
     }
 
     /// The columns of `params` under `shape`.
@@ -523,6 +537,8 @@ pub(crate) struct Base {
     gram: Vec<f64>,
     /// Where each column is not zero ([`support`]).
     support: Vec<Vec<(usize, usize)>>,
+    /// The samples' coordinates as arrays, shared with the column cache.
+    coords: std::sync::Arc<Coordinates>,
 }
 
 /// `Σ aᵢ` in four partial sums, several times faster than one running sum.
@@ -800,7 +816,7 @@ impl Base {
         shape: &Shape,
     ) -> Result<Base, FitError> {
         let mut params = params.to_vec();
-        let coords = Coordinates::of(samples);
+        let coords = std::sync::Arc::new(Coordinates::of(samples));
         let mut cols: Vec<Vec<f64>> = params
             .iter()
             .map(|&p| geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)))
@@ -837,7 +853,7 @@ impl Base {
                 }
             }
             let cols = cols.into_iter().map(std::sync::Arc::new).collect();
-            return Ok(Base { params, dropped, cols, norms, gram, support });
+            return Ok(Base { params, dropped, cols, norms, gram, support, coords });
         }
     }
 }
