@@ -638,7 +638,7 @@ fn fit_planned(
             (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
     }
 
-    let errors = error_values(test, &sol, runs, run_of, &shape, pitches);
+    let errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
     let model_trace = runs
         .iter()
         .zip(&ranges)
@@ -679,7 +679,7 @@ fn error_values(
     test: &Test,
     sol: &Solution,
     runs: &[RunPoints],
-    run_of: &[usize],
+    ranges: &[std::ops::Range<usize>],
     shape: &Shape,
     pitches: [Option<f64>; 2],
 ) -> ErrorValues {
@@ -703,9 +703,7 @@ fn error_values(
             col(Param::Cyclic { axis, d, cos: false })?,
             col(Param::Cyclic { axis, d, cos: true })?,
         );
-        // The run's samples, consecutive in the design.
-        let lo = run_of.iter().position(|&r| r == k)?;
-        let on = lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count();
+        let on = ranges.get(k)?.clone();
         let contrib: Vec<f64> =
             cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
         let (lo, hi) = crate::trig::min_max(&contrib);

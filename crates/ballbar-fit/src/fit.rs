@@ -229,8 +229,9 @@ impl Columns {
     }
 
     /// The samples whose travel past reversal (axis, end) is below `reach`
-    /// rad, in order: from the shortest list kept that reaches as far, so
-    /// that a column near its reversal does not scan every sample.
+    /// rad, in order: filtered from the list kept for that reversal where it
+    /// reaches as far (else one made twice as wide), so that a column near
+    /// its reversal does not scan every sample.
     fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
         let t = self.travel_at(axis, end, samples);
         let travel = &self.travel[t].1;
@@ -427,7 +428,7 @@ struct Products {
 
 /// A map keyed by column ids: small sequential integers from this
 /// analysis, not input an adversary chooses, so a multiplicative hash
-/// serves (SipHash took a tenth of the products' time).
+/// serves (SipHash cost 3 % of an analysis's instructions).
 type IdMap<K, V> = std::collections::HashMap<K, V, std::hash::BuildHasherDefault<IdHasher>>;
 
 /// Fibonacci hashing of the ids written into it.
@@ -1538,17 +1539,7 @@ impl<'a> CyclicScan<'a> {
     ) -> CyclicScan<'a> {
         use std::borrow::Cow;
         let un = Unlagged::new(axis, samples);
-        if lag.rad == 0.0 {
-            let Unlagged { u, v, runs } = un;
-            return CyclicScan {
-                proj: Cow::Owned(u),
-                dproj: Cow::Owned(v),
-                y,
-                runs: Cow::Owned(runs),
-                radius_mm,
-            };
-        }
-        let (proj, dproj) = un.turned(lag);
+        let (proj, dproj) = if lag.rad == 0.0 { (un.u, un.v) } else { un.turned(lag) };
         CyclicScan {
             proj: Cow::Owned(proj),
             dproj: Cow::Owned(dproj),
@@ -2182,7 +2173,7 @@ mod tests {
     #[test]
     fn supports_from_the_nonzero_indices_equal_the_scanned_ones() {
         for seed in 0..40usize {
-            // Runs and gaps of every length around the 32 that is bridged.
+            // Short runs and gaps in a varying pattern.
             let v: Vec<f64> = (0..700)
                 .map(|i| {
                     if ((i * (seed + 3)) / (seed % 7 + 5)) % 3 == 0 { 1.0 + i as f64 } else { 0.0 }
@@ -2190,6 +2181,22 @@ mod tests {
                 .collect();
             let nonzero: Vec<usize> = (0..v.len()).filter(|&i| v[i] != 0.0).collect();
             assert_eq!(support_of(&nonzero), support(&v), "seed {seed}");
+        }
+        // Gaps on either side of the 32 zeros that are bridged, from a
+        // leading gap of any length, across the 64-sample blocks.
+        for gap in 28..=36usize {
+            for lead in [0usize, 1, 31, 63, 64, 65] {
+                let mut v = vec![0.0; 700];
+                let mut i = lead;
+                while i + 5 <= v.len() {
+                    v[i..i + 5].fill(1.5);
+                    i += 5 + gap;
+                }
+                let nonzero: Vec<usize> = (0..v.len()).filter(|&i| v[i] != 0.0).collect();
+                let want = support(&v);
+                assert_eq!(support_of(&nonzero), want, "gap {gap}, lead {lead}");
+                assert_eq!(want.len() == 1, gap < 32, "gap {gap}, lead {lead}: {want:?}");
+            }
         }
         let long_gaps: Vec<f64> = (0..700).map(|i| if i % 97 < 40 { 2.0 } else { 0.0 }).collect();
         let nonzero: Vec<usize> = (0..700).filter(|&i| long_gaps[i] != 0.0).collect();
