@@ -66,10 +66,21 @@ pub(crate) fn finding_detail(
     Ok(())
 }
 
+/// Refuses `--plot -`, which would mix the plot into the report on
+/// standard output.
+pub(crate) fn refuse_std_plot(plot: &Path) -> Result<(), Failure> {
+    if crate::files::is_std(plot) {
+        return Err(input(anyhow!(
+            "--plot -: the report goes to standard output; give the plot a file name"
+        )));
+    }
+    Ok(())
+}
+
 /// Reads the tolerance file, if one is given.
 pub(crate) fn tolerances(path: Option<&Path>) -> Result<Tolerances, Failure> {
     let Some(p) = path else { return Ok(Tolerances::default()) };
-    let text = std::fs::read_to_string(p).map_err(|e| input(anyhow!("{}: {e}", p.display())))?;
+    let text = crate::files::read_text(p)?;
     Tolerances::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
 }
 
@@ -141,7 +152,14 @@ pub(crate) fn run(
     if plot.is_some() && files.len() != 1 {
         return Err(input(anyhow!("--plot needs exactly one FILE ({} given)", files.len())));
     }
+    for f in files {
+        crate::files::remember_input(f);
+    }
     let tol = tolerances(opts.tolerances.as_deref())?;
+    if let Some(p) = plot {
+        refuse_std_plot(p)?;
+        crate::plot::check_plot_output(p, overwrite(opts.force))?;
+    }
     let mut reports = Vec::new();
     for f in files {
         reports.push(analyse_file(f, &opts.csv, &tol)?);

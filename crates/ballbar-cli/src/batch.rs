@@ -1,8 +1,13 @@
 //! `ballbar batch FILES...|DIR`: many tests in parallel (rayon), a progress
 //! bar on a terminal (indicatif), one summary row per test. A bad file is
-//! reported and skipped; the summary of the good ones is still written; the
-//! exit code is 2 if any file could not be read, else 1 if any could not be
-//! analysed.
+//! reported and skipped, even one that makes the analysis panic; the summary
+//! of the good ones is still written; the exit code is 2 if any file could
+//! not be read, else 1 if any could not be analysed.
+//!
+//! The files are analysed a window at a time and each window's rows are
+//! written, in the files' order, before the next starts: memory does not
+//! grow with the number of files, and a summary file is written beside its
+//! name and renamed into place at the end.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -11,7 +16,8 @@ use anyhow::anyhow;
 use rayon::prelude::*;
 
 use crate::analyse::{Analysed, analyse_file, tolerances};
-use crate::files::{Overwrite, write_new};
+use crate::files::{NewFile, check_output, is_std, remember_input};
+use crate::text::csv_cell;
 use crate::{AnalysisOpts, Failure, input, one_line, overwrite};
 
 /// The files to analyse: the given files, and the test files in each
@@ -64,8 +70,8 @@ fn row(a: &Analysed) -> Vec<String> {
         .map(|f| format!("{} {:.2} {}", f.title, f.magnitude, f.threshold_unit))
         .collect();
     vec![
-        a.file.display().to_string(),
-        a.test.machine.clone(),
+        csv_cell(&a.file.display().to_string()),
+        csv_cell(&a.test.machine),
         a.test.date_started.map(|d| d.to_string()).unwrap_or_default(),
         a.test.plane.test_plane.as_str().to_string(),
         g(ballbar_data::Direction::Ccw),
@@ -77,8 +83,27 @@ fn row(a: &Analysed) -> Vec<String> {
             .map(|b| format!("{:.3}", b.bidirectional_circular_deviation_um))
             .unwrap_or_default(),
         a.diagnosis.exceeding().count().to_string(),
-        top.join("; "),
+        csv_cell(&top.join("; ")),
     ]
+}
+
+/// One file's row, or why it has none. A panic in the analysis of one file
+/// is caught and reported as that file's failure.
+fn row_of(
+    f: &Path,
+    csv: &crate::CsvArgs,
+    tol: &ballbar_diagnose::Tolerances,
+) -> Result<Vec<String>, Failure> {
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        analyse_file(f, csv, tol).map(|a| row(&a))
+    }));
+    caught.unwrap_or_else(|p| {
+        Err(Failure::Analysis(anyhow!(
+            "{}: internal error (please report it): {}",
+            f.display(),
+            crate::panics::message(&p)
+        )))
+    })
 }
 
 pub(crate) fn run(
@@ -89,14 +114,22 @@ pub(crate) fn run(
     out: &mut impl Write,
 ) -> Result<(), Failure> {
     let files = expand(inputs)?;
+    for f in &files {
+        remember_input(f);
+    }
     let tol = tolerances(opts.tolerances.as_deref())?;
     let overwrite = overwrite(opts.force);
     let csv = &opts.csv;
-    if let Some(o) = output.filter(|o| overwrite == Overwrite::Refuse && o.exists()) {
-        return Err(input(anyhow!(
-            "{}: the file exists (give --force to replace it)",
-            o.display()
-        )));
+    let output = output.filter(|o| !is_std(o));
+    if let Some(o) = output {
+        let ext = o.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if ext.as_deref() != Some("csv") {
+            return Err(input(anyhow!(
+                "{}: the summary is CSV: name it .csv (or - for standard output)",
+                o.display()
+            )));
+        }
+        check_output(o, overwrite)?;
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))
@@ -107,41 +140,46 @@ pub(crate) fn run(
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let results: Vec<Result<Analysed, Failure>> = pool.install(|| {
-        files
-            .par_iter()
-            .map(|f| {
-                let r = analyse_file(f, csv, &tol);
-                bar.inc(1);
-                r
-            })
-            .collect()
-    });
-    bar.finish_and_clear();
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let mut worst = 0u8;
+    // Rows go out as each window is done: to standard output, or to the
+    // summary's temporary file, put in place at the end.
+    let mut file = output.map(|o| NewFile::create(o, overwrite)).transpose()?;
+    let sink: &mut dyn Write = match file.as_mut() {
+        Some(f) => f,
+        None => out,
+    };
+    let mut w = csv::Writer::from_writer(sink);
     w.write_record(HEADER).map_err(input)?;
-    for r in &results {
-        match r {
-            Ok(a) => w.write_record(row(a)).map_err(input)?,
-            Err(Failure::Input(e)) => {
-                eprintln!("error: {}", one_line(e));
-                worst = 2;
+    let (mut failed, mut worst) = (0usize, 0u8);
+    let window = (8 * pool.current_num_threads()).max(64);
+    for chunk in files.chunks(window) {
+        let rows: Vec<Result<Vec<String>, Failure>> = pool.install(|| {
+            chunk
+                .par_iter()
+                .map(|f| {
+                    let r = row_of(f, csv, &tol);
+                    bar.inc(1);
+                    r
+                })
+                .collect()
+        });
+        for r in rows {
+            match r {
+                Ok(cells) => w.write_record(cells).map_err(input)?,
+                Err(e) => {
+                    let (Failure::Input(m) | Failure::Analysis(m)) = &e else { continue };
+                    bar.suspend(|| eprintln!("error: {}", one_line(m)));
+                    failed += 1;
+                    worst = worst.max(if matches!(e, Failure::Input(_)) { 2 } else { 1 });
+                }
             }
-            Err(Failure::Analysis(e)) => {
-                eprintln!("error: {}", one_line(e));
-                worst = worst.max(1);
-            }
-            Err(Failure::BrokenPipe) => {}
         }
+        w.flush()?;
     }
-    let text =
-        String::from_utf8(w.into_inner().map_err(|e| input(anyhow!("{e}")))?).map_err(input)?;
-    match output {
-        Some(o) => write_new(o, &text, overwrite)?,
-        None => out.write_all(text.as_bytes())?,
+    drop(w);
+    bar.finish_and_clear();
+    if let Some(f) = file {
+        f.commit()?;
     }
-    let failed = results.iter().filter(|r| r.is_err()).count();
     match worst {
         0 => Ok(()),
         2 => Err(input(anyhow!("{failed} of {} files failed (see above)", files.len()))),

@@ -23,7 +23,13 @@ pub(crate) fn run(
     opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
+    crate::files::remember_input(before);
+    crate::files::remember_input(after);
     let tol = tolerances(opts.tolerances.as_deref())?;
+    if let Some(p) = plot {
+        crate::analyse::refuse_std_plot(p)?;
+        crate::plot::check_plot_output(p, overwrite(opts.force))?;
+    }
     let b = analyse_file(before, &opts.csv, &tol)?;
     let a = analyse_file(after, &opts.csv, &tol)?;
     if let Some(p) = plot {
@@ -88,7 +94,12 @@ pub(crate) fn run(
         writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
         return Ok(());
     }
-    writeln!(out, "before: {}\nafter:  {}", before.display(), after.display())?;
+    writeln!(
+        out,
+        "before: {}\nafter:  {}",
+        crate::text::printable(&before.display().to_string()),
+        crate::text::printable(&after.display().to_string())
+    )?;
     writeln!(
         out,
         "  circularity (largest run)   {:>9.2} → {:>9.2} µm",

@@ -12,27 +12,42 @@ use ballbar_diagnose::{Tolerances, Tuning};
 use ballbar_sim::{AxisDrive, Controller, DriveParameters, Scenario, scenario, simulate};
 
 use crate::analyse::{Analysed, analysed, finding_detail, plot_of};
-use crate::files::{Overwrite, write_new};
+use anyhow::anyhow;
+
+use crate::files::{Overwrite, create_new_dir, write_new};
 use crate::plot::write_plot;
 use crate::{Failure, input};
 
-/// The folder to write into: the one given, or the first of
-/// `ballbar-demo`, `ballbar-demo-2`, … that does not exist yet, so a
-/// second run never touches the first one's files.
-fn out_dir(given: Option<&Path>) -> PathBuf {
+/// The folder to write into: the one given (made if it does not exist; its
+/// parent must), or the first of `ballbar-demo`, `ballbar-demo-2`, … that
+/// this run creates itself, so a second run, even one started at the same
+/// moment, never touches the first one's files.
+fn out_dir(given: Option<&Path>) -> Result<PathBuf, Failure> {
+    let made = |d: &Path, e: std::io::Error| {
+        input(anyhow!("{}: cannot create the folder: {e}", d.display()))
+    };
     if let Some(d) = given {
-        return d.to_path_buf();
+        return match create_new_dir(d) {
+            Ok(()) => Ok(d.to_path_buf()),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && d.is_dir() => {
+                Ok(d.to_path_buf())
+            }
+            Err(e) => Err(made(d, e)),
+        };
     }
-    (1..)
-        .map(|k| {
-            PathBuf::from(if k == 1 {
-                "ballbar-demo".to_string()
-            } else {
-                format!("ballbar-demo-{k}")
-            })
-        })
-        .find(|p| !p.exists())
-        .unwrap_or_else(|| PathBuf::from("ballbar-demo"))
+    for k in 1..=10_000 {
+        let d = PathBuf::from(if k == 1 {
+            "ballbar-demo".to_string()
+        } else {
+            format!("ballbar-demo-{k}")
+        });
+        match create_new_dir(&d) {
+            Ok(()) => return Ok(d),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(made(&d, e)),
+        }
+    }
+    Err(input(anyhow!("ballbar-demo … ballbar-demo-10000 all exist; give --out DIR")))
 }
 
 fn simulated(s: &Scenario) -> Result<Test, Failure> {
@@ -78,7 +93,7 @@ pub(crate) fn run(
     overwrite: Overwrite,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
-    let dir = out_dir(dir);
+    let dir = out_dir(dir)?;
     let lead = DriveParameters::paper_table_1().screw_lead_mm;
     let tol = Tolerances { screw_lead_mm: [Some(lead), Some(lead)], ..Tolerances::default() };
     writeln!(

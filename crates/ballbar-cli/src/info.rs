@@ -6,10 +6,12 @@ use std::path::Path;
 use ballbar_data::Test;
 use serde_json::json;
 
+use crate::text::printable;
 use crate::{CsvArgs, Failure, ReportFormat, read_test};
 
-fn or_dash(s: &str) -> &str {
-    if s.trim().is_empty() { "-" } else { s }
+/// The text, printable, or `-` when blank.
+fn or_dash(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.trim().is_empty() { "-".into() } else { printable(s) }
 }
 
 fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
@@ -89,12 +91,12 @@ pub(crate) fn run(
         return Ok(());
     }
     let arc = t.arc();
-    writeln!(out, "file         {}", path.display())?;
+    writeln!(out, "file         {}", printable(&path.display().to_string()))?;
     writeln!(out, "test         {}", or_dash(&t.name))?;
     writeln!(out, "machine      {}", or_dash(&t.machine))?;
     writeln!(out, "operator     {}", or_dash(&t.operator))?;
     if !t.comment.trim().is_empty() {
-        writeln!(out, "comment      {}", t.comment.trim())?;
+        writeln!(out, "comment      {}", printable(t.comment.trim()))?;
     }
     writeln!(out, "started      {}", opt(t.date_started))?;
     writeln!(out, "completed    {}", opt(t.date_completed))?;
@@ -102,8 +104,8 @@ pub(crate) fn run(
         out,
         "plane        {} (A = {}, B = {}, view {})",
         t.plane.test_plane,
-        t.plane.a_axis_name,
-        t.plane.b_axis_name,
+        printable(&t.plane.a_axis_name),
+        printable(&t.plane.b_axis_name),
         t.plane.view.as_str()
     )?;
     writeln!(out, "radius       {} mm (bar length {} mm)", t.test_radius_mm, t.nominal_length_mm)?;
@@ -129,9 +131,20 @@ pub(crate) fn run(
         opt(t.ballbar.last_calibrated)
     )?;
     if let Some(c) = &t.calibrator {
-        writeln!(out, "calibrator   {} {}, serial {}", c.manufacturer, c.model, c.serial_number)?;
+        writeln!(
+            out,
+            "calibrator   {} {}, serial {}",
+            or_dash(&c.manufacturer),
+            or_dash(&c.model),
+            or_dash(&c.serial_number)
+        )?;
     }
-    writeln!(out, "software     {} {}", or_dash(&t.software.title), t.software.version)?;
+    writeln!(
+        out,
+        "software     {} {}",
+        or_dash(&t.software.title),
+        printable(&t.software.version)
+    )?;
     writeln!(out, "runs         {}", t.runs.len())?;
     for r in &t.runs {
         let first =
@@ -155,8 +168,8 @@ pub(crate) fn run(
             .analyses
             .iter()
             .map(|a| match &a.version {
-                Some(v) => format!("{} {v}", a.name),
-                None => a.name.clone(),
+                Some(v) => format!("{} {}", printable(&a.name), printable(v)),
+                None => printable(&a.name).into_owned(),
             })
             .collect();
         writeln!(out, "vendor       {}", names.join(", "))?;

@@ -13,9 +13,11 @@ mod export;
 mod files;
 mod info;
 mod output;
+mod panics;
 mod plot;
 mod plot_cmd;
 mod simulate;
+mod text;
 mod tune;
 
 use std::path::PathBuf;
@@ -31,6 +33,11 @@ use crate::output::Out;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// The largest input file read, MiB (test, tolerances and drive files;
+    /// default 256).
+    #[arg(long, global = true, value_name = "MIB", default_value_t = 256,
+          value_parser = clap::value_parser!(u64).range(1..=65_536))]
+    max_input_mib: u64,
 }
 
 #[derive(Debug, Subcommand)]
@@ -125,15 +132,18 @@ struct SimulateArgs {
     /// Seed of the measurement noise (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
-    /// Output file: .b5r, .csv or .json.
+    /// Output file: .b5r, .csv or .json, or - for standard output (with --to).
     #[arg(short = 'o', long = "output", value_name = "OUT", required_unless_present = "list")]
     output: Option<PathBuf>,
+    /// Output format (default: the output's extension, which it must agree with).
+    #[arg(long, value_enum)]
+    to: Option<ExportFormat>,
     /// Replace the output file if it exists.
     #[arg(long)]
     force: bool,
 }
 
-/// Output formats of `export`.
+/// Output formats of `export` and `simulate`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 enum ExportFormat {
     /// Renishaw .b5r.
@@ -144,14 +154,25 @@ enum ExportFormat {
     Json,
 }
 
+impl ExportFormat {
+    fn format(self) -> ballbar_data::Format {
+        match self {
+            ExportFormat::B5r => ballbar_data::Format::B5r,
+            ExportFormat::Csv => ballbar_data::Format::Csv,
+            ExportFormat::Json => ballbar_data::Format::Json,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 struct ExportArgs {
     /// Test file to convert.
     file: PathBuf,
-    /// Target format.
+    /// Target format (default: the output's extension, which it must agree
+    /// with; needed for `-o -`).
     #[arg(long, value_enum)]
-    to: ExportFormat,
-    /// Output file.
+    to: Option<ExportFormat>,
+    /// Output file: .b5r, .csv or .json, or - for standard output.
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     output: PathBuf,
     /// Replace the output file if it exists.
@@ -259,12 +280,12 @@ struct BatchArgs {
     /// Test files, or folders whose .b5r, .csv and .json files are all taken.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
-    /// Summary CSV (default: standard output).
+    /// Summary CSV (default, or -: standard output).
     #[arg(short = 'o', long = "output", value_name = "SUMMARY.csv")]
     output: Option<PathBuf>,
-    /// Parallel jobs (default: one per core).
-    #[arg(long, value_name = "N")]
-    jobs: Option<usize>,
+    /// Parallel jobs, 1 to 256 (default: one per core).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=256))]
+    jobs: Option<u16>,
     #[command(flatten)]
     opts: AnalysisOpts,
 }
@@ -321,18 +342,52 @@ pub(crate) fn input<E: Into<anyhow::Error>>(e: E) -> Failure {
     Failure::Input(e.into())
 }
 
-/// Reads a test file of any supported format.
-pub(crate) fn read_test(
-    path: &std::path::Path,
-    csv: &CsvArgs,
-) -> Result<ballbar_data::Test, Failure> {
-    ballbar_data::read_path(path, &csv.options()).map_err(input)
-}
+pub(crate) use files::read_test;
 
 pub(crate) fn one_line(e: &anyhow::Error) -> String {
     // Context chains are joined so that the message stays on one line.
+    // Messages quote file content (a bad value, a name): escaped, so that
+    // it cannot drive the terminal.
     let text = format!("{e:#}");
-    text.lines().map(str::trim).collect::<Vec<_>>().join(" ")
+    let line = text.lines().map(str::trim).collect::<Vec<_>>().join(" ");
+    text::printable(&line).into_owned()
+}
+
+/// Runs one subcommand.
+fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
+    match command {
+        Command::Demo { out: dir, force } => demo::run(dir.as_deref(), overwrite(force), out),
+        Command::Info(a) => info::run(&a.file, a.format, &a.csv, out),
+        Command::Analyse(a) => analyse::run(&a.files, a.format, a.plot.as_deref(), &a.opts, out),
+        Command::Plot(a) => plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, &a.opts),
+        Command::Tune { drive, format } => tune::run(drive.as_deref(), format, out),
+        Command::Batch(a) => {
+            batch::run(&a.inputs, a.output.as_deref(), a.jobs.map(usize::from), &a.opts, out)
+        }
+        Command::Compare(a) => {
+            compare::run(&a.before, &a.after, a.format, a.plot.as_deref(), &a.opts, out)
+        }
+        Command::Simulate(a) if a.list => simulate::list(out),
+        Command::Simulate(a) => match (a.scenario.as_deref(), a.output.as_deref()) {
+            (Some(name), Some(o)) => {
+                simulate::run(name, a.seed, o, a.to.map(ExportFormat::format), overwrite(a.force))
+            }
+            _ => Err(input(anyhow::anyhow!("--scenario and -o are required"))),
+        },
+        Command::Drive { command: DriveCommand::Params { xi, format } } => {
+            drive::params(xi, format, out)
+        }
+        Command::Drive { command: DriveCommand::Reversal { kp, kd, format, plot, force } } => {
+            drive::reversal(kp, kd, format, plot.as_deref(), overwrite(force), out)
+        }
+        Command::Export(a) => export::run(
+            &a.file,
+            a.to.map(ExportFormat::format),
+            &a.output,
+            overwrite(a.force),
+            &a.csv,
+        ),
+    }
 }
 
 fn main() -> ExitCode {
@@ -352,39 +407,16 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    files::set_input_limit_mib(cli.max_input_mib);
+    panics::install_hook();
     let mut out = Out::stdout();
-    let result = match cli.command {
-        Command::Demo { out: dir, force } => demo::run(dir.as_deref(), overwrite(force), &mut out),
-        Command::Info(a) => info::run(&a.file, a.format, &a.csv, &mut out),
-        Command::Analyse(a) => {
-            analyse::run(&a.files, a.format, a.plot.as_deref(), &a.opts, &mut out)
-        }
-        Command::Plot(a) => plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, &a.opts),
-        Command::Tune { drive, format } => tune::run(drive.as_deref(), format, &mut out),
-        Command::Batch(a) => batch::run(&a.inputs, a.output.as_deref(), a.jobs, &a.opts, &mut out),
-        Command::Compare(a) => {
-            compare::run(&a.before, &a.after, a.format, a.plot.as_deref(), &a.opts, &mut out)
-        }
-        Command::Simulate(a) if a.list => simulate::list(&mut out),
-        Command::Simulate(a) => match (a.scenario.as_deref(), a.output.as_deref()) {
-            (Some(name), Some(o)) => simulate::run(name, a.seed, o, overwrite(a.force)),
-            _ => Err(input(anyhow::anyhow!("--scenario and -o are required"))),
-        },
-        Command::Drive { command: DriveCommand::Params { xi, format } } => {
-            drive::params(xi, format, &mut out)
-        }
-        Command::Drive { command: DriveCommand::Reversal { kp, kd, format, plot, force } } => {
-            drive::reversal(kp, kd, format, plot.as_deref(), overwrite(force), &mut out)
-        }
-        Command::Export(a) => {
-            let to = match a.to {
-                ExportFormat::B5r => ballbar_data::Format::B5r,
-                ExportFormat::Csv => ballbar_data::Format::Csv,
-                ExportFormat::Json => ballbar_data::Format::Json,
-            };
-            export::run(&a.file, to, &a.output, overwrite(a.force), &a.csv)
-        }
-    };
+    let command = std::panic::AssertUnwindSafe(|| run(cli.command, &mut out));
+    let result = std::panic::catch_unwind(command).unwrap_or_else(|p| {
+        Err(Failure::Analysis(anyhow::anyhow!(
+            "internal error (please report it): {}",
+            panics::message(&p)
+        )))
+    });
     match result.and_then(|()| out.flush().map_err(Failure::from)) {
         Ok(()) | Err(Failure::BrokenPipe) => ExitCode::SUCCESS,
         Err(Failure::Input(e)) => {

@@ -411,8 +411,9 @@ pub(crate) fn traces(
 
 /// Title and subtitle of a test.
 pub(crate) fn titles(test: &Test, file: &str) -> (String, String) {
-    let machine =
-        if test.machine.trim().is_empty() { "machine not named" } else { test.machine.trim() };
+    let machine = crate::text::printable(test.machine.trim());
+    let machine = if machine.is_empty() { "machine not named".into() } else { machine };
+    let file = crate::text::printable(file);
     let date = test.date_started.map(|d| d.to_string()).unwrap_or_default();
     (
         format!("{machine} {date}").trim().to_string(),
@@ -450,13 +451,34 @@ pub(crate) fn info_lines(
     v
 }
 
-/// Writes an SVG as `.svg`, or renders it to `.png`.
+/// Checks a plot's name before any work is spent on it: `.svg`, `.png` or
+/// `-` (SVG on standard output), and a place it may be written.
+pub(crate) fn check_plot_output(
+    path: &Path,
+    overwrite: crate::files::Overwrite,
+) -> Result<(), crate::Failure> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !crate::files::is_std(path) && !matches!(ext.as_deref(), Some("svg" | "png")) {
+        return Err(crate::input(anyhow::anyhow!(
+            "{}: plots are written as .svg or .png (or - for SVG on standard output)",
+            path.display()
+        )));
+    }
+    crate::files::check_output(path, overwrite)
+}
+
+/// Writes an SVG as `.svg` (or to standard output for `-`), or renders it
+/// to `.png`.
 pub(crate) fn write_plot(
     path: &Path,
     svg: &str,
     overwrite: crate::files::Overwrite,
 ) -> Result<(), crate::Failure> {
+    check_plot_output(path, overwrite)?;
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if crate::files::is_std(path) {
+        return crate::files::write_new(path, svg, overwrite);
+    }
     match ext.as_deref() {
         Some("svg") => crate::files::write_new(path, svg, overwrite),
         Some("png") => {

@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use crate::analyse::{analyse_file, plot_of, tolerances};
-use crate::plot::write_plot;
+use crate::files::remember_input;
+use crate::plot::{check_plot_output, write_plot};
 use crate::{AnalysisOpts, Failure, PlotKind, input, overwrite};
 
 pub(crate) fn run(
@@ -17,7 +18,9 @@ pub(crate) fn run(
     if let Some(s) = scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
         return Err(input(anyhow::anyhow!("--scale {s} is not a positive µm per division")));
     }
+    remember_input(file);
     let tol = tolerances(opts.tolerances.as_deref())?;
+    check_plot_output(output, overwrite(opts.force))?;
     let a = analyse_file(file, &opts.csv, &tol)?;
     let p = plot_of(&a, model, scale);
     let svg = match kind {

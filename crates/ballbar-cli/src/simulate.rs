@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::files::{Overwrite, format_of, write_new};
+use crate::files::{Overwrite, check_output, format_of, write_new};
 use crate::{Failure, input};
 
 pub(crate) fn list(out: &mut impl Write) -> Result<(), Failure> {
@@ -17,9 +17,11 @@ pub(crate) fn run(
     name: &str,
     seed: Option<u64>,
     output: &Path,
+    to: Option<ballbar_data::Format>,
     overwrite: Overwrite,
 ) -> Result<(), Failure> {
-    let format = format_of(output)?;
+    let format = format_of(output, to)?;
+    check_output(output, overwrite)?;
     let s = ballbar_sim::scenario(name).map_err(input)?;
     let mut cfg = s.test.clone();
     if let Some(seed) = seed {

@@ -259,6 +259,9 @@ fn batch_summarises_the_good_files_and_fails_for_the_bad() {
     }
     std::fs::write(dir.path().join("broken.b5r"), "<TEST_DOCUMENT>").unwrap();
     let summary = dir.path().join("out/summary.csv");
+    // A missing folder is an error, not made silently.
+    fails_with(ballbar().arg("batch").arg(dir.path()).arg("-o").arg(&summary), 2, "does not exist");
+    std::fs::create_dir(dir.path().join("out")).unwrap();
     let out = ballbar()
         .arg("batch")
         .arg(dir.path())

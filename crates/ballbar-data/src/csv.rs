@@ -18,7 +18,8 @@
 //!   are JSON (`100`, `"text"`, `true`, `["CCW","CW"]`), and a value that is
 //!   not JSON is taken as a string (`# machine = Mill 3`). Per-run values
 //!   are `run.CCW.temperature_c` and `run.CCW.sample_rate_hz`. Other `#`
-//!   lines are comments. Vendor results are not carried by CSV.
+//!   lines are comments. Vendor results are not carried by CSV. A key has at
+//!   most 8 parts and 256 bytes.
 //! * `test_radius_mm` and `programmed_feed_mm_per_min` are required, from
 //!   the file or from [`CsvOptions`]; `nominal_length_mm` defaults to the
 //!   radius; `start_angle_deg` and `end_angle_deg` default to the span of the
@@ -43,6 +44,12 @@ use serde_json::{Map, Value};
 
 use crate::error::{Error, ErrorKind, Location, clip};
 use crate::model::{Direction, Run, Test};
+
+/// The most `.`-separated parts a metadata key may have.
+const MAX_KEY_PARTS: usize = 8;
+
+/// The longest metadata key, bytes.
+const MAX_KEY_BYTES: usize = 256;
 
 /// Values to use where a CSV file does not give them.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -177,6 +184,19 @@ pub fn from_str_with(text: &str, options: &CsvOptions) -> Result<Test, Error> {
         let (k, v) = (k.trim(), v.trim());
         if k.is_empty() || k.contains(char::is_whitespace) {
             continue;
+        }
+        // Every key of the model has at most three parts (`run.CCW.temperature_c`);
+        // a bound keeps the nesting built from a key, and its drop, shallow.
+        let parts = k.split('.').count();
+        if parts > MAX_KEY_PARTS || k.len() > MAX_KEY_BYTES {
+            return Err(Error::new(ErrorKind::Csv {
+                message: format!(
+                    "metadata key '{}' is too long ({parts} parts, {} bytes; at most {MAX_KEY_PARTS} parts and {MAX_KEY_BYTES} bytes)",
+                    clip(k),
+                    k.len()
+                ),
+            })
+            .with_location(Location { line: Some(i as u64 + 1), ..Location::default() }));
         }
         let value = serde_json::from_str(v).unwrap_or_else(|_| Value::String(v.to_string()));
         meta.insert(k.to_string(), Meta { line: i as u64 + 1, value });
@@ -453,23 +473,22 @@ pub fn from_slice_with(bytes: &[u8], options: &CsvOptions) -> Result<Test, Error
 /// Reads a CSV document from a reader.
 ///
 /// # Errors
-/// [`ErrorKind::Io`], or as [`from_slice_with`].
-pub fn from_reader_with(mut reader: impl Read, options: &CsvOptions) -> Result<Test, Error> {
-    let mut bytes = Vec::new();
-    reader.read_to_end(&mut bytes).map_err(ErrorKind::Io)?;
+/// [`ErrorKind::Io`], [`ErrorKind::TooLarge`] past the default
+/// [`ReadLimits`](crate::ReadLimits), or as [`from_slice_with`].
+pub fn from_reader_with(reader: impl Read, options: &CsvOptions) -> Result<Test, Error> {
+    let bytes = crate::read_bounded(reader, crate::ReadLimits::default())?;
     from_slice_with(&bytes, options)
 }
 
 /// Reads a CSV file; errors name the file.
 ///
 /// # Errors
-/// As [`from_slice_with`], plus [`ErrorKind::Io`].
+/// As [`from_slice_with`], plus those of
+/// [`read_file_bounded`](crate::read_file_bounded).
 pub fn from_path_with(path: impl AsRef<Path>, options: &CsvOptions) -> Result<Test, Error> {
     let path = path.as_ref();
-    std::fs::read(path)
-        .map_err(|e| Error::from(ErrorKind::Io(e)))
-        .and_then(|b| from_slice_with(&b, options))
-        .map_err(|e| e.with_path(path))
+    let b = crate::read_file_bounded(path, crate::ReadLimits::default())?;
+    from_slice_with(&b, options).map_err(|e| e.with_path(path))
 }
 
 /// Writes a test as CSV: metadata lines, header, one row per reading.

@@ -31,6 +31,42 @@ pub enum ErrorKind {
         /// The innermost element left open.
         element: String,
     },
+    /// Elements are nested deeper than any test file needs.
+    #[error("elements are nested more than {limit} deep")]
+    TooDeep {
+        /// The deepest nesting accepted.
+        limit: usize,
+    },
+    /// The document holds more elements and attributes than any test file needs.
+    #[error("the document holds more than {limit} elements and attributes")]
+    TooManyNodes {
+        /// The most accepted.
+        limit: usize,
+    },
+    /// The input is larger than the limit the reader was given.
+    #[error("the file is larger than the input limit of {} MiB", limit_bytes / (1 << 20))]
+    TooLarge {
+        /// The limit, bytes.
+        limit_bytes: u64,
+    },
+    /// The path names something other than a regular file.
+    #[error("not a regular file ({what}); only regular files and - (standard input) are read")]
+    NotRegularFile {
+        /// What it is: a directory, a FIFO, a device, ….
+        what: &'static str,
+    },
+    /// A value is outside the range any ballbar test can have.
+    #[error("{what} {value} {unit} is outside {range}")]
+    OutOfRange {
+        /// What the value is.
+        what: &'static str,
+        /// The value as text ([`show`]).
+        value: String,
+        /// Its unit.
+        unit: &'static str,
+        /// The range accepted, as text (`0 < R ≤ 10000 mm`).
+        range: String,
+    },
     /// The root element is not `TEST_DOCUMENT`.
     #[error("the root element is <{found}>, expected <TEST_DOCUMENT>")]
     WrongRoot {
@@ -311,6 +347,16 @@ impl fmt::Display for Error {
 /// The message already includes any underlying I/O error, so no source is
 /// chained (a chain would repeat it).
 impl std::error::Error for Error {}
+
+/// A number for a message: plain where it reads well, else with an exponent
+/// (`1e300`, not three hundred digits).
+pub(crate) fn show(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e9).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
 
 /// Shortens long offending text for messages.
 pub(crate) fn clip(text: &str) -> String {

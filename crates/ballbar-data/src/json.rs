@@ -50,23 +50,22 @@ pub fn from_slice(bytes: &[u8]) -> Result<Test, Error> {
 /// Reads a test from a JSON reader.
 ///
 /// # Errors
-/// [`ErrorKind::Io`], or as [`from_slice`].
-pub fn from_reader(mut reader: impl Read) -> Result<Test, Error> {
-    let mut bytes = Vec::new();
-    reader.read_to_end(&mut bytes).map_err(ErrorKind::Io)?;
+/// [`ErrorKind::Io`], [`ErrorKind::TooLarge`] past the default
+/// [`ReadLimits`](crate::ReadLimits), or as [`from_slice`].
+pub fn from_reader(reader: impl Read) -> Result<Test, Error> {
+    let bytes = crate::read_bounded(reader, crate::ReadLimits::default())?;
     from_slice(&bytes)
 }
 
 /// Reads a JSON file; errors name the file.
 ///
 /// # Errors
-/// As [`from_slice`], plus [`ErrorKind::Io`].
+/// As [`from_slice`], plus those of
+/// [`read_file_bounded`](crate::read_file_bounded).
 pub fn from_path(path: impl AsRef<Path>) -> Result<Test, Error> {
     let path = path.as_ref();
-    std::fs::read(path)
-        .map_err(|e| Error::from(ErrorKind::Io(e)))
-        .and_then(|b| from_slice(&b))
-        .map_err(|e| e.with_path(path))
+    let b = crate::read_file_bounded(path, crate::ReadLimits::default())?;
+    from_slice(&b).map_err(|e| e.with_path(path))
 }
 
 /// Writes a test as pretty-printed JSON.

@@ -42,6 +42,7 @@ mod xml;
 use std::path::Path;
 
 pub use error::{Error, ErrorKind, Location};
+pub use model::limits;
 pub use model::{
     ArcSample, ArcSpec, Ballbar, Calibrator, Date, DateTime, Direction, Instrument, Plane, Run,
     Software, Test, TestPlane, View,
@@ -109,16 +110,126 @@ impl Format {
     }
 }
 
-/// Reads a test file in any supported format, chosen by extension or, for
-/// other names, by content. Errors name the file.
+/// The default input limit of [`ReadLimits`]: 256 MiB, room for a test of
+/// ten million readings per run (a `.b5r` reading takes about nine bytes).
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 256 << 20;
+
+/// What a reader accepts at most.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReadLimits {
+    /// The largest input, bytes.
+    pub max_bytes: u64,
+}
+
+impl Default for ReadLimits {
+    fn default() -> ReadLimits {
+        ReadLimits { max_bytes: DEFAULT_MAX_INPUT_BYTES }
+    }
+}
+
+/// What a path that is not a regular file names, for the message.
+fn file_kind(t: std::fs::FileType) -> Option<&'static str> {
+    if t.is_file() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return Some("a FIFO");
+        }
+        if t.is_char_device() {
+            return Some("a character device");
+        }
+        if t.is_block_device() {
+            return Some("a block device");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a file")
+}
+
+/// Reads at most `limits.max_bytes` from a reader; one byte more is
+/// [`ErrorKind::TooLarge`], so an endless stream ends at the limit.
 ///
 /// # Errors
-/// [`ErrorKind::Io`], or the chosen reader's errors.
-pub fn read_path(path: impl AsRef<Path>, csv_options: &csv::CsvOptions) -> Result<Test, Error> {
+/// [`ErrorKind::Io`] or [`ErrorKind::TooLarge`].
+pub fn read_bounded(reader: impl std::io::Read, limits: ReadLimits) -> Result<Vec<u8>, Error> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    reader
+        .take(limits.max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::from(ErrorKind::Io(e)))?;
+    if bytes.len() as u64 > limits.max_bytes {
+        return Err(Error::new(ErrorKind::TooLarge { limit_bytes: limits.max_bytes }));
+    }
+    Ok(bytes)
+}
+
+/// Reads a whole regular file, at most `limits.max_bytes`. Anything else (a
+/// directory, a FIFO, a device such as `/dev/zero`) is refused before it is
+/// opened, so that nothing blocks or reads without end. Errors name the file.
+///
+/// # Errors
+/// [`ErrorKind::NotRegularFile`], [`ErrorKind::TooLarge`], [`ErrorKind::Io`].
+pub fn read_file_bounded(path: impl AsRef<Path>, limits: ReadLimits) -> Result<Vec<u8>, Error> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| Error::from(ErrorKind::Io(e)).with_path(path))?;
-    let format = Format::from_extension(path).unwrap_or_else(|| Format::sniff(&bytes));
-    format.read_slice(&bytes, csv_options).map_err(|e| e.with_path(path))
+    let at = |e: Error| e.with_path(path);
+    let io = |e: std::io::Error| at(Error::from(ErrorKind::Io(e)));
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if let Some(what) = file_kind(meta.file_type()) {
+        return Err(at(Error::new(ErrorKind::NotRegularFile { what })));
+    }
+    if meta.len() > limits.max_bytes {
+        return Err(at(Error::new(ErrorKind::TooLarge { limit_bytes: limits.max_bytes })));
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    // The file may have been swapped between the two looks.
+    let meta = file.metadata().map_err(io)?;
+    if let Some(what) = file_kind(meta.file_type()) {
+        return Err(at(Error::new(ErrorKind::NotRegularFile { what })));
+    }
+    read_bounded(file, limits).map_err(at)
+}
+
+/// Reads a test from bytes in any supported format, chosen by the name's
+/// extension or, for other names, by content.
+///
+/// # Errors
+/// The chosen reader's errors.
+pub fn read_slice(name: &Path, bytes: &[u8], csv_options: &csv::CsvOptions) -> Result<Test, Error> {
+    let format = Format::from_extension(name).unwrap_or_else(|| Format::sniff(bytes));
+    format.read_slice(bytes, csv_options)
+}
+
+/// Reads a test file in any supported format, chosen by extension or, for
+/// other names, by content, within the default [`ReadLimits`]. Errors name
+/// the file.
+///
+/// # Errors
+/// As [`read_path_with`].
+pub fn read_path(path: impl AsRef<Path>, csv_options: &csv::CsvOptions) -> Result<Test, Error> {
+    read_path_with(path, csv_options, ReadLimits::default())
+}
+
+/// [`read_path`] within the given limits.
+///
+/// # Errors
+/// [`read_file_bounded`]'s errors, or the chosen reader's.
+pub fn read_path_with(
+    path: impl AsRef<Path>,
+    csv_options: &csv::CsvOptions,
+    limits: ReadLimits,
+) -> Result<Test, Error> {
+    let path = path.as_ref();
+    let bytes = read_file_bounded(path, limits)?;
+    read_slice(path, &bytes, csv_options).map_err(|e| e.with_path(path))
 }
 
 /// Checks UTF-8, pointing at the first bad byte.

@@ -396,6 +396,29 @@ pub struct Software {
     pub version: String,
 }
 
+/// The ranges a test must lie in ([`Test::validate`]); `docs/formats.md`
+/// gives them with their reasons.
+pub mod limits {
+    /// The largest test radius and bar length, mm.
+    pub const MAX_RADIUS_MM: f64 = 10_000.0;
+    /// The largest change of the bar length (a reading), and the largest
+    /// difference between bar length and test radius, as a fraction of it.
+    pub const MAX_BAR_CHANGE: f64 = 0.1;
+    /// The programmed feed's range, mm/min.
+    pub const FEED_MM_PER_MIN: (f64, f64) = (0.1, 500_000.0);
+    /// A sample rate's range, Hz.
+    pub const SAMPLE_RATE_HZ: (f64, f64) = (0.001, 100_000.0);
+    /// The largest start or end angle, either sign, degrees.
+    pub const MAX_ANGLE_DEG: f64 = 720.0;
+    /// The largest explicit angle of a sample, either sign, degrees.
+    pub const MAX_SAMPLE_ANGLE_DEG: f64 = 1e6;
+    /// The largest explicit time of a sample, either sign, s.
+    pub const MAX_TIME_S: f64 = 1e7;
+    /// An end angle within this of the start plus a whole turn closes the
+    /// circle, degrees.
+    pub const FULL_CIRCLE_TOLERANCE_DEG: f64 = 1e-3;
+}
+
 /// The start and end angle of the data arc, in degrees from +A towards +B.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ArcSpec {
@@ -406,17 +429,19 @@ pub struct ArcSpec {
 }
 
 impl ArcSpec {
-    /// The arc length in degrees: `(end − start) mod 360`, with 0 meaning 360.
+    /// The arc length in degrees: `(end − start) mod 360`, with 0 meaning
+    /// 360, and any span within [`limits::FULL_CIRCLE_TOLERANCE_DEG`] of 0 or
+    /// 360 a full circle (angles written with a few decimals leave
+    /// 359.9999… or 1e-13 for a full circle).
     pub fn span_deg(&self) -> f64 {
+        let tol = limits::FULL_CIRCLE_TOLERANCE_DEG;
         let span = (self.end_angle_deg - self.start_angle_deg).rem_euclid(360.0);
-        // Angles written with a few decimals can leave 359.9999… or 1e-13 for
-        // a full circle; both mean 360.
-        if !(1e-9..=360.0 - 1e-9).contains(&span) { 360.0 } else { span }
+        if (tol..=360.0 - tol).contains(&span) { span } else { 360.0 }
     }
 
     /// True when the arc is a full circle.
     pub fn is_full_circle(&self) -> bool {
-        (self.span_deg() - 360.0).abs() < 1e-9
+        self.span_deg() >= 360.0
     }
 }
 
@@ -808,12 +833,15 @@ impl Test {
         self.run(direction).map(|r| r.data_arc(self.arc()))
     }
 
-    /// Checks the invariants that readers enforce: positive radius and bar
-    /// length, finite geometry, at most one run per direction.
+    /// Checks the invariants that readers enforce: a geometry that a ballbar
+    /// test can have (the ranges of [`limits`]), readings that keep the bar
+    /// within a tenth of its length, explicit angles and times in range, and
+    /// at most one run per direction.
     ///
     /// # Errors
-    /// The first violated invariant, with the element it concerns.
+    /// The first violated invariant, with the element (and sample) it concerns.
     pub fn validate(&self) -> Result<(), Error> {
+        use limits::*;
         let at = |kind: ErrorKind, element: &str| Error::new(kind).with_element(element);
         let finite = |v: f64, what: &'static str, element: &str| {
             if v.is_finite() {
@@ -833,6 +861,7 @@ impl Test {
             "material coefficient",
             "TEMP_MATERIAL_COEFFICIENT",
         )?;
+        finite(self.ballbar.scale_factor, "scale factor", "SCALE_FACTOR")?;
         if self.test_radius_mm <= 0.0 {
             return Err(at(
                 ErrorKind::NonPositiveRadius { value: self.test_radius_mm },
@@ -845,13 +874,118 @@ impl Test {
                 "NOMINAL_LENGTH",
             ));
         }
-        for (i, r) in self.runs.iter().enumerate() {
-            if self.runs[..i].iter().any(|o| o.direction == r.direction) {
-                return Err(at(
-                    ErrorKind::DuplicateRun { direction: r.direction },
-                    &format!("RUN_RESULTS/BALLBAR_RUN[{}]", i + 1),
-                ));
+        let range = |what, v: f64, unit, lo: f64, hi: f64, text: &str, element: &str| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(at(
+                    ErrorKind::OutOfRange {
+                        what,
+                        value: crate::error::show(v),
+                        unit,
+                        range: text.to_string(),
+                    },
+                    element,
+                ))
             }
+        };
+        let (r, l) = (self.test_radius_mm, self.nominal_length_mm);
+        range("test radius", r, "mm", 0.0, MAX_RADIUS_MM, "0 < R ≤ 10000 mm", "TEST_RADIUS")?;
+        range("nominal length", l, "mm", 0.0, MAX_RADIUS_MM, "0 < L ≤ 10000 mm", "NOMINAL_LENGTH")?;
+        range(
+            "nominal length",
+            l,
+            "mm",
+            r * (1.0 - MAX_BAR_CHANGE),
+            r * (1.0 + MAX_BAR_CHANGE),
+            &format!("10 % of the test radius {} mm", crate::error::show(r)),
+            "NOMINAL_LENGTH",
+        )?;
+        range(
+            "programmed feed",
+            self.programmed_feed_mm_per_min,
+            "mm/min",
+            FEED_MM_PER_MIN.0,
+            FEED_MM_PER_MIN.1,
+            "0.1 ≤ F ≤ 500000 mm/min",
+            "PROGRAMMED_FEEDRATE",
+        )?;
+        let angle = |what, v: f64, element: &str| {
+            range(what, v, "°", -MAX_ANGLE_DEG, MAX_ANGLE_DEG, "−720° ≤ θ ≤ 720°", element)
+        };
+        angle("start angle", self.start_angle_deg, "START_ANGLE")?;
+        angle("end angle", self.end_angle_deg, "END_ANGLE")?;
+        range(
+            "arc (end − start)",
+            (self.end_angle_deg - self.start_angle_deg).abs(),
+            "°",
+            0.0,
+            360.0 + FULL_CIRCLE_TOLERANCE_DEG,
+            "at most 360°",
+            "END_ANGLE",
+        )?;
+        range(
+            "overshoot angle",
+            self.overshoot_angle_deg,
+            "°",
+            0.0,
+            360.0,
+            "0° ≤ overshoot ≤ 360°",
+            "OVERSHOOT_ANGLE",
+        )?;
+        let rate = |v: Option<f64>, element: &str| match v {
+            Some(hz) => range(
+                "sample rate",
+                hz,
+                "Hz",
+                SAMPLE_RATE_HZ.0,
+                SAMPLE_RATE_HZ.1,
+                "0.001 ≤ f ≤ 100000 Hz",
+                element,
+            ),
+            None => Ok(()),
+        };
+        rate(self.nominal_sample_rate_hz, "SAMPLE_RATE")?;
+        for (i, run) in self.runs.iter().enumerate() {
+            let path = format!("RUN_RESULTS/BALLBAR_RUN[{}]", i + 1);
+            if self.runs[..i].iter().any(|o| o.direction == run.direction) {
+                return Err(at(ErrorKind::DuplicateRun { direction: run.direction }, &path));
+            }
+            rate(run.sample_rate_hz, &format!("{path}/SAMPLE_RATE"))?;
+            let max_mm = MAX_BAR_CHANGE * l;
+            if let Some(k) = run.readings_mm.iter().position(|v| v.abs() > max_mm) {
+                return Err(at(
+                    ErrorKind::OutOfRange {
+                        what: "reading",
+                        value: crate::error::show(run.readings_mm[k]),
+                        unit: "mm",
+                        range: format!(
+                            "±{} mm, a tenth of the bar length",
+                            crate::error::show(max_mm)
+                        ),
+                    },
+                    &format!("{path}/READINGS"),
+                )
+                .with_sample(k));
+            }
+            let each = |values: Option<&Vec<f64>>, what, unit, max: f64, text: &str| {
+                let Some(v) = values else { return Ok(()) };
+                match v.iter().position(|x| x.abs() > max) {
+                    Some(k) => Err(at(
+                        ErrorKind::OutOfRange {
+                            what,
+                            value: crate::error::show(v[k]),
+                            unit,
+                            range: text.to_string(),
+                        },
+                        &path,
+                    )
+                    .with_sample(k)),
+                    None => Ok(()),
+                }
+            };
+            each(run.angles_deg.as_ref(), "angle", "°", MAX_SAMPLE_ANGLE_DEG, "±10⁶°")?;
+            each(run.times_s.as_ref(), "time", "s", MAX_TIME_S, "±10⁷ s")?;
         }
         Ok(())
     }

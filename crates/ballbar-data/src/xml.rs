@@ -4,12 +4,24 @@
 //! The tree is built in one pass and holds no I/O. Entities are resolved
 //! (the five predefined ones and character references); comments,
 //! processing instructions and the declaration are skipped.
+//!
+//! The tree is bounded: elements nest at most [`MAX_DEPTH`] deep and a
+//! document holds at most [`MAX_NODES`] elements and attributes, so that
+//! neither the stack (recursive walks, the drop) nor the memory (about a
+//! hundred bytes a node) grows with a hostile file. A `.b5r` file is six
+//! levels deep and holds a few hundred nodes.
 
 use quick_xml::Reader;
 use quick_xml::errors::{Error as QxError, IllFormedError, SyntaxError};
 use quick_xml::events::Event;
 
 use crate::error::{Error, ErrorKind, Location};
+
+/// The deepest nesting of elements accepted (the root is depth 1).
+pub(crate) const MAX_DEPTH: usize = 64;
+
+/// The most elements and attributes a document may hold, together.
+pub(crate) const MAX_NODES: usize = 1_000_000;
 
 /// One element of the tree.
 #[derive(Debug, Clone)]
@@ -43,6 +55,17 @@ impl Element {
     /// An attribute's value.
     pub fn attr(&self, name: &str) -> Option<&str> {
         self.attrs.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_str())
+    }
+}
+
+impl Drop for Element {
+    /// Children are dropped from a work list, not by recursion, so the
+    /// stack does not depend on the depth.
+    fn drop(&mut self) {
+        let mut pending = std::mem::take(&mut self.children);
+        while let Some(mut el) = pending.pop() {
+            pending.append(&mut el.children);
+        }
     }
 }
 
@@ -90,6 +113,7 @@ pub(crate) fn parse(doc: &str) -> Result<Element, Error> {
     reader.config_mut().check_end_names = true;
     let mut stack: Vec<Element> = Vec::new();
     let mut root: Option<Element> = None;
+    let mut nodes = 0usize;
     loop {
         let before = reader.buffer_position() as usize;
         let event = match reader.read_event() {
@@ -102,10 +126,12 @@ pub(crate) fn parse(doc: &str) -> Result<Element, Error> {
         match event {
             Event::Start(s) => {
                 let el = element_from(doc, &s, before, &stack, &root)?;
+                count(doc, before, &mut nodes, &el, stack.len() + 1)?;
                 stack.push(el);
             }
             Event::Empty(s) => {
                 let el = element_from(doc, &s, before, &stack, &root)?;
+                count(doc, before, &mut nodes, &el, stack.len() + 1)?;
                 attach(&mut stack, &mut root, el);
             }
             Event::End(_) => {
@@ -152,6 +178,21 @@ pub(crate) fn parse(doc: &str) -> Result<Element, Error> {
             .with_location(Location::at_byte(doc, doc.len())));
     }
     root.ok_or_else(|| not_xml(doc, 0, "no root element"))
+}
+
+/// Counts an element and its attributes against [`MAX_NODES`], and its
+/// depth against [`MAX_DEPTH`].
+fn count(doc: &str, at: usize, nodes: &mut usize, el: &Element, depth: usize) -> Result<(), Error> {
+    if depth > MAX_DEPTH {
+        return Err(Error::new(ErrorKind::TooDeep { limit: MAX_DEPTH })
+            .with_location(Location::at_byte(doc, at)));
+    }
+    *nodes += 1 + el.attrs.len();
+    if *nodes > MAX_NODES {
+        return Err(Error::new(ErrorKind::TooManyNodes { limit: MAX_NODES })
+            .with_location(Location::at_byte(doc, at)));
+    }
+    Ok(())
 }
 
 fn element_from(

@@ -7,6 +7,7 @@
 #![allow(clippy::float_cmp)]
 
 mod bad_input;
+mod limits;
 mod mutation;
 mod real_file;
 mod roundtrip;

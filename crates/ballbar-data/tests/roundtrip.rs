@@ -156,7 +156,7 @@ prop_compose! {
         plane in prop_oneof![Just(TestPlane::Xy), Just(TestPlane::Zx), Just(TestPlane::Yz)],
         view in prop_oneof![Just(View::PlusAPlusB), Just(View::PlusBPlusA)],
         axes in (name(), name()),
-        geometry in (finite(1.0, 600.0), finite(1.0, 600.0), finite(1.0, 1e4)),
+        geometry in (finite(20.0, 600.0), finite(0.95, 1.05), finite(1.0, 1e4)),
         angles in (finite(-360.0, 360.0), finite(-360.0, 360.0), finite(0.0, 180.0)),
         dates in (proptest::option::of(datetime()), proptest::option::of(datetime()), proptest::option::of(date())),
         opts in (any::<Option<bool>>(), any::<Option<bool>>(), proptest::option::of(0u32..10),
@@ -178,8 +178,8 @@ prop_compose! {
             serial_number: s(13), expansion_coefficient_ppm_per_c: e, calibrated_length_mm: l,
             temperature_c: temp, certificate_number: s(14), last_calibrated: d });
         t.software = Software { author: s(15), title: s(16), version: s(17) };
-        t.nominal_length_mm = geometry.1;
-        t.start_angle_deg = angles.0; t.end_angle_deg = angles.1; t.overshoot_angle_deg = angles.2;
+        t.nominal_length_mm = geometry.0 * geometry.1;
+        t.start_angle_deg = angles.0; t.end_angle_deg = angles.0 + angles.1; t.overshoot_angle_deg = angles.2;
         t.run_order = order; t.centre = s(18); t.spindle_number = opts.2;
         t.nominal_sample_rate_hz = opts.3; t.averaging = opts.1; t.nc_program_id = s(2);
         t.material_coefficient_ppm_per_c = opts.4; t.analyses_requested = requested;

@@ -57,23 +57,22 @@ pub fn from_slice(bytes: &[u8]) -> Result<Test, Error> {
 /// Reads a `.b5r` document from a reader.
 ///
 /// # Errors
-/// [`ErrorKind::Io`], or any error of [`from_slice`].
-pub fn from_reader(mut reader: impl Read) -> Result<Test, Error> {
-    let mut bytes = Vec::new();
-    reader.read_to_end(&mut bytes).map_err(ErrorKind::Io)?;
+/// [`ErrorKind::Io`], [`ErrorKind::TooLarge`] past the default
+/// [`ReadLimits`](crate::ReadLimits), or any error of [`from_slice`].
+pub fn from_reader(reader: impl Read) -> Result<Test, Error> {
+    let bytes = crate::read_bounded(reader, crate::ReadLimits::default())?;
     from_slice(&bytes)
 }
 
 /// Reads a `.b5r` file; errors name the file.
 ///
 /// # Errors
-/// As [`from_slice`], plus [`ErrorKind::Io`].
+/// As [`from_slice`], plus those of
+/// [`read_file_bounded`](crate::read_file_bounded).
 pub fn from_path(path: impl AsRef<Path>) -> Result<Test, Error> {
     let path = path.as_ref();
-    std::fs::read(path)
-        .map_err(|e| Error::from(ErrorKind::Io(e)))
-        .and_then(|b| from_slice(&b))
-        .map_err(|e| e.with_path(path))
+    let b = crate::read_file_bounded(path, crate::ReadLimits::default())?;
+    from_slice(&b).map_err(|e| e.with_path(path))
 }
 
 /// Writes a test as `.b5r` text (BOM included).
@@ -87,7 +86,8 @@ pub fn to_string(test: &Test) -> Result<String, Error> {
 /// Writes a test as `.b5r` to a writer.
 ///
 /// # Errors
-/// As [`to_string`], plus [`ErrorKind::Io`].
+/// As [`to_string`], plus those of
+/// [`read_file_bounded`](crate::read_file_bounded).
 pub fn to_writer(test: &Test, mut writer: impl Write) -> Result<(), Error> {
     let s = to_string(test)?;
     writer.write_all(s.as_bytes()).map_err(|e| Error::from(ErrorKind::Io(e)))
