@@ -94,6 +94,15 @@ pub(crate) fn analysed(
     let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default())
         .map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
     let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, tol, tuning);
+    let bad = crate::finite::first_non_finite(&analysis)
+        .map(|p| format!("analysis.{p}"))
+        .or_else(|| crate::finite::first_non_finite(&diagnosis).map(|p| format!("diagnosis.{p}")));
+    if let Some(path) = bad {
+        return Err(Failure::Analysis(anyhow!(
+            "{}: internal error (please report it): {path} is not a finite number, so no report is given",
+            file.display()
+        )));
+    }
     Ok(Analysed { file: file.to_path_buf(), test, analysis, diagnosis })
 }
 
@@ -108,21 +117,34 @@ pub(crate) fn analyse_file(
 }
 
 /// The JSON object of one file (`docs/cli.md`).
-pub(crate) fn json_of(a: &Analysed) -> serde_json::Value {
+///
+/// The model trace (per-sample arrays) is left out unless `traces`, so the
+/// report's size does not grow with the samples.
+pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, Failure> {
     let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
     let vendor = ballbar_fit::vendor_comparison(&a.test, &renishaw);
-    json!({
+    if let Some(p) = crate::finite::first_non_finite(&(&renishaw, &vendor)) {
+        return Err(Failure::Analysis(anyhow!(
+            "{}: internal error (please report it): the Renishaw features' {p} is not finite",
+            a.file.display()
+        )));
+    }
+    let mut fit = serde_json::to_value(&a.analysis.fit).map_err(input)?;
+    if let (false, Some(o)) = (traces, fit.as_object_mut()) {
+        o.remove("model_trace");
+    }
+    Ok(json!({
         "file": a.file.display().to_string(),
         "machine": a.test.machine,
         "date_started": a.test.date_started.map(|d| d.to_string()),
         "plane": a.test.plane.test_plane.as_str(),
         "axis_names": [a.test.plane.a_axis_name, a.test.plane.b_axis_name],
         "iso230_4": a.analysis.iso230_4,
-        "fit": a.analysis.fit,
+        "fit": fit,
         "findings": a.diagnosis.findings,
         "renishaw": renishaw,
         "vendor_comparison": vendor,
-    })
+    }))
 }
 
 /// The polar (or linear) plot of an analysed test.
@@ -142,10 +164,20 @@ pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Plot {
     }
 }
 
+/// True when the test identifies at least one of the machine's error
+/// terms; otherwise only its ISO 230-4 values are worth reading.
+pub(crate) fn identifies_an_error(a: &Analysed) -> bool {
+    a.analysis.fit.terms.iter().any(|t| t.identifiable && t.term.is_ranked())
+}
+
+/// Analyses each file in turn and prints its report as soon as it is done
+/// (JSON: one object, or an array written element by element), so memory
+/// does not grow with the number of files.
 pub(crate) fn run(
     files: &[PathBuf],
     format: ReportFormat,
     plot: Option<&Path>,
+    traces: bool,
     opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
@@ -160,31 +192,41 @@ pub(crate) fn run(
         refuse_std_plot(p)?;
         crate::plot::check_plot_output(p, overwrite(opts.force))?;
     }
-    let mut reports = Vec::new();
-    for f in files {
-        reports.push(analyse_file(f, &opts.csv, &tol)?);
+    let array = format == ReportFormat::Json && files.len() > 1;
+    if array {
+        writeln!(out, "[")?;
     }
-    if let (Some(p), Some(a)) = (plot, reports.first()) {
-        write_plot(p, &plot_of(a, true, None).polar_svg(), overwrite(opts.force))?;
-    }
-    match format {
-        ReportFormat::Json => {
-            let v: Vec<serde_json::Value> = reports.iter().map(json_of).collect();
-            let v = if v.len() == 1 {
-                v.into_iter().next().unwrap_or_default()
-            } else {
-                serde_json::Value::Array(v)
-            };
-            writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
+    let mut partial = Vec::new();
+    for (i, f) in files.iter().enumerate() {
+        let a = analyse_file(f, &opts.csv, &tol)?;
+        if let (Some(p), 0) = (plot, i) {
+            write_plot(p, &plot_of(&a, true, None).polar_svg(), overwrite(opts.force))?;
         }
-        ReportFormat::Text => {
-            for (i, a) in reports.iter().enumerate() {
+        match format {
+            ReportFormat::Json => {
+                let text = serde_json::to_string_pretty(&json_of(&a, traces)?).map_err(input)?;
+                let sep = if array && i + 1 < files.len() { "," } else { "" };
+                writeln!(out, "{text}{sep}")?;
+            }
+            ReportFormat::Text => {
                 if i > 0 {
                     writeln!(out)?;
                 }
-                text(a, out)?;
+                text(&a, out)?;
             }
         }
+        if !identifies_an_error(&a) {
+            partial.push(crate::text::printable(&f.display().to_string()).into_owned());
+        }
+    }
+    if array {
+        writeln!(out, "]")?;
+    }
+    if !partial.is_empty() {
+        return Err(Failure::Partial(anyhow!(
+            "{}: the test identifies none of the machine's error terms; only its ISO 230-4 values are given (see \"Not identifiable\")",
+            partial.join(", ")
+        )));
     }
     Ok(())
 }
@@ -268,14 +310,47 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
         )?;
         finding_detail(f, true, true, out)?;
     }
-    let within: Vec<String> = a
+    let list = |f: &ballbar_diagnose::Finding| {
+        let se = f.values.iter().find_map(|v| v.std_err.map(|s| (v.value, s, &v.unit)));
+        match se {
+            Some((v, s, u)) if !f.significant => {
+                format!("{} {:.2} {} ({v:.2} ± {s:.2} {u})", f.title, f.magnitude, f.threshold_unit)
+            }
+            _ => format!("{} {:.2} {}", f.title, f.magnitude, f.threshold_unit),
+        }
+    };
+    let within: Vec<String> =
+        a.diagnosis.findings.iter().filter(|f| !f.exceeds && f.significant).map(list).collect();
+    writeln!(out, "Within tolerance: {}", within.join(", "))?;
+    let noise: Vec<String> = a
         .diagnosis
         .findings
         .iter()
-        .filter(|f| !f.exceeds)
-        .map(|f| format!("{} {:.2} {}", f.title, f.magnitude, f.threshold_unit))
+        .filter(|f| !f.significant && f.magnitude > f.threshold)
+        .map(list)
         .collect();
-    writeln!(out, "Within tolerance: {}", within.join(", "))?;
+    if !noise.is_empty() {
+        writeln!(
+            out,
+            "Over the threshold but within {} standard errors of zero, so not findings: {}",
+            ballbar_diagnose::SIGNIFICANCE,
+            noise.join(", ")
+        )?;
+    }
+    let missing: Vec<String> = a
+        .analysis
+        .fit
+        .terms
+        .iter()
+        .filter(|t| !t.identifiable)
+        .map(|t| format!("  {}: {}", t.term.renishaw_name(), t.reason.as_deref().unwrap_or("")))
+        .collect();
+    if !missing.is_empty() {
+        writeln!(out, "Not identifiable from this test (no value, no finding):")?;
+        for m in missing {
+            writeln!(out, "{m}")?;
+        }
+    }
     writeln!(out)?;
     let fit = &a.analysis.fit;
     writeln!(
@@ -284,12 +359,16 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
         fit.samples,
         fit.residual_rms_um,
         fit.condition_number,
-        fit.ranking()
-            .iter()
-            .take(5)
-            .map(|t| format!("{:?} {:.0} %", t.term, t.share_percent.unwrap_or(0.0)))
-            .collect::<Vec<_>>()
-            .join(", ")
+        if fit.ranking().is_empty() {
+            "none (no machine error identified)".to_string()
+        } else {
+            fit.ranking()
+                .iter()
+                .take(5)
+                .map(|t| format!("{:?} {:.0} %", t.term, t.share_percent.unwrap_or(0.0)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
     )?;
     Ok(())
 }

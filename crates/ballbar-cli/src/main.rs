@@ -1,7 +1,8 @@
 //! The `ballbar` command: glue between the libraries, files and the terminal.
 //!
 //! Exit codes: 0 success, 1 an analysis that cannot be done, 2 bad input or
-//! usage. Errors are one line on stderr: `error: FILE: what (where)`.
+//! usage, 3 a report of a test that identifies none of the machine's error
+//! terms (its ISO 230-4 values only). Errors are one line on stderr: `error: FILE: what (where)`.
 //! Output to a closed pipe ends quietly with 0.
 
 mod analyse;
@@ -11,6 +12,7 @@ mod demo;
 mod drive;
 mod export;
 mod files;
+mod finite;
 mod info;
 mod output;
 mod panics;
@@ -228,6 +230,11 @@ struct AnalyseArgs {
     /// Also write the polar plot (one FILE only): .svg or .png.
     #[arg(long, value_name = "OUT.svg|OUT.png")]
     plot: Option<PathBuf>,
+    /// Put the per-sample model trace (angle, model, measured) in the JSON
+    /// report; left out by default, so its size does not grow with the
+    /// samples.
+    #[arg(long)]
+    traces: bool,
     #[command(flatten)]
     opts: AnalysisOpts,
 }
@@ -324,6 +331,9 @@ pub(crate) enum Failure {
     Input(anyhow::Error),
     /// The analysis cannot be done: exit 1.
     Analysis(anyhow::Error),
+    /// The report is given, but the test identifies none of the machine's
+    /// error terms (ISO 230-4 values only): exit 3.
+    Partial(anyhow::Error),
     /// Standard output was closed: exit 0 quietly.
     BrokenPipe,
 }
@@ -358,7 +368,9 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
     match command {
         Command::Demo { out: dir, force } => demo::run(dir.as_deref(), overwrite(force), out),
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, out),
-        Command::Analyse(a) => analyse::run(&a.files, a.format, a.plot.as_deref(), &a.opts, out),
+        Command::Analyse(a) => {
+            analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
+        }
         Command::Plot(a) => plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, &a.opts),
         Command::Tune { drive, format } => tune::run(drive.as_deref(), format, out),
         Command::Batch(a) => {
@@ -426,6 +438,10 @@ fn main() -> ExitCode {
         Err(Failure::Analysis(e)) => {
             eprintln!("error: {}", one_line(&e));
             ExitCode::from(1)
+        }
+        Err(Failure::Partial(e)) => {
+            eprintln!("error: {}", one_line(&e));
+            ExitCode::from(3)
         }
     }
 }

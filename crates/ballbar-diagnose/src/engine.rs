@@ -153,6 +153,17 @@ impl Diagnosis {
     }
 }
 
+/// How many standard errors from zero a value must be to make a finding.
+pub const SIGNIFICANCE: f64 = 3.0;
+
+/// True when the values are clearly above their noise: some value with a
+/// standard error lies [`SIGNIFICANCE`] of them or more from zero, or none
+/// has a standard error (values not from the fit).
+fn significant(values: &[crate::finding::Measured]) -> bool {
+    let with: Vec<_> = values.iter().filter_map(|v| Some((v.value, v.std_err?))).collect();
+    with.is_empty() || with.iter().any(|(v, se)| v.abs() >= SIGNIFICANCE * se)
+}
+
 /// Runs every rule on an analysis of `test` and ranks the findings.
 ///
 /// Never fails: a rule that cannot see its error (a term the arc cannot
@@ -173,6 +184,7 @@ pub fn diagnose(
                 continue;
             }
             let report = o.term.and_then(|t| analysis.fit.term(t));
+            let significant = significant(&o.values);
             let axis = o.axis.map(|a| cx.axis_name(a).to_string());
             let signature = match &o.note {
                 Some(n) => format!("{}; {n}", rule.signature),
@@ -190,7 +202,8 @@ pub fn diagnose(
                 magnitude: o.magnitude,
                 threshold,
                 threshold_unit: rule.threshold_unit.to_string(),
-                exceeds: o.magnitude > threshold,
+                significant,
+                exceeds: o.magnitude > threshold && significant,
                 influence_um: report.and_then(|r| r.influence_um),
                 share_percent: report.and_then(|r| r.share_percent),
                 signature,

@@ -65,7 +65,10 @@ pub struct Finding {
     pub threshold: f64,
     /// The unit of `magnitude` and `threshold`.
     pub threshold_unit: String,
-    /// True when `magnitude > threshold`.
+    /// True when some value with a standard error lies at least three of
+    /// them from zero, or none has one (`docs/diagnostics.md`).
+    pub significant: bool,
+    /// True when `magnitude > threshold` and the values are significant.
     pub exceeds: bool,
     /// Influence on circularity (Renishaw's `_IC`), µm, for fitted terms.
     pub influence_um: Option<f64>,

@@ -29,7 +29,7 @@ mod tolerance;
 pub mod tune;
 
 pub use docs::rules_markdown;
-pub use engine::{Context, Diagnosis, Observation, diagnose};
+pub use engine::{Context, Diagnosis, Observation, SIGNIFICANCE, diagnose};
 pub use error::DiagnoseError;
 pub use finding::{Category, Finding, Measured, Remedy, WhatIf};
 pub use rules::{RULES, Rule};

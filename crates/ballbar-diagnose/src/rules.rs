@@ -818,13 +818,11 @@ fn changeover(cx: &Context<'_>) -> Vec<Observation> {
 
 fn centring(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
-    let off = e.centre_offset_a_um.hypot(e.centre_offset_b_um);
+    let (Some(a), Some(b)) = (e.centre_offset_a_um, e.centre_offset_b_um) else { return vec![] };
+    let off = a.hypot(b);
     vec![Observation {
         axis: None,
-        values: vec![
-            um("centre_offset_a_um", e.centre_offset_a_um, None),
-            um("centre_offset_b_um", e.centre_offset_b_um, None),
-        ],
+        values: vec![um("centre_offset_a_um", a, None), um("centre_offset_b_um", b, None)],
         magnitude: off,
         term: None,
         causes: None,
@@ -833,9 +831,9 @@ fn centring(cx: &Context<'_>) -> Vec<Observation> {
                 // The offsets are the circle's centre seen from the pivot.
                 "move the pivot by {:+.1} µm along {} and {:+.1} µm along {}, onto the circle's centre, \
                  and repeat",
-                e.centre_offset_a_um,
+                a,
                 cx.axis_name(0),
-                e.centre_offset_b_um,
+                b,
                 cx.axis_name(1)
             ),
             Some(off),
@@ -846,7 +844,7 @@ fn centring(cx: &Context<'_>) -> Vec<Observation> {
 }
 
 fn bar_length(cx: &Context<'_>) -> Vec<Observation> {
-    let g = cx.analysis.fit.errors.global_scale_um;
+    let Some(g) = cx.analysis.fit.errors.global_scale_um else { return vec![] };
     let ppm = g / (cx.radius_mm * 1000.0) * 1e6;
     vec![Observation {
         axis: None,

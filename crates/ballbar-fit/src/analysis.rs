@@ -10,6 +10,7 @@ use crate::error::FitError;
 use crate::fit::{
     Base, Columns, Solution, Stats, dot, scan_lag, scan_pitch, scan_spike_shape, solve_with, sum,
 };
+use crate::identify;
 use crate::iso::{IsoEvaluation, RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
 
@@ -43,6 +44,27 @@ pub struct TermReport {
     /// The largest per-run ISO circular deviation of the data with this
     /// term's contribution removed, µm (what-if).
     pub circular_deviation_without_um: Option<f64>,
+    /// The largest correlation of the term's coefficients with another
+    /// term's in the final fit (`docs/fit.md`, "Identifiability").
+    pub largest_correlation: Option<Correlation>,
+    /// The largest variance inflation of its coefficients: how many times
+    /// their variance exceeds that of an orthogonal design (1 = none).
+    pub variance_inflation: Option<f64>,
+}
+
+/// A term's largest correlation with another term.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Correlation {
+    /// The other term.
+    pub term: Term,
+    /// The correlation of their coefficients, −1 to 1.
+    pub value: f64,
+}
+
+impl From<identify::Trade> for Correlation {
+    fn from(t: identify::Trade) -> Correlation {
+        Correlation { term: t.with, value: t.corr }
+    }
 }
 
 /// Cyclic error of one axis in one run.
@@ -58,70 +80,103 @@ pub struct CyclicValues {
 }
 
 /// The error values in the units and signs Renishaw writes
-/// (`docs/fit.md` gives each convention with its equation).
+/// (`docs/fit.md` gives each convention with its equation). A value the
+/// test does not identify is absent (`None`, and left out of JSON); its
+/// term's [`TermReport`] says why.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ErrorValues {
     /// Mean centre along A over the runs, µm.
-    pub centre_offset_a_um: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_offset_a_um: Option<f64>,
     /// Mean centre along B over the runs, µm.
-    pub centre_offset_b_um: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_offset_b_um: Option<f64>,
     /// Centre shift CW − CCW along A, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset_a_shift_um: Option<f64>,
     /// Centre shift CW − CCW along B, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset_b_shift_um: Option<f64>,
     /// Radius change CW − CCW, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius_change_um: Option<f64>,
     /// Global scale: the mean radius offset, µm.
-    pub global_scale_um: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub global_scale_um: Option<f64>,
     /// Scale mismatch `(s_A − s_B)·2R = 4·c2`, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scale_mismatch_um: Option<f64>,
     /// Scale error of A, ppm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scale_error_a_ppm: Option<f64>,
     /// Scale error of B, ppm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scale_error_b_ppm: Option<f64>,
     /// Squareness `−2·s2/R`, µm/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub squareness_um_per_m: Option<f64>,
     /// Straightness of A (Renishaw's sign: −δ), µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub straightness_a_um: Option<f64>,
     /// Straightness of B, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub straightness_b_um: Option<f64>,
     /// Servo mismatch `2·m2/F`, ms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub servo_mismatch_ms: Option<f64>,
     /// The sin 4θ coefficient, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sin_4_theta_um: Option<f64>,
     /// Backlash of A at the +A and −A reversals, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash_a_pos_um: Option<f64>,
     /// See `backlash_a_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash_a_neg_um: Option<f64>,
     /// Backlash of B at the +B and −B reversals, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash_b_pos_um: Option<f64>,
     /// See `backlash_b_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub backlash_b_neg_um: Option<f64>,
     /// Lateral play of A, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lateral_play_a_um: Option<f64>,
     /// Lateral play of B, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lateral_play_b_um: Option<f64>,
     /// Reversal spike height at the +A / −A reversal, µm, outward positive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal_spikes_a_pos_um: Option<f64>,
     /// See `reversal_spikes_a_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal_spikes_a_neg_um: Option<f64>,
     /// Reversal spike height at the +B / −B reversal, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal_spikes_b_pos_um: Option<f64>,
     /// See `reversal_spikes_b_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reversal_spikes_b_neg_um: Option<f64>,
     /// Cyclic pitch of A, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_pitch_a_mm: Option<f64>,
     /// Cyclic pitch of B, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_pitch_b_mm: Option<f64>,
     /// Cyclic error of A in the CCW (forward) and CW (reverse) runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_a_fwd: Option<CyclicValues>,
     /// See `cyclic_a_fwd`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_a_rev: Option<CyclicValues>,
     /// Cyclic error of B, forward.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_b_fwd: Option<CyclicValues>,
     /// Cyclic error of B, reverse.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cyclic_b_rev: Option<CyclicValues>,
     /// Drift, µm/min.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drift_um_per_min: Option<f64>,
 }
 
@@ -212,6 +267,16 @@ pub struct Analysis {
     pub fit: FitReport,
 }
 
+/// The fewest samples a run needs for its ISO circle.
+pub(crate) const MIN_CIRCLE_SAMPLES: usize = 5;
+
+/// The least angle a run's samples must span for its ISO circle, degrees.
+pub(crate) const MIN_CIRCLE_SPAN_DEG: f64 = 1.0;
+
+/// The fewest samples per run for the error terms beyond the set-up: fewer
+/// fit the radius and centre only.
+pub(crate) const MIN_FIT_SAMPLES: usize = 16;
+
 pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
     let arc = test.arc();
     let mut out = Vec::new();
@@ -220,8 +285,22 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         if s.is_empty() {
             continue;
         }
-        if s.len() < 16 {
-            return Err(FitError::TooFewSamples { samples: s.len(), parameters: 16 });
+        if s.len() < MIN_CIRCLE_SAMPLES {
+            return Err(FitError::TooFewForCircle {
+                direction: run.direction(),
+                samples: s.len(),
+                needed: MIN_CIRCLE_SAMPLES,
+            });
+        }
+        let (lo, hi) = s
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.angle_deg), hi.max(x.angle_deg)));
+        if (hi - lo).is_nan() || hi - lo < MIN_CIRCLE_SPAN_DEG {
+            return Err(FitError::CollapsedArc {
+                direction: run.direction(),
+                span_deg: (hi - lo).max(0.0),
+                needed_deg: MIN_CIRCLE_SPAN_DEG,
+            });
         }
         let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
         let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
@@ -280,6 +359,8 @@ pub struct AnalysisPlan {
     dirs: Vec<i8>,
     params: Vec<Param>,
     not_identifiable: Vec<(Term, String)>,
+    /// Set-up terms fitted but not reported (they trade with each other).
+    flagged: Vec<(Term, String)>,
     base: Base,
 }
 
@@ -302,10 +383,43 @@ impl AnalysisPlan {
         let (samples, _, run_of) = samples_of(runs);
         let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
         let arc = test.arc();
-        let Recipe { params, not_identifiable } =
+        let Recipe { mut params, mut not_identifiable } =
             recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
-        let geometry: Vec<Param> = params.iter().copied().filter(|p| !is_shaped(p)).collect();
-        let base = Base::new(&geometry, &samples, &base_shape(test, config))?;
+        // Too few samples for anything but the set-up.
+        if let Some(r) = runs.iter().find(|r| r.theta.len() < MIN_FIT_SAMPLES) {
+            let why = format!(
+                "too few samples to fit it: the {} run has {} in its data arc (at least {MIN_FIT_SAMPLES} needed)",
+                r.direction,
+                r.theta.len()
+            );
+            for p in &params {
+                let t = p.term();
+                if !identify::is_setup(t) && !not_identifiable.iter().any(|(u, _)| *u == t) {
+                    not_identifiable.push((t, why.clone()));
+                }
+            }
+            params.retain(|p| identify::is_setup(p.term()));
+        }
+        // The geometry-only terms that trade, decided from their columns.
+        let shape = base_shape(test, config);
+        let mut flagged: Vec<(Term, String)> = Vec::new();
+        let base = loop {
+            let geometry: Vec<Param> = params.iter().copied().filter(|p| !is_shaped(p)).collect();
+            let base = Base::new(&geometry, &samples, &shape)?;
+            let k = base.params().len();
+            let Some((inflation, corr)) = identify::structure_of_gram(base.gram(), k) else {
+                break base;
+            };
+            let s =
+                identify::Structure { params: base.params(), inflation: &inflation, corr: &corr };
+            match settle(&s, &mut flagged) {
+                None => break base,
+                Some((term, reason)) => {
+                    params.retain(|p| p.term() != term);
+                    not_identifiable.push((term, reason));
+                }
+            }
+        };
         Ok(AnalysisPlan {
             config: config.clone(),
             radius_bits: test.test_radius_mm.to_bits(),
@@ -316,6 +430,7 @@ impl AnalysisPlan {
             dirs,
             params,
             not_identifiable,
+            flagged,
             base,
         })
     }
@@ -341,6 +456,25 @@ impl AnalysisPlan {
             return Err(FitError::PlanMismatch);
         }
         fit_planned(self, test, &runs, &y)
+    }
+}
+
+/// Applies [`identify::judge`] until it asks for a term to be left out
+/// (returned with the reason) or accepts the fit (`None`); set-up terms
+/// found to trade are added to `flagged` on the way.
+fn settle(
+    s: &identify::Structure<'_>,
+    flagged: &mut Vec<(Term, String)>,
+) -> Option<(Term, String)> {
+    loop {
+        let terms: Vec<Term> = flagged.iter().map(|(t, _)| *t).collect();
+        match identify::judge(s, &terms) {
+            identify::Verdict::Keep => return None,
+            identify::Verdict::Drop { term, reason } => return Some((term, reason)),
+            identify::Verdict::SetUp { terms, reason } => {
+                flagged.extend(terms.into_iter().map(|t| (t, reason.clone())));
+            }
+        }
     }
 }
 
@@ -382,7 +516,6 @@ fn fit_planned(
     let run_of: &[usize] = &plan.run_of;
     let dirs: &[i8] = &plan.dirs;
     let params = plan.params.clone();
-    let not_identifiable = &plan.not_identifiable;
     let arc = test.arc();
     let radius = test.test_radius_mm;
     let mut shape = base_shape(test, config);
@@ -470,7 +603,37 @@ fn fit_planned(
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
     }
-    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
+    // 6. What the test identifies: a term whose columns reach too few
+    //    samples, or that trades with another, is left out and the model
+    //    fitted again (`identify`); a full circle of an ordinary test needs
+    //    no second solve.
+    let mut not_identifiable = plan.not_identifiable.clone();
+    let mut flagged = plan.flagged.clone();
+    let mut extra = extra;
+    let mut rebuilt: Option<Base> = None;
+    let sol = loop {
+        let b = rebuilt.as_ref().unwrap_or(base);
+        let sol = solve_with(b, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
+        let thin = sol.params.iter().enumerate().find_map(|(j, p)| {
+            let n = identify::support(&sol.columns[j][sol.extents[j].clone()]);
+            (!identify::is_setup(p.term()) && n < identify::MIN_SUPPORT)
+                .then(|| (p.term(), identify::too_few(n)))
+        });
+        let s = identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
+        let Some((term, reason)) = thin.or_else(|| settle(&s, &mut flagged)) else { break sol };
+        not_identifiable.push((term, reason));
+        if extra.iter().any(|p| p.term() == term) {
+            extra.retain(|p| p.term() != term);
+        } else {
+            let geometry: Vec<Param> =
+                b.params().iter().copied().filter(|p| p.term() != term).collect();
+            let new = Base::new(&geometry, samples, &base_shape(test, config))?;
+            cache = Columns::for_base(&new);
+            rebuilt = Some(new);
+        }
+    };
+    let structure =
+        identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
 
     // Contributions of each term, per sample, from the final design, with
     // the range of samples outside which they are zero.
@@ -577,20 +740,24 @@ fn fit_planned(
             .fold(0.0, f64::max)
     };
     let mut terms: Vec<TermReport> = Vec::new();
+    let not_reported = |term: Term, reason: String| TermReport {
+        term,
+        identifiable: false,
+        reason: Some(reason),
+        influence_um: None,
+        share_percent: None,
+        rank: None,
+        circular_deviation_without_um: None,
+        largest_correlation: structure.trade_of(term).map(Correlation::from),
+        variance_inflation: structure.inflation_of(term),
+    };
     for term in Term::ALL {
         if config.exclude.contains(&term) {
             continue;
         }
-        if let Some((_, why)) = not_identifiable.iter().find(|(t, _)| *t == term) {
-            terms.push(TermReport {
-                term,
-                identifiable: false,
-                reason: Some(why.clone()),
-                influence_um: None,
-                share_percent: None,
-                rank: None,
-                circular_deviation_without_um: None,
-            });
+        let why = not_identifiable.iter().chain(&flagged).find(|(t, _)| *t == term);
+        if let Some((_, why)) = why {
+            terms.push(not_reported(term, why.clone()));
             continue;
         }
         if !sol.params.iter().any(|p| p.term() == term) {
@@ -599,15 +766,7 @@ fn fit_planned(
             } else {
                 "not fitted".to_string()
             };
-            terms.push(TermReport {
-                term,
-                identifiable: false,
-                reason: Some(reason),
-                influence_um: None,
-                share_percent: None,
-                rank: None,
-                circular_deviation_without_um: None,
-            });
+            terms.push(not_reported(term, reason));
             continue;
         }
         let e = contribution(term, &mut c);
@@ -620,6 +779,8 @@ fn fit_planned(
             rank: None,
             // What-if only for the machine errors that are ranked.
             circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c, &e)),
+            largest_correlation: structure.trade_of(term).map(Correlation::from),
+            variance_inflation: structure.inflation_of(term),
         });
         c[e].fill(0.0);
     }
@@ -638,7 +799,19 @@ fn fit_planned(
             (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
     }
 
-    let errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
+    let mut errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
+    if flagged.iter().any(|(t, _)| *t == Term::Centre) {
+        errors.centre_offset_a_um = None;
+        errors.centre_offset_b_um = None;
+        errors.offset_a_shift_um = None;
+        errors.offset_b_shift_um = None;
+    }
+    if flagged.iter().any(|(t, _)| *t == Term::Radius) {
+        errors.global_scale_um = None;
+        errors.radius_change_um = None;
+        errors.scale_error_a_ppm = None;
+        errors.scale_error_b_ppm = None;
+    }
     let model_trace = runs
         .iter()
         .zip(&ranges)
@@ -724,12 +897,12 @@ fn error_values(
         })
     };
     ErrorValues {
-        centre_offset_a_um: mean(per_run(&|d| Param::CentreA { d })),
-        centre_offset_b_um: mean(per_run(&|d| Param::CentreB { d })),
+        centre_offset_a_um: Some(mean(per_run(&|d| Param::CentreA { d }))),
+        centre_offset_b_um: Some(mean(per_run(&|d| Param::CentreB { d }))),
         offset_a_shift_um: shift(&|d| Param::CentreA { d }),
         offset_b_shift_um: shift(&|d| Param::CentreB { d }),
         radius_change_um: shift(&|d| Param::Radius { d }),
-        global_scale_um: global,
+        global_scale_um: Some(global),
         scale_mismatch_um: mismatch,
         // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
         scale_error_a_ppm: mismatch.map(|m| (global + m / 4.0) / (r_mm * 1000.0) * 1e6),

@@ -15,6 +15,30 @@ pub enum FitError {
         /// Parameters to fit.
         parameters: usize,
     },
+    /// A run has too few samples for its least-squares circle.
+    #[error(
+        "the {direction} run has {samples} samples in its data arc; a circle needs at least {needed}"
+    )]
+    TooFewForCircle {
+        /// The run.
+        direction: ballbar_data::Direction,
+        /// Samples in its data arc.
+        samples: usize,
+        /// Samples needed.
+        needed: usize,
+    },
+    /// A run's samples lie (nearly) at one angle.
+    #[error(
+        "the {direction} run's samples span only {span_deg:.4}° of arc (at least {needed_deg}° needed for a circle)"
+    )]
+    CollapsedArc {
+        /// The run.
+        direction: ballbar_data::Direction,
+        /// The angle its samples span, degrees.
+        span_deg: f64,
+        /// The least span accepted, degrees.
+        needed_deg: f64,
+    },
     /// A configuration value is out of range.
     #[error("configuration {name} = {value} is not valid ({expected})")]
     InvalidConfig {

@@ -54,6 +54,10 @@ pub(crate) struct Solution {
     pub params: Vec<Param>,
     pub coef: Vec<f64>,
     pub std_err: Vec<f64>,
+    /// The coefficients' correlation matrix (`k × k`, row-major; empty but
+    /// for [`Stats::Full`]).
+    pub corr: Vec<f64>,
+    pub vif: Vec<f64>,
     pub residual: Vec<f64>,
     pub rms: f64,
     pub condition: f64,
@@ -542,6 +546,18 @@ pub(crate) struct Base {
     coords: std::sync::Arc<Coordinates>,
 }
 
+impl Base {
+    /// The parameters factored (the dependent ones dropped).
+    pub(crate) fn params(&self) -> &[Param] {
+        &self.params
+    }
+
+    /// Their Gram matrix `XᵀX`, row-major.
+    pub(crate) fn gram(&self) -> &[f64] {
+        &self.gram
+    }
+}
+
 /// `Σ aᵢ` in four partial sums, several times faster than one running sum.
 pub(crate) fn sum(a: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
@@ -891,6 +907,8 @@ pub(crate) fn solve_with(
                     params,
                     coef: ne.coef,
                     std_err: vec![f64::NAN; ne.k],
+                    corr: Vec::new(),
+                    vif: Vec::new(),
                     rms: f64::NAN,
                     residual: Vec::new(),
                     condition: f64::NAN,
@@ -906,6 +924,8 @@ pub(crate) fn solve_with(
                     params,
                     coef: ne.coef,
                     std_err: vec![f64::NAN; ne.k],
+                    corr: Vec::new(),
+                    vif: Vec::new(),
                     rms: (rss / n as f64).sqrt(),
                     residual,
                     condition: f64::NAN,
@@ -926,9 +946,12 @@ pub(crate) fn solve_with(
                 let rss: f64 = dot(&residual, &residual);
                 let norms: Vec<f64> = ne.scale.iter().map(|s| 1.0 / s).collect();
                 let Design { columns, extents } = design(base, &ecols);
+                let (std_err, corr, vif) = std_errors(r.as_ref(), &norms, rss, n);
                 return Ok(Solution {
                     params,
-                    std_err: std_errors(r.as_ref(), &norms, rss, n),
+                    std_err,
+                    corr,
+                    vif,
                     coef: ne.coef,
                     rms: (rss / n as f64).sqrt(),
                     residual,
@@ -999,10 +1022,10 @@ fn solve_qr(
             }
         }
         let rss: f64 = dot(&residual, &residual);
-        let (std_err, condition) = if stats == Stats::Full {
+        let ((std_err, corr, vif), condition) = if stats == Stats::Full {
             (std_errors(r.as_ref(), &norms, rss, n), condition_of(r.as_ref())?)
         } else {
-            (vec![f64::NAN; k], f64::NAN)
+            ((vec![f64::NAN; k], Vec::new(), Vec::new()), f64::NAN)
         };
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
@@ -1014,6 +1037,8 @@ fn solve_qr(
             params,
             coef,
             std_err,
+            corr,
+            vif,
             rms: (rss / n as f64).sqrt(),
             residual,
             condition,
@@ -1023,17 +1048,32 @@ fn solve_qr(
 }
 
 /// Standard errors `σ·‖row j of R⁻¹‖ / ‖column j‖` from the R of the
-/// unit-norm design: `(RᵀR)⁻¹ = R⁻¹R⁻ᵀ`.
-fn std_errors(r: faer::MatRef<'_, f64>, norms: &[f64], rss: f64, n: usize) -> Vec<f64> {
+/// unit-norm design, `(RᵀR)⁻¹ = R⁻¹R⁻ᵀ`, and the coefficients' correlation
+/// matrix `Cᵢⱼ/√(CᵢᵢCⱼⱼ)` with `C = R⁻¹R⁻ᵀ` (scale-free, so the unit norms
+/// do not enter).
+fn std_errors(
+    r: faer::MatRef<'_, f64>,
+    norms: &[f64],
+    rss: f64,
+    n: usize,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let k = r.ncols();
     let sigma2 = rss / (n - k) as f64;
     let rinv = upper_inverse(r);
-    (0..k)
-        .map(|j| {
-            let row: f64 = (j..k).map(|c| rinv[(j, c)] * rinv[(j, c)]).sum();
-            (sigma2 * row).sqrt() / norms[j]
-        })
-        .collect()
+    let row =
+        |i: usize, j: usize| -> f64 { (i.max(j)..k).map(|c| rinv[(i, c)] * rinv[(j, c)]).sum() };
+    let diag: Vec<f64> = (0..k).map(|j| row(j, j)).collect();
+    let std_err = (0..k).map(|j| (sigma2 * diag[j]).sqrt() / norms[j]).collect();
+    let mut corr = vec![0.0; k * k];
+    for i in 0..k {
+        corr[i * k + i] = 1.0;
+        for j in 0..i {
+            let c = row(i, j) / (diag[i] * diag[j]).sqrt();
+            corr[i * k + j] = c;
+            corr[j * k + i] = c;
+        }
+    }
+    (std_err, corr, diag)
 }
 
 /// The condition number of the unit-norm design: that of its R.
@@ -1326,6 +1366,13 @@ pub(crate) struct Prepared {
 pub(crate) struct Sparse {
     idx: Vec<usize>,
     val: Vec<f64>,
+}
+
+impl Sparse {
+    /// Samples at a tenth of the peak or more ([`crate::identify::support`]).
+    fn support(&self) -> usize {
+        crate::identify::support(&self.val)
+    }
 }
 
 impl Sparse {
@@ -1894,14 +1941,19 @@ pub(crate) fn scan_spike_shape(
         near.iter()
             .zip(near_stick.iter().zip(&stick_rows))
             .map(|(n, (ns, rows))| {
-                axes(n.axis).then(|| {
-                    if matches!(spike[n.axis], SpikeShape::Stick { .. }) {
-                        let (col, at) = ns.column(spike[n.axis], radius_um);
-                        fixed.prepare_rows(col, rows, &at)
-                    } else {
-                        fixed.prepare(n.column(spike[n.axis], radius_um).0)
-                    }
-                })
+                if !axes(n.axis) {
+                    return None;
+                }
+                // A shape that reaches too few samples would fit their
+                // noise: such a candidate leaves its spike out.
+                if matches!(spike[n.axis], SpikeShape::Stick { .. }) {
+                    let (col, at) = ns.column(spike[n.axis], radius_um);
+                    (col.support() >= crate::identify::MIN_SUPPORT)
+                        .then(|| fixed.prepare_rows(col, rows, &at))
+                } else {
+                    let col = n.column(spike[n.axis], radius_um).0;
+                    (col.support() >= crate::identify::MIN_SUPPORT).then(|| fixed.prepare(col))
+                }
             })
             .collect()
     };

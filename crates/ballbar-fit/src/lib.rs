@@ -26,6 +26,7 @@ mod analysis;
 mod config;
 mod error;
 mod fit;
+mod identify;
 mod iso;
 mod model;
 mod renishaw;

@@ -332,9 +332,9 @@ fn diagnostics(o: &mut Out, a: &Analysis, version: &str) {
         Unit::Feedrate,
         iso.bidirectional.as_ref().and_then(|b| b.calculated_feed_mm_per_min),
     );
-    p("AF_CENTRE_OFFSET_A", um(), Some(e.centre_offset_a_um));
-    p("AF_CENTRE_OFFSET_B", um(), Some(e.centre_offset_b_um));
-    p("AF_GLOBAL_SCALE", um(), Some(e.global_scale_um));
+    p("AF_CENTRE_OFFSET_A", um(), e.centre_offset_a_um);
+    p("AF_CENTRE_OFFSET_B", um(), e.centre_offset_b_um);
+    p("AF_GLOBAL_SCALE", um(), e.global_scale_um);
     p("AF_SCALE_MISMATCH", um(), e.scale_mismatch_um);
     p("AF_STRAIGHTNESS_A", um(), e.straightness_a_um);
     p("AF_STRAIGHTNESS_B", um(), e.straightness_b_um);

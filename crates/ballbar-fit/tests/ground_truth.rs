@@ -132,11 +132,11 @@ fn set_up_errors_and_drift() {
         centre_offset_b_mm: -0.03,
         ..Default::default()
     });
-    near("centre A", Some(a.fit.errors.centre_offset_a_um), -50.0, 0.3);
-    near("centre B", Some(a.fit.errors.centre_offset_b_um), 30.0, 0.3);
+    near("centre A", a.fit.errors.centre_offset_a_um, -50.0, 0.3);
+    near("centre B", a.fit.errors.centre_offset_b_um, 30.0, 0.3);
     quiet(&a.fit.errors, &[]);
     let a = ideal(MachineErrors { bar_length_error_um: 5.0, ..Default::default() });
-    near("global scale", Some(a.fit.errors.global_scale_um), -5.0, 0.3);
+    near("global scale", a.fit.errors.global_scale_um, -5.0, 0.3);
     let a = ideal(MachineErrors { drift_um_per_min: 0.5, ..Default::default() });
     near("drift", a.fit.errors.drift_um_per_min, 0.5, 0.05);
 }

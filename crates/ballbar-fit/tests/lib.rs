@@ -3,4 +3,5 @@
 
 // The vendor's stored values are compared with tolerances, never exactly.
 mod ground_truth;
+mod identifiability;
 mod real_file;
