@@ -275,3 +275,69 @@ fn two_demos_at_once_take_two_folders() {
         assert!(dir.path().join(d).join("1-initial.b5r").exists(), "{d}");
     }
 }
+
+#[test]
+fn a_term_the_test_cannot_see_is_reported_as_such_and_nothing_else() {
+    // The simulated 220° ZX arc: its drift trades with the centre.
+    let out =
+        stdout_of(ballbar().args(["analyse", "--format", "json"]).arg(fixture("partial-zx.b5r")));
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let drift =
+        j["fit"]["terms"].as_array().unwrap().iter().find(|t| t["term"] == "drift").unwrap();
+    assert_eq!(drift["identifiable"], false);
+    let why = drift["reason"].as_str().unwrap();
+    assert!(why.starts_with("traded against the centre on this test (correlation 0.99"), "{why}");
+    let errors = j["fit"]["errors"].as_object().unwrap();
+    assert!(!errors.contains_key("drift_um_per_min") && errors.contains_key("squareness_um_per_m"));
+    assert!(j["findings"].as_array().unwrap().iter().all(|f| f["rule"] != "drift"));
+    let sq =
+        j["fit"]["terms"].as_array().unwrap().iter().find(|t| t["term"] == "squareness").unwrap();
+    assert!(sq["variance_inflation"].as_f64().unwrap() < 100.0, "{sq}");
+    assert!(sq["largest_correlation"]["value"].as_f64().unwrap().abs() < 0.995, "{sq}");
+    // Per-sample arrays only on request.
+    assert!(j["fit"].get("model_trace").is_none());
+    let with: serde_json::Value = serde_json::from_str(&stdout_of(
+        ballbar().args(["analyse", "--format", "json", "--traces"]).arg(fixture("partial-zx.b5r")),
+    ))
+    .unwrap();
+    assert_eq!(with["fit"]["model_trace"][0]["model_um"].as_array().unwrap().len(), 1500);
+    let text = stdout_of(ballbar().arg("analyse").arg(fixture("partial-zx.b5r")));
+    assert!(
+        text.contains("Not identifiable from this test") && text.contains("  DRIFT: traded"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_test_too_short_to_fit_gets_its_iso_values_and_exit_code_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("few.csv");
+    let mut text = String::from(
+        "# test_radius_mm = 100\n# programmed_feed_mm_per_min = 1000\ndirection,angle_deg,deviation_um\n",
+    );
+    for d in ["CCW", "CW"] {
+        for i in 0..10 {
+            let a = if d == "CCW" { 18 + 36 * i } else { 342 - 36 * i };
+            text.push_str(&format!("{d},{a},{:.4}\n", 0.2 * (i as f64 * 1.7).sin()));
+        }
+    }
+    std::fs::write(&p, text).unwrap();
+    let out = ballbar().arg("analyse").arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let report = String::from_utf8(out.stdout).unwrap();
+    assert!(report.contains("circular deviation G"), "{report}");
+    assert!(
+        report.contains("AF_SQUARENESS: too few samples to fit it: the CCW run has 10"),
+        "{report}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error: ") && err.contains("identifies none of the machine's error terms")
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let out = ballbar().args(["analyse", "--format", "json"]).arg(&p).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(j["iso230_4"]["runs"][1]["circular_deviation_um"].as_f64().unwrap() > 0.0);
+    assert!(j["findings"].as_array().unwrap().iter().all(|f| f["exceeds"] == false));
+}

@@ -22,6 +22,10 @@ pub fn rules_markdown() -> String {
          remedies with numbers. Findings are ranked: those exceeding their threshold first, then by \
          share of circularity, then by how far past the threshold. The what-if of a fitted term is the \
          largest per-run ISO circular deviation with that term removed from the data.\n\n\
+         A finding exceeds its threshold only when its values are also clearly above their noise: \
+         some value with a standard error lies at least three of them from zero (`significant`). \
+         A term the test does not identify (`docs/fit.md`, \"Identifiability\") gives no value and no \
+         finding.\n\n\
          Thresholds are defaults; give your own as JSON with any subset of the fields \
          (`ballbar analyse FILE --tolerances tol.json`), e.g. `{\"backlash_um\": 5, \
          \"screw_lead_mm\": [5, 5]}`. The screw leads (unknown by default) let the cyclic-error rule \

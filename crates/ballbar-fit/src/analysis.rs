@@ -565,6 +565,22 @@ fn fit_planned(
             shape.pitch_mm[axis as usize] = p;
         }
     }
+    let mut not_identifiable = plan.not_identifiable.clone();
+    for (axis, term) in [(0u8, Term::CyclicErrorA), (1, Term::CyclicErrorB)] {
+        let fitted =
+            params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis));
+        if fitted && pitches[axis as usize].is_none() {
+            let why = if range.0 >= range.1 {
+                format!(
+                    "the samples are too sparse for a cyclic pitch up to {} mm (four samples a period where the axis moves fastest resolve {:.1} mm and longer)",
+                    range.1, range.0
+                )
+            } else {
+                format!("no cyclic pitch found between {:.1} and {} mm", range.0, range.1)
+            };
+            not_identifiable.push((term, why));
+        }
+    }
     let params: Vec<Param> = params
         .into_iter()
         .filter(|p| match p {
@@ -607,7 +623,6 @@ fn fit_planned(
     //    samples, or that trades with another, is left out and the model
     //    fitted again (`identify`); a full circle of an ordinary test needs
     //    no second solve.
-    let mut not_identifiable = plan.not_identifiable.clone();
     let mut flagged = plan.flagged.clone();
     let mut extra = extra;
     let mut rebuilt: Option<Base> = None;
