@@ -376,6 +376,42 @@ fn xml(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// The most points a trace is drawn with: about two per pixel along the
+/// circumference of the largest plot, far below a recording's 10⁶ samples.
+pub(crate) const MAX_TRACE_POINTS: usize = 4000;
+
+/// A trace decimated to [`MAX_TRACE_POINTS`]: in consecutive buckets of
+/// samples, the lowest and the highest, in their order, so that no spike is
+/// lost; a trace of fewer points is kept whole.
+pub(crate) fn decimated(angle_deg: &[f64], value: &[f64]) -> Vec<(f64, f64)> {
+    let n = angle_deg.len().min(value.len());
+    let all = || angle_deg.iter().copied().zip(value.iter().copied());
+    if n <= MAX_TRACE_POINTS {
+        return all().collect();
+    }
+    let per = n.div_ceil(MAX_TRACE_POINTS / 2);
+    let mut out = Vec::with_capacity(MAX_TRACE_POINTS);
+    for lo in (0..n).step_by(per) {
+        let hi = (lo + per).min(n);
+        let (mut a, mut b) = (lo, lo);
+        for i in lo..hi {
+            if value[i] < value[a] {
+                a = i;
+            }
+            if value[i] > value[b] {
+                b = i;
+            }
+        }
+        for i in [a.min(b), a.max(b)] {
+            out.push((angle_deg[i], value[i]));
+        }
+        if a == b {
+            out.pop();
+        }
+    }
+    out
+}
+
 /// The measured traces of a test (data arc), and the model's if asked.
 pub(crate) fn traces(
     analysis: &Analysis,
@@ -394,7 +430,7 @@ pub(crate) fn traces(
             colour: c,
             dashed: false,
             width: 1.6,
-            points: tr.angle_deg.iter().copied().zip(tr.measured_um.iter().copied()).collect(),
+            points: decimated(&tr.angle_deg, &tr.measured_um),
         });
         if model {
             out.push(Trace {
@@ -402,7 +438,7 @@ pub(crate) fn traces(
                 colour: mc,
                 dashed: true,
                 width: 1.2,
-                points: tr.angle_deg.iter().copied().zip(tr.model_um.iter().copied()).collect(),
+                points: decimated(&tr.angle_deg, &tr.model_um),
             });
         }
     }
@@ -513,6 +549,20 @@ pub(crate) fn render(svg: &str) -> anyhow::Result<resvg::tiny_skia::Pixmap> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn decimation_keeps_every_extreme_and_short_traces_whole() {
+        let angle: Vec<f64> = (0..1_000_000).map(|i| i as f64 * 3.6e-4).collect();
+        let mut value: Vec<f64> = angle.iter().map(|a| (a * 0.1).sin()).collect();
+        value[123_457] = 50.0;
+        value[876_543] = -70.0;
+        let d = decimated(&angle, &value);
+        assert!(d.len() <= MAX_TRACE_POINTS, "{}", d.len());
+        assert!(d.contains(&(angle[123_457], 50.0)) && d.contains(&(angle[876_543], -70.0)));
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "in order");
+        let short = decimated(&angle[..10], &value[..10]);
+        assert_eq!(short.len(), 10);
+    }
 
     fn colour_near(p: &resvg::tiny_skia::Pixmap, x: f64, y: f64, hex: &str) -> bool {
         let want = u32::from_str_radix(&hex[1..], 16).unwrap();
