@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::drive::AxisSim;
 use crate::error::{Must, SimError, check};
+use crate::limits;
 use crate::machine::{AxisDrive, AxisErrors, Machine};
 
 /// The test to run: plane, geometry, feed, arcs, sampling.
@@ -133,8 +134,105 @@ impl CircularTest {
                 });
             }
         }
+        // The speed profile needs room for its two ramps: on a shorter path
+        // the reference would jump.
+        let v = self.feed_mm_per_min / 60.0;
+        let path_mm =
+            self.radius_mm * (self.arc_deg() + 2.0 * self.overshoot_angle_deg).to_radians();
+        if v * v / self.acceleration_mm_per_s2 > path_mm {
+            return Err(SimError::InvalidParameter {
+                name: "feed_mm_per_min",
+                value: self.feed_mm_per_min,
+                expected: "a feed whose two ramps (v²/a) fit the run's path",
+            });
+        }
         Ok(())
     }
+
+    /// The timing every run shares, checked against the limits.
+    fn timing(&self, machine: &Machine) -> Result<Timing, SimError> {
+        let r = self.radius_mm;
+        let v = self.feed_mm_per_min / 60.0;
+        let arc_deg = self.arc_deg();
+        let arc_time = r * arc_deg.to_radians() / v;
+        let n = (arc_time * self.sample_rate_hz).round().max(2.0);
+        let rate = n / arc_time;
+        let over_time = r * self.overshoot_angle_deg.to_radians() / v;
+        let m = (over_time * rate).round();
+        let samples = 2.0 * m + n;
+        if !within(samples, limits::MAX_SAMPLES_PER_RUN) {
+            return Err(SimError::TooManySamples { samples, limit: limits::MAX_SAMPLES_PER_RUN });
+        }
+        let profile = Profile {
+            v,
+            a: self.acceleration_mm_per_s2,
+            length: r * (arc_deg + 2.0 * self.overshoot_angle_deg).to_radians(),
+        };
+        let t_arc = profile.time_at(r * self.overshoot_angle_deg.to_radians());
+        let last_sample_s = t_arc + (samples - m - 0.5) / rate;
+        let t_end = last_sample_s.max(profile.duration());
+        // One time grid for both axes: whole sub-steps of at most `step_s`
+        // in the shorter controller period.
+        let base = [&machine.a, &machine.b]
+            .into_iter()
+            .filter_map(servo_period_s)
+            .reduce(f64::min)
+            .unwrap_or(self.step_s);
+        let n_sub = (base / self.step_s).ceil().max(1.0);
+        let h = base / n_sub;
+        // The run's loop stops at the last sample, or a second after t_end.
+        let steps = ((t_end + 1.0) / h).ceil();
+        if !within(steps, limits::MAX_SUB_STEPS) {
+            return Err(SimError::TooLong {
+                what: "circular test run",
+                sub_steps: steps,
+                duration_s: t_end,
+                step_s: h,
+                limit: limits::MAX_SUB_STEPS,
+            });
+        }
+        Ok(Timing { n: n as usize, m: m as usize, rate, profile, t_end, h })
+    }
+
+    /// The sub-steps of each run of this test on `machine`, after checking
+    /// the machine and the test.
+    ///
+    /// # Errors
+    /// As [`simulate`], before anything is simulated.
+    pub fn sub_steps_per_run(&self, machine: &Machine) -> Result<f64, SimError> {
+        machine.validate()?;
+        self.validate()?;
+        let t = self.timing(machine)?;
+        Ok(((t.t_end + 1.0) / t.h).ceil())
+    }
+}
+
+/// True when a count is at most `limit` (false for NaN).
+fn within(count: f64, limit: u64) -> bool {
+    count <= limit as f64
+}
+
+/// The controller period of a servo axis, s.
+fn servo_period_s(d: &AxisDrive) -> Option<f64> {
+    match d {
+        AxisDrive::Servo(s) => Some(s.params.sampling_period_s),
+        AxisDrive::Ideal => None,
+    }
+}
+
+/// The timing of a run: samples, rate, speed profile, sub-step.
+struct Timing {
+    /// Samples in the data arc.
+    n: usize,
+    /// Samples in each of the lead-in and lead-out.
+    m: usize,
+    /// Actual sampling rate, Hz.
+    rate: f64,
+    profile: Profile,
+    /// End of the run, s.
+    t_end: f64,
+    /// The sub-step, s.
+    h: f64,
 }
 
 /// The play (backlash) operator with a position-dependent width: the table
@@ -244,23 +342,20 @@ fn bar_reading_mm(machine: &Machine, radius: f64, u: f64, w: f64, t: f64) -> f64
 /// Simulates the test on the machine.
 ///
 /// # Errors
-/// [`SimError::InvalidParameter`] for a bad machine or test parameter.
+/// [`SimError::InvalidParameter`] or [`SimError::OutOfRange`] for a bad
+/// machine or test parameter; [`SimError::TooManySamples`] or
+/// [`SimError::TooLong`] for a run beyond [`limits::MAX_SAMPLES_PER_RUN`]
+/// or [`limits::MAX_SUB_STEPS`] (checked before anything is allocated);
+/// [`SimError::Diverged`] when a servo axis's state becomes non-finite or
+/// its following error passes
+/// [`limits::FOLLOWING_ERROR_LIMIT_SHARE_OF_RADIUS`] of the radius.
 pub fn simulate(machine: &Machine, test: &CircularTest) -> Result<Test, SimError> {
     machine.validate()?;
     test.validate()?;
+    let Timing { n, m, rate, profile, t_end: _, h } = test.timing(machine)?;
     let r = test.radius_mm;
-    let v = test.feed_mm_per_min / 60.0;
     let arc_deg = test.arc_deg();
-    let arc_time = r * arc_deg.to_radians() / v;
-    let n = (arc_time * test.sample_rate_hz).round().max(2.0) as usize;
-    let rate = n as f64 / arc_time;
-    let over_time = r * test.overshoot_angle_deg.to_radians() / v;
-    let m = (over_time * rate).round() as usize;
-    let profile = Profile {
-        v,
-        a: test.acceleration_mm_per_s2,
-        length: r * (arc_deg + 2.0 * test.overshoot_angle_deg).to_radians(),
-    };
+    let limit_m = limits::FOLLOWING_ERROR_LIMIT_SHARE_OF_RADIUS * r * 1e-3;
     let mut out = Test::new(r, test.feed_mm_per_min, Plane::new(test.plane));
     out.name = format!("{} {}deg {}mm simulated", test.plane, arc_deg, r);
     out.start_angle_deg = test.start_angle_deg;
@@ -304,29 +399,17 @@ pub fn simulate(machine: &Machine, test: &CircularTest) -> Result<Test, SimError
         let (u0, w0) = reference(0.0);
         let make = |drive: &AxisDrive, x0: f64| match drive {
             AxisDrive::Ideal => AxisRun::Ideal { pos_mm: x0 },
-            AxisDrive::Servo(s) => AxisRun::Servo(Box::new(AxisSim::new(s, x0 * 1e-3))),
+            AxisDrive::Servo(s) => AxisRun::Servo(Box::new(AxisSim::new(s, x0 * 1e-3, limit_m))),
         };
         let mut axes = [make(&machine.a, u0), make(&machine.b, w0)];
         let mut plays = [Play::default(), Play::default()];
         let errs = [&machine.errors.a, &machine.errors.b];
-        // One time grid for both axes: whole sub-steps of at most `step_s`
-        // in the shorter controller period; a servo samples every
+        // One time grid for both axes (`Timing::h`); a servo samples every
         // round(T/h) sub-steps (exact when the periods are multiples), an
         // ideal axis follows the continuous reference at every sub-step.
-        let period = |d: &AxisDrive| match d {
-            AxisDrive::Servo(s) => Some(s.params.sampling_period_s),
-            AxisDrive::Ideal => None,
-        };
-        let base = [&machine.a, &machine.b]
-            .into_iter()
-            .filter_map(period)
-            .reduce(f64::min)
-            .unwrap_or(test.step_s);
-        let n_sub = (base / test.step_s).ceil().max(1.0) as usize;
-        let h = base / n_sub as f64;
         let ticks_every: Vec<usize> = [&machine.a, &machine.b]
             .into_iter()
-            .map(|d| period(d).map_or(1, |p| (p / h).round().max(1.0) as usize))
+            .map(|d| servo_period_s(d).map_or(1, |p| (p / h).round().max(1.0) as usize))
             .collect();
 
         let table = |axes: &[AxisRun; 2], plays: &mut [Play; 2]| -> (f64, f64) {
@@ -363,7 +446,12 @@ pub fn simulate(machine: &Machine, test: &CircularTest) -> Result<Test, SimError
                     AxisRun::Servo(s) => {
                         if step.is_multiple_of(ticks_every[k]) {
                             let p = *now.get_or_insert_with(|| reference(t));
-                            s.sample(if k == 0 { p.0 } else { p.1 } * 1e-3);
+                            s.sample(t, if k == 0 { p.0 } else { p.1 } * 1e-3).map_err(
+                                |instability| SimError::Diverged {
+                                    what: "circular test",
+                                    instability,
+                                },
+                            )?;
                         }
                         s.advance(h);
                     }

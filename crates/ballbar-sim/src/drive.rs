@@ -13,9 +13,12 @@
 //! towards `K1·U − K2·M`); a change of sign of `ω` inside a sub-step is found
 //! analytically, so Coulomb and static friction switch at the right instant.
 
+use std::fmt;
+
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Must, SimError, check};
+use crate::error::{Must, Num, OutOfRange, SimError, check, check_bounds};
+use crate::limits::{self, drive as bound};
 
 /// Table 1 of the paper: the experimental feed-drive parameters, plus the
 /// amplifier gain and DAC data the text gives.
@@ -23,6 +26,7 @@ use crate::error::{Must, SimError, check};
 /// Units are in the names. See [`DriveParameters::paper_table_1`] for the
 /// reading of the table that reproduces the paper's derived values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DriveParameters {
     /// Motor rated power, W.
     pub rated_power_w: f64,
@@ -217,43 +221,310 @@ impl DriveParameters {
             - d.alpha * self.torque_constant_nm_per_a * self.armature_resistance_ohm / den * m_nm
     }
 
-    /// Checks that the parameters make a drive that can be simulated.
+    /// Checks every parameter against its physical bounds
+    /// ([`limits::drive`], `docs/drive-model.md`), then that the derived
+    /// quantities are finite and positive.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming the first bad one.
+    /// [`SimError::OutOfRange`] naming the first parameter outside its
+    /// range (its field name, value and the range with units);
+    /// [`SimError::InvalidParameter`] for a derived quantity that is not.
     pub fn validate(&self) -> Result<(), SimError> {
-        let positive = [
-            ("armature_resistance_ohm", self.armature_resistance_ohm),
-            ("torque_constant_nm_per_a", self.torque_constant_nm_per_a),
-            ("load_inertia_kg_m2", self.load_inertia_kg_m2),
-            ("amplifier_gain", self.amplifier_gain),
-            ("screw_lead_mm", self.screw_lead_mm),
-            ("gear_ratio", self.gear_ratio),
-            ("encoder_pulses_per_rev", self.encoder_pulses_per_rev),
-            ("dac_voltage_v", self.dac_voltage_v),
-            ("sampling_period_s", self.sampling_period_s),
-        ];
-        check(Must::Positive, &positive)?;
-        let non_negative = [
-            ("velocity_constant_v_s_per_rad", self.velocity_constant_v_s_per_rad),
-            ("viscous_friction_nm_s_per_rad", self.viscous_friction_nm_s_per_rad),
-            ("tachometer_gain_v_s_per_rad", self.tachometer_gain_v_s_per_rad),
-            ("cutting_force_n", self.cutting_force_n),
-        ];
-        check(Must::NonNegative, &non_negative)?;
-        if !(1..=32).contains(&self.dac_bits) {
-            return Err(SimError::InvalidParameter {
-                name: "dac_bits",
-                value: self.dac_bits as f64,
-                expected: "1 to 32",
-            });
+        check_bounds(&[
+            ("rated_power_w", self.rated_power_w, bound::RATED_POWER_W),
+            ("rated_voltage_v", self.rated_voltage_v, bound::RATED_VOLTAGE_V),
+            ("rated_torque_nm", self.rated_torque_nm, bound::RATED_TORQUE_NM),
+            ("rated_speed_rpm", self.rated_speed_rpm, bound::RATED_SPEED_RPM),
+            ("max_current_a", self.max_current_a, bound::MAX_CURRENT_A),
+            (
+                "armature_resistance_ohm",
+                self.armature_resistance_ohm,
+                bound::ARMATURE_RESISTANCE_OHM,
+            ),
+            (
+                "torque_constant_nm_per_a",
+                self.torque_constant_nm_per_a,
+                bound::TORQUE_CONSTANT_NM_PER_A,
+            ),
+            (
+                "velocity_constant_v_s_per_rad",
+                self.velocity_constant_v_s_per_rad,
+                bound::VELOCITY_CONSTANT_V_S_PER_RAD,
+            ),
+            (
+                "max_angular_acceleration_rad_per_s2",
+                self.max_angular_acceleration_rad_per_s2,
+                bound::MAX_ANGULAR_ACCELERATION_RAD_PER_S2,
+            ),
+            ("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2, bound::ROTOR_INERTIA_KG_M2),
+            ("load_inertia_kg_m2", self.load_inertia_kg_m2, bound::LOAD_INERTIA_KG_M2),
+            (
+                "viscous_friction_nm_s_per_rad",
+                self.viscous_friction_nm_s_per_rad,
+                bound::VISCOUS_FRICTION_NM_S_PER_RAD,
+            ),
+            (
+                "tachometer_gain_v_s_per_rad",
+                self.tachometer_gain_v_s_per_rad,
+                bound::TACHOMETER_GAIN_V_S_PER_RAD,
+            ),
+            ("amplifier_gain", self.amplifier_gain, bound::AMPLIFIER_GAIN),
+            ("screw_lead_mm", self.screw_lead_mm, bound::SCREW_LEAD_MM),
+            ("gear_ratio", self.gear_ratio, bound::GEAR_RATIO),
+            ("encoder_pulses_per_rev", self.encoder_pulses_per_rev, bound::ENCODER_PULSES_PER_REV),
+            ("dac_voltage_v", self.dac_voltage_v, bound::DAC_VOLTAGE_V),
+            ("dac_bits", f64::from(self.dac_bits), bound::DAC_BITS),
+            ("slide_mass_kg", self.slide_mass_kg, bound::SLIDE_MASS_KG),
+            ("cutting_force_n", self.cutting_force_n, bound::CUTTING_FORCE_N),
+            ("sampling_period_s", self.sampling_period_s, bound::SAMPLING_PERIOD_S),
+        ])?;
+        // Within the bounds these cannot fail; the check keeps a future
+        // bound from letting a degenerate drive through unnoticed.
+        let d = self.derived();
+        check(
+            Must::Positive,
+            &[
+                ("tau_s (derived)", d.tau_s),
+                ("k1_rad_per_v_s (derived)", d.k1_rad_per_v_s),
+                ("k2_rad_per_n_m_s (derived)", d.k2_rad_per_n_m_s),
+                ("kc_v_per_bit (derived)", d.kc_v_per_bit),
+                ("ke_pulses_per_rad (derived)", d.ke_pulses_per_rad),
+                ("kg_m_per_rad (derived)", d.kg_m_per_rad),
+            ],
+        )
+    }
+
+    /// The largest DAC voltage the controller puts out, V: the largest code
+    /// `2ⁿ⁻¹ − 1` times Kc.
+    pub fn max_output_v(&self) -> f64 {
+        let code_max = 2f64.powi(self.dac_bits as i32 - 1) - 1.0;
+        code_max * self.derived().kc_v_per_bit
+    }
+
+    /// The slide's top speed, mm/s: the steady speed of the velocity loop at
+    /// the DAC's largest output against a Coulomb friction `coulomb_nm`
+    /// (`Kg·(K1·U_max − K2·M_c)`, eq. 13; 0 when friction wins).
+    pub fn top_speed_mm_per_s(&self, coulomb_nm: f64) -> f64 {
+        let d = self.derived();
+        let omega = d.k1_rad_per_v_s * self.max_output_v() - d.k2_rad_per_n_m_s * coulomb_nm;
+        (omega * d.kg_m_per_rad * 1e3).max(0.0)
+    }
+
+    /// The largest torque the drive applies at rest, N·m: `K1·U_max/K2`, the
+    /// load that holds the velocity loop at zero speed at the DAC's largest
+    /// output (what static friction is compared with).
+    pub fn max_torque_nm(&self) -> f64 {
+        let d = self.derived();
+        d.k1_rad_per_v_s * self.max_output_v() / d.k2_rad_per_n_m_s
+    }
+
+    /// The plant sampled through the zero-order hold (eq. 22'): from the
+    /// held voltage to the encoder count over one period T.
+    fn sampled(&self) -> SampledPlant {
+        let d = self.derived();
+        let tau = d.tau_s;
+        let x = self.sampling_period_s / tau;
+        // φ1 = x − 1 + e^(−x) and φ0 = 1 − (1 + x)·e^(−x) lose every digit
+        // to cancellation when T ≪ τ; their series do not.
+        let (phi1, phi0) = if x < 0.5 {
+            // term = (−1)^k·x^k/k!, from k = 2.
+            let (mut p1, mut p0, mut term) = (0.0, 0.0, -x);
+            for k in 2..=24 {
+                term *= -x / k as f64;
+                p1 += term;
+                p0 += term * (k - 1) as f64;
+            }
+            (p1, p0)
+        } else {
+            let a = (-x).exp();
+            (x - 1.0 + a, 1.0 - (1.0 + x) * a)
+        };
+        SampledPlant {
+            a: (-x).exp(),
+            one_minus_a: -(-x).exp_m1(),
+            b1: tau * phi1,
+            b0: tau * phi0,
+            gain_per_s: d.kc_v_per_bit * d.ke_pulses_per_rad * d.k1_rad_per_v_s,
         }
-        Ok(())
+    }
+
+    /// The sampled position loop with `controller`, linearised (no
+    /// quantisation, no DAC limit, no friction): its characteristic
+    /// polynomial, its largest pole and whether it is stable.
+    ///
+    /// With `a = e^(−T/τ)` the hold gives the plant
+    /// `G(z) = K1·(b1·z + b0)/((z − 1)(z − a))` from volts to motor angle,
+    /// `b1 = T − τ(1 − a)`, `b0 = τ(1 − a) − a·T`; the controller (eq. 23)
+    /// is `Kc·Ke·((Kp + Kd/T)·z − Kd/T)/z` from the angle to volts. The closed
+    /// loop's characteristic polynomial is
+    ///
+    /// `z·(z − 1)(z − a) + g·((Kp + Kd/T)·z − Kd/T)·(b1·z + b0)`, `g = Kc·Ke·K1`,
+    ///
+    /// and the loop is stable when all three roots lie inside the unit
+    /// circle, decided by Jury's test on terms that keep their digits when
+    /// T ≪ τ. The P loop is stable exactly for
+    /// `0 < Kp < (1 − a)/(g·b0)` ([`DriveParameters::kp_stability_limit`]).
+    pub fn discrete_loop(&self, controller: Controller) -> DiscreteLoop {
+        let s = self.sampled();
+        let t = self.sampling_period_s;
+        let (g, a, b1, b0) = (s.gain_per_s, s.a, s.b1, s.b0);
+        let q = controller.kd / t;
+        let p = controller.kp + q;
+        let c2 = -(1.0 + a) + g * p * b1;
+        let c1 = a + g * (p * b0 - q * b1);
+        let c0 = -g * q * b0;
+        // Jury's conditions for z³ + c2·z² + c1·z + c0, each expanded so that
+        // no two numbers near 1 are subtracted: P(1) > 0, P(−1) < 0,
+        // |c0| < 1 and 1 − c0² > |c0·c2 − c1|.
+        let p_at_1 = g * controller.kp * (b1 + b0);
+        let minus_p_at_minus_1 = 2.0 * (1.0 + a) - g * (p + q) * (b1 - b0);
+        let common = g * q * b0 * (1.0 + a) - g * g * p * q * b0 * b1 - g * p * b0 + g * q * b1;
+        let c0_sq = g * g * q * q * b0 * b0;
+        let m_plus = s.one_minus_a + common - c0_sq;
+        let m_minus = (1.0 + a) - common - c0_sq;
+        let stable = p_at_1 > 0.0
+            && minus_p_at_minus_1 > 0.0
+            && g * q * b0 < 1.0
+            && m_plus > 0.0
+            && m_minus > 0.0;
+        DiscreteLoop {
+            characteristic: [c2, c1, c0],
+            largest_pole_magnitude: largest_root_magnitude(c2, c1, c0),
+            stable,
+        }
+    }
+
+    /// The largest Kp for which the sampled P loop (Kd = 0) is stable:
+    /// `(1 − a)/(g·b0)` (see [`DriveParameters::discrete_loop`]); 60.006 for
+    /// Table 1 at T = 10 ms.
+    pub fn kp_stability_limit(&self) -> f64 {
+        let s = self.sampled();
+        s.one_minus_a / (s.gain_per_s * s.b0)
+    }
+}
+
+/// The zero-order-hold sampled plant of [`DriveParameters::discrete_loop`].
+#[derive(Clone, Copy, Debug)]
+struct SampledPlant {
+    a: f64,
+    one_minus_a: f64,
+    b1: f64,
+    b0: f64,
+    /// g = Kc·Ke·K1, counts per second per DAC code.
+    gain_per_s: f64,
+}
+
+/// The magnitude of the largest root of `z³ + c2·z² + c1·z + c0`: the real
+/// root by bisection inside Cauchy's bound, the other two from the
+/// quadratic left after dividing it out.
+fn largest_root_magnitude(c2: f64, c1: f64, c0: f64) -> f64 {
+    let f = |z: f64| ((z + c2) * z + c1) * z + c0;
+    let bound = 1.0 + c2.abs().max(c1.abs()).max(c0.abs());
+    if !bound.is_finite() {
+        return f64::INFINITY;
+    }
+    // f(−bound) < 0 < f(bound): every real root lies strictly inside.
+    let (mut lo, mut hi) = (-bound, bound);
+    for _ in 0..2200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if f(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let r = 0.5 * (lo + hi);
+    // (z − r)(z² + d1·z + d0); d0 from the constant term when r is large,
+    // where that division is the stable one.
+    let d1 = c2 + r;
+    let d0 = if r.abs() > 1.0 { -c0 / r } else { c1 + r * d1 };
+    let disc = d1 * d1 - 4.0 * d0;
+    let pair = if disc < 0.0 {
+        d0.sqrt()
+    } else {
+        let q = -0.5 * (d1 + disc.sqrt().copysign(d1));
+        if q == 0.0 { 0.0 } else { q.abs().max((d0 / q).abs()) }
+    };
+    r.abs().max(pair)
+}
+
+/// The sampled position loop of [`DriveParameters::discrete_loop`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscreteLoop {
+    /// `[c2, c1, c0]` of the monic characteristic polynomial
+    /// `z³ + c2·z² + c1·z + c0`.
+    pub characteristic: [f64; 3],
+    /// The largest magnitude of its roots (the poles of the closed loop).
+    pub largest_pole_magnitude: f64,
+    /// True when every pole lies inside the unit circle (Jury's test).
+    pub stable: bool,
+}
+
+impl DiscreteLoop {
+    /// Why the loop is unstable, or `None` when it is stable.
+    pub fn instability(&self) -> Option<Instability> {
+        (!self.stable).then_some(Instability::PoleOutsideUnitCircle {
+            largest_pole_magnitude: self.largest_pole_magnitude,
+        })
+    }
+}
+
+/// Why a position loop is not stable: the analytic verdict on the sampled
+/// linear loop, or what ended a simulation that diverged.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "cause", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Instability {
+    /// The sampled linear loop has a pole on or outside the unit circle
+    /// ([`DriveParameters::discrete_loop`]).
+    PoleOutsideUnitCircle {
+        /// The largest pole magnitude |z|.
+        largest_pole_magnitude: f64,
+    },
+    /// An axis's following error passed the simulation's limit
+    /// ([`limits::FOLLOWING_ERROR_LIMIT_M`], or a share of a circular test's
+    /// radius): the loop ran away, or the drive could not follow.
+    FollowingError {
+        /// When, s from the start of the run.
+        time_s: f64,
+        /// The following error reached, mm.
+        following_error_mm: f64,
+        /// The limit, mm.
+        limit_mm: f64,
+    },
+    /// The simulated state became NaN or infinite.
+    NonFinite {
+        /// When, s from the start of the run.
+        time_s: f64,
+    },
+}
+
+impl fmt::Display for Instability {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Instability::PoleOutsideUnitCircle { largest_pole_magnitude } => write!(
+                f,
+                "the sampled position loop has a pole at |z| = {largest_pole_magnitude:.4} (stable needs every |z| < 1)"
+            ),
+            Instability::FollowingError { time_s, following_error_mm, limit_mm } => write!(
+                f,
+                "the following error reached {} mm at t = {time_s:.3} s, beyond the {} mm limit (the loop runs away or the drive cannot follow)",
+                Num(following_error_mm),
+                Num(limit_mm)
+            ),
+            Instability::NonFinite { time_s } => {
+                write!(f, "the simulated state became non-finite at t = {time_s:.3} s")
+            }
+        }
     }
 }
 
 /// The numeric position controller: P, or PD with `D = Kd·(z − 1)/(T·z)`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Controller {
     /// Proportional gain Kp, DAC codes per count.
     pub kp: f64,
@@ -269,10 +540,20 @@ impl Controller {
 
     /// The paper's remedy: Kp = 25, Kd = 0.1.
     pub const PAPER_COMPENSATED: Controller = Controller { kp: 25.0, kd: 0.1 };
+
+    /// Checks both gains against their bounds ([`limits::drive::KP`],
+    /// [`limits::drive::KD`]).
+    ///
+    /// # Errors
+    /// [`OutOfRange`] naming `kp` or `kd`.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        check_bounds(&[("kp", self.kp, bound::KP), ("kd", self.kd, bound::KD)])
+    }
 }
 
 /// Friction at the motor shaft (the load torque through K2).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Friction {
     /// Coulomb (sliding) friction torque, N·m, opposing motion.
     pub coulomb_nm: f64,
@@ -280,6 +561,19 @@ pub struct Friction {
     /// until the drive's torque exceeds it. Values below `coulomb_nm` act as
     /// `coulomb_nm`.
     pub static_nm: f64,
+}
+
+impl Friction {
+    /// Checks both torques against their bounds.
+    ///
+    /// # Errors
+    /// [`OutOfRange`] naming `coulomb_nm` or `static_nm`.
+    pub fn validate(&self) -> Result<(), OutOfRange> {
+        check_bounds(&[
+            ("coulomb_nm", self.coulomb_nm, bound::COULOMB_NM),
+            ("static_nm", self.static_nm, bound::STATIC_NM),
+        ])
+    }
 }
 
 /// One servo axis: drive, controller, friction.
@@ -307,21 +601,24 @@ impl ServoAxis {
         }
     }
 
-    /// Checks parameters, controller and friction.
+    /// Checks parameters, controller, friction and load against their
+    /// bounds.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`].
+    /// [`SimError::OutOfRange`] (or [`SimError::InvalidParameter`] for a
+    /// derived quantity), naming the first bad value.
     pub fn validate(&self) -> Result<(), SimError> {
         self.params.validate()?;
-        let checks = [
-            ("kp", self.controller.kp),
-            ("kd", self.controller.kd),
-            ("coulomb_nm", self.friction.coulomb_nm),
-            ("static_nm", self.friction.static_nm),
-            ("load_force_n", self.load_force_n),
-        ];
-        check(Must::NonNegative, &checks)?;
+        self.controller.validate()?;
+        self.friction.validate()?;
+        bound::LOAD_FORCE_N.check("load_force_n", self.load_force_n)?;
         Ok(())
+    }
+
+    /// The sampled position loop of this axis
+    /// ([`DriveParameters::discrete_loop`]).
+    pub fn discrete_loop(&self) -> DiscreteLoop {
+        self.params.discrete_loop(self.controller)
     }
 }
 
@@ -348,11 +645,14 @@ pub(crate) struct AxisSim {
     stuck: bool,
     prev_error: Option<f64>,
     u_volts: f64,
+    /// The following error that ends a run as diverged, m.
+    limit_m: f64,
 }
 
 impl AxisSim {
-    /// A drive at rest at slide position `x0_m`, locked on it.
-    pub(crate) fn new(axis: &ServoAxis, x0_m: f64) -> AxisSim {
+    /// A drive at rest at slide position `x0_m`, locked on it; a following
+    /// error beyond `limit_m` ends the run ([`AxisSim::sample`]).
+    pub(crate) fn new(axis: &ServoAxis, x0_m: f64, limit_m: f64) -> AxisSim {
         let d = axis.params.derived();
         AxisSim {
             k1: d.k1_rad_per_v_s,
@@ -374,6 +674,7 @@ impl AxisSim {
             stuck: true,
             prev_error: None,
             u_volts: 0.0,
+            limit_m,
         }
     }
 
@@ -382,13 +683,24 @@ impl AxisSim {
         self.kg * self.theta
     }
 
-    /// The controller period T, s.
-    pub(crate) fn period_s(&self) -> f64 {
-        self.period
-    }
-
-    /// A controller sample: reads the encoder, updates the held DAC voltage.
-    pub(crate) fn sample(&mut self, reference_m: f64) {
+    /// A controller sample at `t_s`: reads the encoder, updates the held
+    /// DAC voltage.
+    ///
+    /// # Errors
+    /// The [`Instability`] that ends the run: a state that is no longer
+    /// finite, or a following error beyond the limit.
+    pub(crate) fn sample(&mut self, t_s: f64, reference_m: f64) -> Result<(), Instability> {
+        if !(self.theta.is_finite() && self.omega.is_finite() && self.u_volts.is_finite()) {
+            return Err(Instability::NonFinite { time_s: t_s });
+        }
+        let following_m = reference_m - self.position_m();
+        if following_m.abs() > self.limit_m {
+            return Err(Instability::FollowingError {
+                time_s: t_s,
+                following_error_mm: following_m.abs() * 1e3,
+                limit_mm: self.limit_m * 1e3,
+            });
+        }
         let counts = (self.ke * self.theta).floor();
         let ref_counts = (self.ke * reference_m / self.kg).round();
         let e = ref_counts - counts;
@@ -397,6 +709,7 @@ impl AxisSim {
         let code =
             (self.kp * e + self.kd * de / self.period).round().clamp(-self.code_max, self.code_max);
         self.u_volts = code * self.kc;
+        Ok(())
     }
 
     /// The torque the drive applies at rest, N·m: the load that would hold
@@ -441,7 +754,10 @@ impl AxisSim {
                 return;
             }
             // ω reaches zero inside the step, at t* = τ·ln((ω0 − target)/(−target)).
-            let t_star = (self.tau * ((self.omega - target) / (-target)).ln()).clamp(0.0, h);
+            // A NaN here (a degenerate drive) ends the sub-step rather than
+            // poisoning `h`; the next sample reports the state.
+            let t_star = self.tau * ((self.omega - target) / (-target)).ln();
+            let t_star = if t_star.is_nan() { h } else { t_star.clamp(0.0, h) };
             let a_star = (-t_star / self.tau).exp();
             self.theta += target * t_star + (self.omega - target) * self.tau * (1.0 - a_star);
             self.omega = 0.0;
@@ -466,6 +782,52 @@ pub struct MovementCycle {
     /// Integration sub-step, s (the controller period is divided into whole
     /// sub-steps no longer than this).
     pub step_s: f64,
+}
+
+impl MovementCycle {
+    /// The cycle's simulated time, s: two rests and two strokes.
+    pub fn duration_s(&self) -> f64 {
+        let v = self.feed_mm_per_min / 60.0;
+        2.0 * self.rest_s + 2.0 * stroke_duration_s(self.stroke_mm, v, self.acceleration_mm_per_s2)
+    }
+
+    /// The sub-steps (records) the cycle takes on a drive sampled every
+    /// `sampling_period_s` (infinite or NaN for values no simulation takes).
+    pub fn sub_steps(&self, sampling_period_s: f64) -> f64 {
+        sub_steps(self.duration_s(), sampling_period_s, self.step_s).0
+    }
+}
+
+/// The sub-steps of a simulation of `duration_s` whose controller samples
+/// every `period_s`, each period split into `n = ⌈T/step⌉` whole sub-steps
+/// no longer than `step_s`: `(⌈duration/T⌉·n, n)`. In floating point, so
+/// that no value can overflow before it is checked.
+pub(crate) fn sub_steps(duration_s: f64, period_s: f64, step_s: f64) -> (f64, f64) {
+    let n_sub = (period_s / step_s).ceil().max(1.0);
+    ((duration_s / period_s).ceil() * n_sub, n_sub)
+}
+
+/// The sub-steps (records) of [`step_response`] for a drive sampled every
+/// `sampling_period_s`.
+pub fn step_response_sub_steps(sampling_period_s: f64, duration_s: f64, sub_step_s: f64) -> f64 {
+    sub_steps(duration_s, sampling_period_s, sub_step_s).0
+}
+
+/// Refuses a simulation that keeps a record per sub-step when it would
+/// take more than [`limits::MAX_RECORDED_STEPS`].
+fn check_recorded(what: &'static str, steps: f64, duration_s: f64, h: f64) -> Result<(), SimError> {
+    // NaN fails the comparison too.
+    if steps <= limits::MAX_RECORDED_STEPS as f64 {
+        Ok(())
+    } else {
+        Err(SimError::TooLong {
+            what,
+            sub_steps: steps,
+            duration_s,
+            step_s: h,
+            limit: limits::MAX_RECORDED_STEPS,
+        })
+    }
 }
 
 impl Default for MovementCycle {
@@ -539,7 +901,11 @@ pub struct CycleResult {
 /// Runs the paper's movement cycle on one axis.
 ///
 /// # Errors
-/// [`SimError::InvalidParameter`] for bad drive or cycle values.
+/// [`SimError::OutOfRange`] or [`SimError::InvalidParameter`] for bad drive
+/// or cycle values; [`SimError::TooLong`] when the cycle would take more
+/// than [`limits::MAX_RECORDED_STEPS`] sub-steps (checked before anything
+/// is allocated); [`SimError::Diverged`] when the state becomes non-finite
+/// or the following error passes [`limits::FOLLOWING_ERROR_LIMIT_M`].
 pub fn movement_cycle(axis: &ServoAxis, cycle: &MovementCycle) -> Result<CycleResult, SimError> {
     axis.validate()?;
     check(
@@ -551,6 +917,7 @@ pub fn movement_cycle(axis: &ServoAxis, cycle: &MovementCycle) -> Result<CycleRe
             ("step_s", cycle.step_s),
         ],
     )?;
+    check(Must::NonNegative, &[("rest_s", cycle.rest_s)])?;
     let v = cycle.feed_mm_per_min / 60.0;
     let a = cycle.acceleration_mm_per_s2;
     let t_stroke = stroke_duration_s(cycle.stroke_mm, v, a);
@@ -567,11 +934,15 @@ pub fn movement_cycle(axis: &ServoAxis, cycle: &MovementCycle) -> Result<CycleRe
     };
     let t_turn = cycle.rest_s + t_stroke;
     let t_end = 2.0 * cycle.rest_s + 2.0 * t_stroke;
-    let mut sim = AxisSim::new(axis, 0.0);
-    let period = sim.period_s();
-    let n_sub = (period / cycle.step_s).ceil().max(1.0) as usize;
+    let period = axis.params.sampling_period_s;
+    let (steps, n_sub) = sub_steps(t_end, period, cycle.step_s);
+    check_recorded("movement cycle", steps, t_end, period / n_sub)?;
+    // Both below the limit now, so the conversions are exact.
+    let n_sub = n_sub as usize;
     let h = period / n_sub as f64;
     let n_ticks = (t_end / period).ceil() as usize;
+    let mut sim = AxisSim::new(axis, 0.0, limits::FOLLOWING_ERROR_LIMIT_M);
+    let diverged = |instability| SimError::Diverged { what: "movement cycle", instability };
     let mut out = CycleResult {
         time_s: Vec::with_capacity(n_ticks * n_sub + 1),
         reference_mm: Vec::with_capacity(n_ticks * n_sub + 1),
@@ -582,7 +953,7 @@ pub fn movement_cycle(axis: &ServoAxis, cycle: &MovementCycle) -> Result<CycleRe
     };
     for k in 0..n_ticks {
         let t0 = k as f64 * period;
-        sim.sample(reference(t0) * 1e-3);
+        sim.sample(t0, reference(t0) * 1e-3).map_err(diverged)?;
         for j in 0..n_sub {
             let t = t0 + j as f64 * h;
             out.time_s.push(t);
@@ -629,10 +1000,23 @@ pub struct StepResponse {
     pub settling_time_s: f64,
 }
 
+impl StepResponse {
+    /// True when the position is within 2 % of the step at the end of the
+    /// simulation, so that [`StepResponse::settling_time_s`] is a settling
+    /// time and not merely the end.
+    pub fn settled(&self) -> bool {
+        self.time_s.last().is_some_and(|&end| self.settling_time_s < end)
+    }
+}
+
 /// Simulates a position step of `step_mm` for `duration_s`.
 ///
 /// # Errors
-/// [`SimError::InvalidParameter`] for bad values.
+/// [`SimError::OutOfRange`] or [`SimError::InvalidParameter`] for bad
+/// values; [`SimError::TooLong`] beyond [`limits::MAX_RECORDED_STEPS`]
+/// sub-steps (checked before anything is allocated);
+/// [`SimError::Diverged`] when the state becomes non-finite or the slide
+/// runs more than [`limits::FOLLOWING_ERROR_LIMIT_M`] beyond the step.
 pub fn step_response(
     axis: &ServoAxis,
     step_mm: f64,
@@ -644,14 +1028,20 @@ pub fn step_response(
         Must::Positive,
         &[("step_mm", step_mm), ("duration_s", duration_s), ("sub_step_s", sub_step_s)],
     )?;
-    let mut sim = AxisSim::new(axis, 0.0);
-    let period = sim.period_s();
-    let n_sub = (period / sub_step_s).ceil().max(1.0) as usize;
+    let period = axis.params.sampling_period_s;
+    let (steps, n_sub) = sub_steps(duration_s, period, sub_step_s);
+    check_recorded("step response", steps, duration_s, period / n_sub)?;
+    let n_sub = n_sub as usize;
     let h = period / n_sub as f64;
     let n_ticks = (duration_s / period).ceil() as usize;
+    // The step itself is a following error at the start.
+    let limit_m = limits::FOLLOWING_ERROR_LIMIT_M + step_mm * 1e-3;
+    let mut sim = AxisSim::new(axis, 0.0, limit_m);
     let (mut time_s, mut position_mm) = (Vec::new(), Vec::new());
     for k in 0..n_ticks {
-        sim.sample(step_mm * 1e-3);
+        let t = k as f64 * period;
+        sim.sample(t, step_mm * 1e-3)
+            .map_err(|instability| SimError::Diverged { what: "step response", instability })?;
         for j in 0..n_sub {
             time_s.push(k as f64 * period + j as f64 * h);
             position_mm.push(sim.position_m() * 1e3);
@@ -687,7 +1077,7 @@ mod tests {
         let mut axis = ServoAxis::paper();
         axis.friction = Friction { coulomb_nm: 0.2, static_nm: 0.0 };
         let d = axis.params.derived();
-        let mut sim = AxisSim::new(&axis, 0.0);
+        let mut sim = AxisSim::new(&axis, 0.0, limits::FOLLOWING_ERROR_LIMIT_M);
         sim.u_volts = 2.0;
         let (h, n) = (1e-3, 100);
         let mut worst: f64 = 0.0;
@@ -709,7 +1099,7 @@ mod tests {
         let mut axis = ServoAxis::paper();
         axis.friction = Friction { coulomb_nm: 0.1, static_nm: 0.5 };
         let d = axis.params.derived();
-        let mut sim = AxisSim::new(&axis, 0.0);
+        let mut sim = AxisSim::new(&axis, 0.0, limits::FOLLOWING_ERROR_LIMIT_M);
         // Just below breakaway: K1·U/K2 = 0.49 N·m.
         sim.u_volts = 0.49 * d.k2_rad_per_n_m_s / d.k1_rad_per_v_s;
         sim.advance(0.1);
@@ -752,6 +1142,47 @@ mod tests {
         axis.controller.kp = axis.params.kp_for_damping(0.5);
         let r = step_response(&axis, 1.0, 0.3, 1e-5).unwrap();
         assert!((r.overshoot_percent - 16.30).abs() < 0.2, "{}", r.overshoot_percent);
+    }
+
+    #[test]
+    fn a_state_that_is_no_longer_finite_ends_the_run() {
+        let mut sim = AxisSim::new(&ServoAxis::paper(), 0.0, limits::FOLLOWING_ERROR_LIMIT_M);
+        assert_eq!(sim.sample(0.0, 1e-4), Ok(()));
+        sim.omega = f64::NAN;
+        assert_eq!(sim.sample(0.01, 1e-4), Err(Instability::NonFinite { time_s: 0.01 }));
+        let mut sim = AxisSim::new(&ServoAxis::paper(), 0.0, 1e-3);
+        assert_eq!(
+            sim.sample(0.02, 2e-3),
+            Err(Instability::FollowingError {
+                time_s: 0.02,
+                following_error_mm: 2.0,
+                limit_mm: 1.0
+            })
+        );
+    }
+
+    #[test]
+    fn the_sampled_plant_keeps_its_digits_on_both_sides_of_the_series() {
+        // b1 = T − τ(1 − a) and b0 = τ(1 − a) − a·T in closed form, against
+        // the series the code switches to below T/τ = 0.5.
+        let tau = DriveParameters::paper_table_1().derived().tau_s;
+        for x in [0.3, 0.499_999_999, 0.500_000_001, 2.0] {
+            let p =
+                DriveParameters { sampling_period_s: x * tau, ..DriveParameters::paper_table_1() };
+            let s = p.sampled();
+            let (t, a) = (p.sampling_period_s, (-x).exp());
+            let (b1, b0) = (t - tau * (1.0 - a), tau * (1.0 - a) - a * t);
+            assert!(((s.b1 - b1) / b1).abs() < 1e-12 && ((s.b0 - b0) / b0).abs() < 1e-12, "{x}");
+        }
+        // T = 1 µs against τ = 13 ms: x² ≈ 6·10⁻⁹, which the closed form
+        // would lose to rounding; the first terms of the series are
+        // b1 = τ(x²/2 − x³/6 + x⁴/24), b0 = τ(x²/2 − x³/3 + x⁴/8).
+        let p = DriveParameters { sampling_period_s: 1e-6, ..DriveParameters::paper_table_1() };
+        let s = p.sampled();
+        let x = 1e-6 / tau;
+        let b1 = tau * x * x * (0.5 - x / 6.0 + x * x / 24.0);
+        let b0 = tau * x * x * (0.5 - x / 3.0 + x * x / 8.0);
+        assert!((s.b1 / b1 - 1.0).abs() < 1e-12 && (s.b0 / b0 - 1.0).abs() < 1e-12);
     }
 
     #[test]

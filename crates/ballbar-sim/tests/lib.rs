@@ -4,4 +4,5 @@
 mod paper;
 mod scenarios;
 mod signatures;
+mod stability;
 mod support;
