@@ -34,4 +34,4 @@ pub use error::DiagnoseError;
 pub use finding::{Category, Finding, Measured, Remedy, WhatIf};
 pub use rules::{RULES, Rule};
 pub use tolerance::Tolerances;
-pub use tune::{Setting, TuneOptions, Tuning, tune};
+pub use tune::{Setting, Status, TuneOptions, Tuning, tune};

@@ -3,6 +3,7 @@
 //! documentation.
 
 mod docs;
+mod drive_file;
 mod paper_loop;
 mod rules;
 mod support;
