@@ -1,24 +1,51 @@
 //! `ballbar drive params|reversal`: the paper's feed drive.
+//!
+//! `--xi`, `--kp` and `--kd` are checked against their bounds; a gain for
+//! which the sampled position loop is unstable (its characteristic
+//! polynomial, `DriveParameters::discrete_loop`) is reported unstable, with
+//! no simulated numbers.
 
 use std::io::Write;
 use std::path::Path;
 
+use anyhow::anyhow;
 use ballbar_sim::{
-    Controller, DriveParameters, MovementCycle, ServoAxis, movement_cycle, step_response,
+    Bound, Controller, DriveParameters, Instability, MovementCycle, Num, ServoAxis, SimError,
+    movement_cycle, step_response,
 };
 use serde_json::json;
 
 use crate::files::{Overwrite, write_new};
 use crate::{Failure, ReportFormat, input};
 
+/// The damping ratio's range: from a barely damped loop to a crawling one.
+const XI: Bound = Bound::closed("ξ", "", 0.01, 100.0);
+
+/// The step of `drive reversal`'s overshoot check, mm, and its duration, s.
+const STEP_MM: f64 = 0.1;
+const STEP_S: f64 = 1.0;
+
+/// `"stable"` or `"unstable"`, and the instability, as JSON members.
+fn verdict(instability: Option<Instability>) -> (&'static str, serde_json::Value) {
+    match instability {
+        None => ("stable", serde_json::Value::Null),
+        Some(i) => ("unstable", serde_json::to_value(i).unwrap_or_default()),
+    }
+}
+
 pub(crate) fn params(xi: f64, format: ReportFormat, out: &mut impl Write) -> Result<(), Failure> {
-    if !(xi.is_finite() && xi > 0.0) {
-        return Err(input(anyhow::anyhow!("--xi {xi} is not a positive damping ratio")));
+    if !XI.contains(xi) {
+        return Err(input(anyhow!("--xi: the damping ratio {} is outside {XI}", Num(xi))));
     }
     let p = DriveParameters::paper_table_1();
     let d = p.derived();
     let kp = p.kp_for_damping(xi);
     let cl = p.closed_loop(kp);
+    // Eq. (22) designs Kp for the continuous loop; the sampled loop may
+    // still be unstable with it.
+    let sampled = p.discrete_loop(Controller { kp, kd: 0.0 });
+    let kp_limit = p.kp_stability_limit();
+    let (status, instability) = verdict(sampled.instability());
     let v = json!({
         "alpha": d.alpha,
         "ka": p.amplifier_gain,
@@ -34,6 +61,12 @@ pub(crate) fn params(xi: f64, format: ReportFormat, out: &mut impl Write) -> Res
         "k_per_s": cl.k_per_s,
         "omega_n_rad_per_s": cl.omega_n_rad_per_s,
         "blu_um": d.blu_um,
+        "sampling_period_s": p.sampling_period_s,
+        "kp_stability_limit": kp_limit,
+        "largest_pole_magnitude": sampled.largest_pole_magnitude,
+        "stable": sampled.stable,
+        "status": status,
+        "instability": instability,
     });
     if format == ReportFormat::Json {
         writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
@@ -52,6 +85,20 @@ pub(crate) fn params(xi: f64, format: ReportFormat, out: &mut impl Write) -> Res
     writeln!(out, "  Kp  position gain for ξ = {xi}   {kp:.4}")?;
     writeln!(out, "  K   loop gain                    {:.2} 1/s", cl.k_per_s)?;
     writeln!(out, "  ωn  natural frequency            {:.2} rad/s", cl.omega_n_rad_per_s)?;
+    let t_ms = p.sampling_period_s * 1e3;
+    writeln!(out, "  Kp limit of the sampled P loop (T = {t_ms} ms)  {kp_limit:.4}")?;
+    match sampled.instability() {
+        None => writeln!(
+            out,
+            "  the sampled loop with this Kp is stable (largest pole |z| = {:.4})",
+            sampled.largest_pole_magnitude
+        )?,
+        Some(_) => writeln!(
+            out,
+            "  the sampled loop with this Kp is unstable: its largest pole is at |z| = {:.4}; eq. (22) designs the continuous loop, and this Kp is above the limit",
+            sampled.largest_pole_magnitude
+        )?,
+    }
     Ok(())
 }
 
@@ -100,6 +147,56 @@ fn svg_plot(r: &ballbar_sim::CycleResult, title: &str) -> String {
     )
 }
 
+/// The controller of `drive reversal`, checked: the gains as given on the
+/// command line, within their bounds.
+fn controller(kp: Option<f64>, kd: f64) -> Result<Controller, Failure> {
+    let c = Controller { kp: kp.unwrap_or_else(|| ServoAxis::paper().controller.kp), kd };
+    c.validate().map_err(|mut e| {
+        e.name = format!("--{}", e.name);
+        input(e)
+    })?;
+    Ok(c)
+}
+
+/// The report of an unstable loop: what was asked, the verdict, no numbers.
+fn unstable(
+    c: Controller,
+    why: Instability,
+    kp_limit: f64,
+    format: ReportFormat,
+    out: &mut impl Write,
+) -> Result<(), Failure> {
+    if format == ReportFormat::Json {
+        let (status, instability) = verdict(Some(why));
+        let v = json!({
+            "kp": c.kp,
+            "kd": c.kd,
+            "reversal_lag_ms": null,
+            "peak_following_error_um": null,
+            "reversal_overshoot_um": null,
+            "overshoot_percent": null,
+            "step_crossings": null,
+            "settling_time_s": null,
+            "stable": false,
+            "status": status,
+            "instability": instability,
+        });
+        writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "Movement cycle (Fig. 9): 20 mm strokes at 1000 mm/min, Kp = {:.4}, Kd = {}",
+        c.kp, c.kd
+    )?;
+    writeln!(out, "  unstable: {why}")?;
+    writeln!(
+        out,
+        "  no reversal lag, following error or overshoot to give (the P loop of this drive is stable for 0 < Kp < {kp_limit:.4})"
+    )?;
+    Ok(())
+}
+
 pub(crate) fn reversal(
     kp: Option<f64>,
     kd: f64,
@@ -109,23 +206,55 @@ pub(crate) fn reversal(
     out: &mut impl Write,
 ) -> Result<(), Failure> {
     let mut axis = ServoAxis::paper();
-    axis.controller = Controller { kp: kp.unwrap_or(axis.controller.kp), kd };
-    // No friction: the loop itself, as in the paper's Fig. 9 and 10.
-    let cycle = movement_cycle(&axis, &MovementCycle::default()).map_err(input)?;
-    let step = step_response(&axis, 0.1, 1.0, 1e-4).map_err(input)?;
+    axis.controller = controller(kp, kd)?;
+    let c = axis.controller;
+    let kp_limit = axis.params.kp_stability_limit();
+    // No friction: the loop itself, as in the paper's Fig. 9 and 10. The
+    // analysis first; a divergence the simulations meet is the same verdict.
+    let simulated = match axis.discrete_loop().instability() {
+        Some(why) => Err(why),
+        None => {
+            let diverged = |e: SimError| match e {
+                SimError::Diverged { instability, .. } => Ok(instability),
+                other => Err(input(other)),
+            };
+            match movement_cycle(&axis, &MovementCycle::default()) {
+                Err(e) => Err(diverged(e)?),
+                Ok(cycle) => match step_response(&axis, STEP_MM, STEP_S, 1e-4) {
+                    Err(e) => Err(diverged(e)?),
+                    Ok(step) => Ok((cycle, step)),
+                },
+            }
+        }
+    };
+    let (cycle, step) = match simulated {
+        Ok(both) => both,
+        Err(why) if plot.is_some() => {
+            return Err(Failure::Analysis(anyhow!(
+                "cannot plot the movement cycle with Kp = {}, Kd = {}: the loop is unstable: {why}",
+                Num(c.kp),
+                Num(c.kd)
+            )));
+        }
+        Err(why) => return unstable(c, why, kp_limit, format, out),
+    };
     if let Some(p) = plot {
-        let title = format!("Movement cycle, Kp = {:.4}, Kd = {kd}", axis.controller.kp);
+        let title = format!("Movement cycle, Kp = {:.4}, Kd = {kd}", c.kp);
         write_new(p, &svg_plot(&cycle, &title), overwrite)?;
     }
+    let settled = step.settled();
     let v = json!({
-        "kp": axis.controller.kp,
+        "kp": c.kp,
         "kd": kd,
         "reversal_lag_ms": cycle.reversal_lag_ms,
         "peak_following_error_um": cycle.peak_following_error_um,
         "reversal_overshoot_um": cycle.reversal_overshoot_um,
         "overshoot_percent": step.overshoot_percent,
         "step_crossings": step.crossings,
-        "settling_time_s": step.settling_time_s,
+        "settling_time_s": settled.then_some(step.settling_time_s),
+        "stable": settled,
+        "status": if settled { "stable" } else { "not_settled" },
+        "instability": null,
     });
     if format == ReportFormat::Json {
         writeln!(out, "{}", serde_json::to_string_pretty(&v).map_err(input)?)?;
@@ -134,14 +263,22 @@ pub(crate) fn reversal(
     writeln!(
         out,
         "Movement cycle (Fig. 9): 20 mm strokes at 1000 mm/min, Kp = {:.4}, Kd = {kd}",
-        axis.controller.kp
+        c.kp
     )?;
     writeln!(out, "  reversal lag             {:.1} ms", cycle.reversal_lag_ms)?;
     writeln!(out, "  peak following error     {:.0} µm", cycle.peak_following_error_um)?;
-    writeln!(
-        out,
-        "  0.1 mm step overshoot    {:.1} % ({} crossings, settles in {:.3} s)",
-        step.overshoot_percent, step.crossings, step.settling_time_s
-    )?;
+    if settled {
+        writeln!(
+            out,
+            "  0.1 mm step overshoot    {:.1} % ({} crossings, settles in {:.3} s)",
+            step.overshoot_percent, step.crossings, step.settling_time_s
+        )?;
+    } else {
+        writeln!(
+            out,
+            "  0.1 mm step overshoot    {:.1} % ({} crossings, does not settle within {STEP_S} s)",
+            step.overshoot_percent, step.crossings
+        )?;
+    }
     Ok(())
 }

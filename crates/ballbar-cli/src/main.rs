@@ -60,7 +60,8 @@ enum Command {
         /// drive, as `ballbar drive params` names them), `friction`,
         /// `current`, `kp_grid`, `kd_grid`, `max_overshoot_percent`,
         /// `max_crossings`, `radius_mm`, `feed_mm_per_min`. Default: the
-        /// paper's Table 1 drive and X-axis friction.
+        /// paper's Table 1 drive and X-axis friction. Unknown keys are
+        /// refused; every value has physical bounds (docs/drive-model.md).
         #[arg(long, value_name = "FILE")]
         drive: Option<PathBuf>,
         /// Output format.
@@ -86,7 +87,7 @@ enum Command {
 enum DriveCommand {
     /// The derived quantities of the paper's eqs. (2)–(22).
     Params {
-        /// Damping ratio ξ for the position gain Kp (eq. 22).
+        /// Damping ratio ξ for the position gain Kp (eq. 22), 0.01 to 100.
         #[arg(long, default_value_t = 0.707)]
         xi: f64,
         /// Output format.
@@ -96,10 +97,11 @@ enum DriveCommand {
     /// The paper's movement cycle (Fig. 9/10) without friction: reversal lag,
     /// following error, and the overshoot of a 0.1 mm step.
     Reversal {
-        /// Position gain Kp, DAC codes per count (default: Kp for ξ = 0.707).
+        /// Position gain Kp, DAC codes per count, 0 to 10⁶ (default: Kp for
+        /// ξ = 0.707).
         #[arg(long)]
         kp: Option<f64>,
-        /// Derivative gain Kd, DAC codes·s per count (eq. 23).
+        /// Derivative gain Kd, DAC codes·s per count (eq. 23), 0 to 10⁴.
         #[arg(long, default_value_t = 0.0)]
         kd: f64,
         /// Output format.

@@ -1,18 +1,22 @@
 //! `ballbar tune [--drive FILE]`: the simulation-backed (Kp, Kd) search.
+//!
+//! The drive file is read and checked by [`TuneOptions::from_json`] (unknown
+//! keys, bounds, the search's length); a setting whose loop is unstable is
+//! printed as such, never with numbers.
 
 use std::io::Write;
 use std::path::Path;
 
 use anyhow::anyhow;
-use ballbar_diagnose::{Setting, TuneOptions, Tuning};
+use ballbar_diagnose::{Setting, Status, TuneOptions, Tuning};
 
 use crate::{Failure, ReportFormat, input};
 
-/// The options from a JSON file (any subset of `TuneOptions`).
+/// The options from a JSON file (any subset of `TuneOptions`), checked.
 pub(crate) fn options(drive: Option<&Path>) -> Result<TuneOptions, Failure> {
     let Some(p) = drive else { return Ok(TuneOptions::default()) };
     let text = std::fs::read_to_string(p).map_err(|e| input(anyhow!("{}: {e}", p.display())))?;
-    serde_json::from_str(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
+    TuneOptions::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
 }
 
 pub(crate) fn search(opts: &TuneOptions) -> Result<Tuning, Failure> {
@@ -23,23 +27,35 @@ pub(crate) fn search(opts: &TuneOptions) -> Result<Tuning, Failure> {
 }
 
 fn line(name: &str, s: &Setting) -> String {
+    let gains = format!("  {name:<22} Kp {:>7.3}  Kd {:>6.3}", s.kp, s.kd);
+    if let (Status::Unstable, Some(why)) = (s.status(), s.instability) {
+        return format!("{gains}  unstable: {why}");
+    }
+    // A number that was not simulated (a grid setting outside the limits)
+    // is a dash, never "inf".
+    let num = |v: f64, width: usize| {
+        if v.is_finite() { format!("{v:>width$.1}") } else { format!("{:>width$}", "—") }
+    };
     format!(
-        "  {name:<22} Kp {:>7.3}  Kd {:>6.3}  reversal lag {:>6.1} ms  spike {:>6.1} µm  step overshoot {:>5.1} % ({} crossings){}",
-        s.kp,
-        s.kd,
-        s.reversal_lag_ms,
-        s.spike_um,
-        s.overshoot_percent,
+        "{gains}  reversal lag {} ms  spike {} µm  step overshoot {} % ({} crossings){}{}",
+        num(s.reversal_lag_ms, 6),
+        num(s.spike_um, 6),
+        num(s.overshoot_percent, 5),
         s.crossings,
+        if s.status() == Status::NotSettled { "  [does not settle]" } else { "" },
         if s.acceptable { "" } else { "  [outside the limits]" }
     )
 }
 
 /// The text report of a tuning.
 pub(crate) fn text(t: &Tuning, out: &mut impl Write) -> std::io::Result<()> {
+    let unstable = match t.unstable {
+        0 => String::new(),
+        n => format!("; {n} unstable"),
+    };
     writeln!(
         out,
-        "Servo tuning by simulation: {} settings, {} within the limits (overshoot ≤ {} %, ≤ {} crossings)",
+        "Servo tuning by simulation: {} settings, {} within the limits (overshoot ≤ {} %, ≤ {} crossings){unstable}",
         t.evaluated, t.acceptable, t.max_overshoot_percent, t.max_crossings
     )?;
     writeln!(out, "{}", line("current", &t.before))?;

@@ -45,8 +45,8 @@ pub enum DiagnoseError {
     OutOfRange(#[from] ballbar_sim::OutOfRange),
     /// The feed is faster than the drive can move the slide.
     #[error(
-        "feed_mm_per_min {} mm/min is more than the drive's top speed, {} mm/min (K1·U_max·Kg at the DAC's largest output, less Coulomb friction)",
-        Num(*.feed_mm_per_min), Num(*.top_speed_mm_per_min)
+        "feed_mm_per_min {} mm/min is more than the drive's top speed, {top_speed_mm_per_min:.0} mm/min (K1·U_max·Kg at the DAC's largest output, less Coulomb friction)",
+        Num(*.feed_mm_per_min)
     )]
     FeedAboveTopSpeed {
         /// The feed asked for, mm/min.
@@ -56,8 +56,8 @@ pub enum DiagnoseError {
     },
     /// A friction torque the drive can never overcome.
     #[error(
-        "{name} {} N·m is more than the drive's largest torque, {} N·m (K1·U_max/K2): the slide could never move",
-        Num(*.torque_nm), Num(*.max_torque_nm)
+        "{name} {} N·m is more than the drive's largest torque, {max_torque_nm:.2} N·m (K1·U_max/K2): the slide could never move",
+        Num(*.torque_nm)
     )]
     FrictionAboveTorque {
         /// The friction field (`friction.static_nm`).
@@ -69,8 +69,8 @@ pub enum DiagnoseError {
     },
     /// The criterion arc's lead-in is too short to reach the feed.
     #[error(
-        "feed_mm_per_min {} mm/min cannot be reached within the criterion arc's {lead_in_deg}° lead-in at radius_mm {} and {} mm/s² (at most {} mm/min)",
-        Num(*.feed_mm_per_min), Num(*.radius_mm), Num(*.acceleration_mm_per_s2), Num(*.max_feed_mm_per_min)
+        "feed_mm_per_min {} mm/min cannot be reached within the criterion arc's {lead_in_deg}° lead-in at radius_mm {} and {} mm/s² (at most {max_feed_mm_per_min:.0} mm/min)",
+        Num(*.feed_mm_per_min), Num(*.radius_mm), Num(*.acceleration_mm_per_s2)
     )]
     LeadInTooShort {
         /// The feed, mm/min.
@@ -86,8 +86,8 @@ pub enum DiagnoseError {
     },
     /// The search would simulate more than its budget.
     #[error(
-        "the search would simulate up to {} sub-steps ({settings} settings × {} each), more than the limit of {}: use fewer grid values, a faster feed, a smaller radius or a longer sampling period",
-        Num(*.sub_steps), Num(*.sub_steps_per_setting), Num(*.limit as f64)
+        "the search would simulate up to {sub_steps:.3e} sub-steps ({settings} settings × {sub_steps_per_setting:.3e} each), more than the limit of {}: use fewer grid values, a faster feed, a smaller radius or a longer sampling period",
+        Num(*.limit as f64)
     )]
     TooMuchWork {
         /// Settings the search would evaluate.

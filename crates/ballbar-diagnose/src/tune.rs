@@ -58,9 +58,10 @@ pub mod bounds {
     /// The most values in `kp_grid` and in `kd_grid`.
     pub const MAX_GRID_LEN: usize = 100;
     /// The most sub-steps the whole search may simulate, counting every
-    /// setting as if all three of its simulations ran (about 40 s on the
-    /// build machine; the default search takes 1.7·10⁷).
-    pub const MAX_SEARCH_SUB_STEPS: u64 = 1_000_000_000;
+    /// setting as if all three of its simulations ran: at the 75 ns a
+    /// sub-step measured with the dev profile on the build machine, under
+    /// 40 s (the default search counts 1.7·10⁷ and takes 0.4 s).
+    pub const MAX_SEARCH_SUB_STEPS: u64 = 500_000_000;
     /// The criterion arc is sampled at four times Renishaw's rate, but not
     /// faster than this, Hz.
     pub const MAX_CRITERION_RATE_HZ: f64 = 10_000.0;

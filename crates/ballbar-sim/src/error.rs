@@ -26,7 +26,7 @@ pub enum SimError {
     /// the limit, so it is refused before anything is allocated.
     #[error(
         "the {what} would take {} sub-steps ({} s simulated in steps of {} s), more than the limit of {limit}",
-        Num(*.sub_steps), Num(*.duration_s), Num(*.step_s)
+        Sig(*.sub_steps), Sig(*.duration_s), Sig(*.step_s)
     )]
     TooLong {
         /// The simulation (`movement cycle`, `step response`, `circular test run`).
@@ -43,7 +43,7 @@ pub enum SimError {
     /// A circular test would take more bar samples per run than the limit.
     #[error(
         "the circular test would take {} samples per run, more than the limit of {limit}",
-        Num(*.samples)
+        Sig(*.samples)
     )]
     TooManySamples {
         /// Samples per run it would take.
@@ -168,6 +168,23 @@ impl fmt::Display for Num {
     }
 }
 
+/// A derived number as messages show it: four significant digits
+/// (`2.4e7`, `2400`, `1.5e-6`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Sig(pub f64);
+
+impl fmt::Display for Sig {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() {
+            return write!(f, "{v}");
+        }
+        // Rounded to four digits, then shown as `Num` shows it.
+        let rounded: f64 = format!("{v:.3e}").parse().unwrap_or(v);
+        write!(f, "{}", Num(rounded))
+    }
+}
+
 /// What a parameter must be.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Must {
@@ -229,5 +246,8 @@ mod tests {
         assert_eq!(Num(2.5e-7).to_string(), "2.5e-7");
         assert_eq!(Num(-0.01).to_string(), "-0.01");
         assert_eq!(Num(f64::NEG_INFINITY).to_string(), "-inf");
+        assert_eq!(Sig(2400.400333333334).to_string(), "2400");
+        assert_eq!(Sig(24_004_100.0).to_string(), "2.4e7");
+        assert_eq!(Sig(1e-4).to_string(), "1e-4");
     }
 }
