@@ -90,12 +90,12 @@ pub(crate) fn params(xi: f64, format: ReportFormat, out: &mut impl Write) -> Res
     match sampled.instability() {
         None => writeln!(
             out,
-            "  the sampled loop with this Kp is stable (largest pole |z| = {:.4})",
+            "  the sampled loop with this Kp is stable (largest pole |z| = {:.6})",
             sampled.largest_pole_magnitude
         )?,
         Some(_) => writeln!(
             out,
-            "  the sampled loop with this Kp is unstable: its largest pole is at |z| = {:.4}; eq. (22) designs the continuous loop, and this Kp is above the limit",
+            "  the sampled loop with this Kp is unstable: its largest pole is at |z| = {:.6}; eq. (22) designs the continuous loop, and this Kp is above the limit",
             sampled.largest_pole_magnitude
         )?,
     }

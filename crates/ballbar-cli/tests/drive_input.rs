@@ -311,7 +311,7 @@ fn drive_reversal_checks_its_gains_and_reports_an_unstable_loop() {
     }
     let text = stdout_of(ballbar().args(["drive", "reversal", "--kp", "25", "--kd", "1.2"]));
     assert!(
-        text.contains("unstable: the sampled position loop has a pole at |z| = 1.1251")
+        text.contains("unstable: the sampled position loop has a pole at |z| = 1.125090")
             && text.contains("no reversal lag"),
         "{text}"
     );

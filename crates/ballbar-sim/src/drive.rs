@@ -507,7 +507,7 @@ impl fmt::Display for Instability {
         match *self {
             Instability::PoleOutsideUnitCircle { largest_pole_magnitude } => write!(
                 f,
-                "the sampled position loop has a pole at |z| = {largest_pole_magnitude:.4} (stable needs every |z| < 1)"
+                "the sampled position loop has a pole at |z| = {largest_pole_magnitude:.6} (stable needs every |z| < 1)"
             ),
             Instability::FollowingError { time_s, following_error_mm, limit_mm } => write!(
                 f,
