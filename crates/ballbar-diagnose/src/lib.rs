@@ -7,7 +7,7 @@
 //! - [`rules`]: one small rule per error, all registered in [`RULES`]; the
 //!   paper's three groups (cyclic error, backlash, reversal spikes) first.
 //! - [`diagnose`]: runs the rules and ranks the findings.
-//! - [`tune`]: searches (Kp, Kd) for the smallest simulated reversal spike
+//! - [`tune()`]: searches (Kp, Kd) for the smallest simulated reversal spike
 //!   within overshoot and oscillation limits.
 //! - [`rules_markdown`]: `docs/diagnostics.md`, generated from the rules.
 //!
