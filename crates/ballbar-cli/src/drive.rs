@@ -207,6 +207,15 @@ pub(crate) fn reversal(
 ) -> Result<(), Failure> {
     let mut axis = ServoAxis::paper();
     axis.controller = controller(kp, kd)?;
+    if let Some(p) = plot {
+        crate::analyse::refuse_std_plot(p)?;
+        if p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref()
+            != Some("svg")
+        {
+            return Err(input(anyhow!("{}: the movement cycle is plotted as .svg", p.display())));
+        }
+        crate::files::check_output(p, overwrite)?;
+    }
     let c = axis.controller;
     let kp_limit = axis.params.kp_stability_limit();
     // No friction: the loop itself, as in the paper's Fig. 9 and 10. The

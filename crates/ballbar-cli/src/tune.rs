@@ -15,7 +15,7 @@ use crate::{Failure, ReportFormat, input};
 /// The options from a JSON file (any subset of `TuneOptions`), checked.
 pub(crate) fn options(drive: Option<&Path>) -> Result<TuneOptions, Failure> {
     let Some(p) = drive else { return Ok(TuneOptions::default()) };
-    let text = std::fs::read_to_string(p).map_err(|e| input(anyhow!("{}: {e}", p.display())))?;
+    let text = crate::files::read_text(p)?;
     TuneOptions::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
 }
 
@@ -69,7 +69,15 @@ pub(crate) fn run(
     format: ReportFormat,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
+    if let Some(p) = drive {
+        crate::files::remember_input(p);
+    }
     let t = search(&options(drive)?)?;
+    if let Some(path) = crate::finite::first_non_finite(&t) {
+        return Err(Failure::Analysis(anyhow!(
+            "internal error (please report it): the tuning's {path} is not a finite number"
+        )));
+    }
     match format {
         ReportFormat::Json => {
             writeln!(out, "{}", serde_json::to_string_pretty(&t).map_err(input)?)?
