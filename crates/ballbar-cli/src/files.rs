@@ -232,6 +232,16 @@ pub(crate) fn check_output(path: &Path, overwrite: Overwrite) -> Result<(), Fail
         return Ok(());
     }
     refuse_input(path)?;
+    // A rename over a device or a folder would replace it (as root, even
+    // /dev/null): outputs are regular files.
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+    {
+        return Err(input(anyhow!(
+            "{}: not a regular file; outputs are written to regular files, or - for standard output",
+            path.display()
+        )));
+    }
     if overwrite == Overwrite::Refuse && std::fs::symlink_metadata(path).is_ok() {
         return Err(exists(path));
     }

@@ -15,8 +15,13 @@ pub(crate) fn run(
     scale: Option<f64>,
     opts: &AnalysisOpts,
 ) -> Result<(), Failure> {
-    if let Some(s) = scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
-        return Err(input(anyhow::anyhow!("--scale {s} is not a positive µm per division")));
+    // From a thousandth of a µm (a sub-nanometre trace) to 0.1 m a division
+    // (a tenth of the largest bar): outside, the rings' labels and the traces
+    // cannot be drawn.
+    if let Some(s) = scale.filter(|s| !(0.001..=100_000.0).contains(s)) {
+        return Err(input(anyhow::anyhow!(
+            "--scale {s} µm per division is outside 0.001 to 100000"
+        )));
     }
     remember_input(file);
     let tol = tolerances(opts.tolerances.as_deref())?;

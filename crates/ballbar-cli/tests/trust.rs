@@ -184,6 +184,30 @@ fn the_format_follows_the_extension_and_dash_is_standard_output() {
         "does not exist",
     );
     assert!(!dir.path().join("none").exists());
+    // A device or a folder is never replaced by a rename, even with --force.
+    #[cfg(unix)]
+    fails_with(
+        ballbar().arg("export").arg(&v).args(["--to", "csv", "--force", "-o", "/dev/null"]),
+        2,
+        "/dev/null: not a regular file",
+    );
+    fails_with(
+        ballbar().arg("plot").arg(&v).args(["--force", "-o"]).arg(dir.path()),
+        2,
+        "plots are written as .svg or .png",
+    );
+    let folder = dir.path().join("f.csv");
+    std::fs::create_dir(&folder).unwrap();
+    fails_with(
+        ballbar().arg("export").arg(&v).args(["--force", "-o"]).arg(&folder),
+        2,
+        "not a regular file",
+    );
+    fails_with(
+        ballbar().arg("plot").arg(&v).args(["-o", "x.svg", "--scale", "1e-300"]),
+        2,
+        "--scale",
+    );
 }
 
 #[test]
