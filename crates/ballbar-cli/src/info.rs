@@ -18,6 +18,11 @@ fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
     v.map_or_else(|| "-".to_string(), |v| v.to_string())
 }
 
+/// The angle of a run's first data-arc sample, without making the others.
+fn first_arc_angle_deg(r: &ballbar_data::Run, arc: ballbar_data::ArcSpec) -> Option<f64> {
+    (r.arc_len() > 0).then(|| r.angle_of_deg(r.start_index(), arc))
+}
+
 /// The summary as JSON (stable member names, units in the names).
 pub(crate) fn summary_json(path: &Path, t: &Test) -> serde_json::Value {
     let arc = t.arc();
@@ -33,7 +38,7 @@ pub(crate) fn summary_json(path: &Path, t: &Test) -> serde_json::Value {
                 "end_index": r.end_index(),
                 "sample_rate_hz": r.sample_rate_hz(),
                 "temperature_c": r.temperature_c(),
-                "first_arc_angle_deg": r.data_arc(arc).first().map(|s| s.angle_deg),
+                "first_arc_angle_deg": first_arc_angle_deg(r, arc),
             })
         })
         .collect();
@@ -147,8 +152,7 @@ pub(crate) fn run(
     )?;
     writeln!(out, "runs         {}", t.runs.len())?;
     for r in &t.runs {
-        let first =
-            r.data_arc(arc).first().map(|s| format!(", first arc sample at {:.4}°", s.angle_deg));
+        let first = first_arc_angle_deg(r, arc).map(|a| format!(", first arc sample at {a:.4}°"));
         writeln!(
             out,
             "  {:<4} {} readings, {} in the data arc (indices {}..={}), {} Hz, {} °C{}",

@@ -267,6 +267,10 @@ pub struct Analysis {
     pub fit: FitReport,
 }
 
+/// The most samples a run may have: memory grows linearly, about 200 bytes
+/// a sample, so ten million per run is a few gigabytes.
+pub(crate) const MAX_SAMPLES_PER_RUN: usize = 10_000_000;
+
 /// The fewest samples a run needs for its ISO circle.
 pub(crate) const MIN_CIRCLE_SAMPLES: usize = 5;
 
@@ -281,6 +285,14 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
     let arc = test.arc();
     let mut out = Vec::new();
     for run in &test.runs {
+        // Before the samples are made, which would cost the memory refused.
+        if run.arc_len() > MAX_SAMPLES_PER_RUN {
+            return Err(FitError::TooManySamples {
+                direction: run.direction(),
+                samples: run.arc_len(),
+                limit: MAX_SAMPLES_PER_RUN,
+            });
+        }
         let s = run.data_arc(arc);
         if s.is_empty() {
             continue;

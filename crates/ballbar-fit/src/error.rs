@@ -27,6 +27,18 @@ pub enum FitError {
         /// Samples needed.
         needed: usize,
     },
+    /// A run has more samples than the analysis takes.
+    #[error(
+        "the {direction} run has {samples} samples in its data arc; the analysis takes at most {limit} per run (about 200 bytes each)"
+    )]
+    TooManySamples {
+        /// The run.
+        direction: ballbar_data::Direction,
+        /// Samples in its data arc.
+        samples: usize,
+        /// The most accepted.
+        limit: usize,
+    },
     /// A run's samples lie (nearly) at one angle.
     #[error(
         "the {direction} run's samples span only {span_deg:.4}° of arc (at least {needed_deg}° needed for a circle)"

@@ -175,3 +175,14 @@ fn samples_collapsed_onto_one_angle_give_no_circle() {
     assert!(matches!(e, FitError::CollapsedArc { .. }), "{e}");
     assert!(e.to_string().contains("span only 0.0000°"), "{e}");
 }
+
+#[test]
+fn more_samples_than_the_analysis_takes_are_refused_before_they_cost_memory() {
+    let mut t = few_samples(16);
+    t.runs[0] = Run::from_arc(Direction::Ccw, vec![0.0; 10_000_001]).unwrap();
+    let e = analyse(&t, &AnalysisConfig::default()).unwrap_err();
+    assert!(
+        matches!(e, FitError::TooManySamples { samples: 10_000_001, limit: 10_000_000, .. }),
+        "{e}"
+    );
+}
