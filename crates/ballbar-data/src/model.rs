@@ -985,6 +985,24 @@ impl Test {
                 }
             };
             each(run.angles_deg.as_ref(), "angle", "°", MAX_SAMPLE_ANGLE_DEG, "±10⁶°")?;
+            // A run turns one way: CCW towards increasing θ, CW the other.
+            if let Some(a) = run.angles_deg.as_ref().filter(|_| run.arc_len() >= 2) {
+                let turn = a[run.end_index] - a[run.start_index];
+                if turn * run.direction.sign() < 0.0 {
+                    return Err(at(
+                        ErrorKind::InvalidValue {
+                            what: "run direction (its angles turn the other way)",
+                            text: format!(
+                                "{} from {}° to {}°",
+                                run.direction,
+                                crate::error::show(a[run.start_index]),
+                                crate::error::show(a[run.end_index])
+                            ),
+                        },
+                        &path,
+                    ));
+                }
+            }
             each(run.times_s.as_ref(), "time", "s", MAX_TIME_S, "±10⁷ s")?;
         }
         Ok(())

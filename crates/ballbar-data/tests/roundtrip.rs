@@ -279,8 +279,12 @@ fn two_column_csv_reads_with_direction_from_the_angles() {
     let down = "angle_deg,deviation_um\n10,1\n9,2\n8,3\n";
     let t = csv::from_str_with(down, &opts).unwrap();
     assert_eq!(t.runs[0].direction(), Direction::Cw);
-    let forced = "# direction = CW\nangle_deg,deviation_um\n1,1\n2,2\n";
+    let forced = "# direction = CW\nangle_deg,deviation_um\n2,1\n1,2\n";
     assert_eq!(csv::from_str_with(forced, &opts).unwrap().runs[0].direction(), Direction::Cw);
+    // A direction the angles contradict is refused.
+    let contradicted = "# direction = CW\nangle_deg,deviation_um\n1,1\n2,2\n";
+    let e = csv::from_str_with(contradicted, &opts).unwrap_err().to_string();
+    assert!(e.contains("its angles turn the other way): 'CW from 1° to 2°'"), "{e}");
 }
 
 #[test]
