@@ -641,11 +641,14 @@ fn fit_planned(
     let sol = loop {
         let b = rebuilt.as_ref().unwrap_or(base);
         let sol = solve_with(b, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
-        let thin = sol.params.iter().enumerate().find_map(|(j, p)| {
-            let n = identify::support(&sol.columns[j][sol.extents[j].clone()]);
-            (!identify::is_setup(p.term()) && n < identify::MIN_SUPPORT)
-                .then(|| (p.term(), identify::too_few(n)))
-        });
+        // Only the shaped columns act locally; a smooth geometry column
+        // reaches every sample of its run.
+        let thin =
+            sol.params.iter().enumerate().filter(|(_, p)| is_shaped(p)).find_map(|(j, p)| {
+                let col = &sol.columns[j][sol.extents[j].clone()];
+                let n = identify::support_up_to(col, identify::MIN_SUPPORT);
+                (n < identify::MIN_SUPPORT).then(|| (p.term(), identify::too_few(n)))
+            });
         let s = identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
         let Some((term, reason)) = thin.or_else(|| settle(&s, &mut flagged)) else { break sol };
         not_identifiable.push((term, reason));

@@ -1060,8 +1060,13 @@ fn std_errors(
     let k = r.ncols();
     let sigma2 = rss / (n - k) as f64;
     let rinv = upper_inverse(r);
-    let row =
-        |i: usize, j: usize| -> f64 { (i.max(j)..k).map(|c| rinv[(i, c)] * rinv[(j, c)]).sum() };
+    // R⁻¹'s rows as plain slices (upper triangular), summed in column order.
+    let rows: Vec<f64> = (0..k * k).map(|ij| rinv[(ij / k, ij % k)]).collect();
+    let row = |i: usize, j: usize| -> f64 {
+        let c0 = i.max(j);
+        let (a, b) = (&rows[i * k + c0..(i + 1) * k], &rows[j * k + c0..(j + 1) * k]);
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    };
     let diag: Vec<f64> = (0..k).map(|j| row(j, j)).collect();
     let std_err = (0..k).map(|j| (sigma2 * diag[j]).sqrt() / norms[j]).collect();
     let mut corr = vec![0.0; k * k];

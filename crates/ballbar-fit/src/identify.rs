@@ -189,11 +189,27 @@ pub(crate) fn judge(s: &Structure<'_>, flagged: &[Term]) -> Verdict {
 
 /// Samples at which a column reaches a tenth of its peak or more.
 pub(crate) fn support(column: &[f64]) -> usize {
-    let peak = column.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    support_up_to(column, usize::MAX)
+}
+
+/// [`support`], counted only up to `enough` (a column of a whole circle is
+/// not counted to its end).
+pub(crate) fn support_up_to(column: &[f64], enough: usize) -> usize {
+    let (lo, hi) = crate::trig::min_max(column);
+    let peak = lo.abs().max(hi.abs());
     if peak.is_nan() || peak <= 0.0 {
         return 0;
     }
-    column.iter().filter(|v| v.abs() >= 0.1 * peak).count()
+    let mut n = 0;
+    for v in column {
+        if v.abs() >= 0.1 * peak {
+            n += 1;
+            if n >= enough {
+                break;
+            }
+        }
+    }
+    n
 }
 
 /// The reason a column with `n` samples of support cannot be fitted.
