@@ -60,7 +60,7 @@ pub enum ErrorKind {
     OutOfRange {
         /// What the value is.
         what: &'static str,
-        /// The value as text ([`show`]).
+        /// The value as text (plain, or with an exponent beyond 10⁹).
         value: String,
         /// Its unit.
         unit: &'static str,
