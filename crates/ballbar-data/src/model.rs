@@ -407,7 +407,7 @@ pub mod limits {
     /// The programmed feed's range, mm/min.
     pub const FEED_MM_PER_MIN: (f64, f64) = (0.1, 500_000.0);
     /// A sample rate's range, Hz.
-    pub const SAMPLE_RATE_HZ: (f64, f64) = (0.001, 100_000.0);
+    pub const SAMPLE_RATE_HZ: (f64, f64) = (0.001, 1e7);
     /// The largest start or end angle, either sign, degrees.
     pub const MAX_ANGLE_DEG: f64 = 720.0;
     /// The largest explicit angle of a sample, either sign, degrees.
@@ -940,7 +940,7 @@ impl Test {
                 "Hz",
                 SAMPLE_RATE_HZ.0,
                 SAMPLE_RATE_HZ.1,
-                "0.001 ≤ f ≤ 100000 Hz",
+                "0.001 Hz ≤ f ≤ 10 MHz",
                 element,
             ),
             None => Ok(()),

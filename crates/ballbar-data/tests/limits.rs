@@ -111,7 +111,7 @@ fn impossible_geometry_is_refused_with_the_field_and_its_value() {
         ("START_ANGLE", "1e20", "start angle 1e20 ° is outside −720° ≤ θ ≤ 720°"),
         ("END_ANGLE", "500", "arc (end − start) 520 ° is outside at most 360°"),
         ("OVERSHOOT_ANGLE", "-2", "overshoot angle -2 ° is outside"),
-        ("SAMPLE_RATE", "0", "sample rate 0 Hz is outside 0.001 ≤ f ≤ 100000 Hz"),
+        ("SAMPLE_RATE", "0", "sample rate 0 Hz is outside 0.001 Hz ≤ f ≤ 10 MHz"),
     ];
     for (element, value, want) in cases {
         let m = message_of(b5r::from_str(&with(element, value)));

@@ -38,9 +38,10 @@ pub mod limits {
     /// The most sub-steps of one run of a circular test (it keeps nothing
     /// per sub-step: about 2 s of computing on the build machine).
     pub const MAX_SUB_STEPS: u64 = 50_000_000;
-    /// The most bar samples of one run of a circular test (16 bytes each
-    /// while simulating).
-    pub const MAX_SAMPLES_PER_RUN: u64 = 10_000_000;
+    /// The most bar samples of one run of a circular test, overshoot
+    /// included (16 bytes each while simulating): room for the 10⁷ data-arc
+    /// samples a run the analysis takes, with its lead-in and lead-out.
+    pub const MAX_SAMPLES_PER_RUN: u64 = 20_000_000;
     /// The following error that ends a movement cycle or a step response
     /// as diverged, m (the step response: this beyond the step). No feed
     /// drive lags its reference by a metre; a loop that does has run away.
