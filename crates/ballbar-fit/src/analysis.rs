@@ -386,7 +386,6 @@ fn fit_planned(
     let arc = test.arc();
     let radius = test.test_radius_mm;
     let mut shape = base_shape(test, config);
-    let y = y.to_vec();
 
     let update_backlash = |sol: &Solution, shape: &mut Shape| {
         for axis in 0..2u8 {
@@ -405,11 +404,19 @@ fn fit_planned(
     let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
     let base = &plan.base;
     let mut cache = Columns::for_base(base);
+    if params.iter().any(is_spike) {
+        // The samples near each reversal are kept as far as the spike
+        // search reaches, found once for the take-up zones as well.
+        cache.keep_near(crate::fit::spike_reach(
+            &config.spike_widths_deg,
+            &config.spike_breakaways_deg,
+        ));
+    }
     // (The first solve's coefficients shape the second; its products are
     // kept, so where no take-up is found the second costs the residual.)
-    let first = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
+    let first = solve_with(base, &backlash, samples, y, &shape, &mut cache, Stats::Coefficients)?;
     update_backlash(&first, &mut shape);
-    let base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let base_sol = solve_with(base, &backlash, samples, y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
     //    shortest pitch keeps four samples per period where the axis moves
@@ -418,13 +425,13 @@ fn fit_planned(
     let nyquist_mm = 4.0 * radius * arc.span_deg().to_radians() / n_min;
     let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
     let mut pitches: [Option<f64>; 2] = [None, None];
-    // Each axis's projections at no lag, for the pitch and lag searches.
-    let unlagged = params
-        .iter()
-        .any(is_cyc)
-        .then(|| [0u8, 1].map(|axis| crate::fit::Unlagged::new(axis, samples)));
-    for (axis, un) in (0..2u8).zip(unlagged.iter().flatten()) {
-        if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
+    // The runs' cos θ and sin θ (borrowed), from which the pitch and lag
+    // searches make each axis's projections.
+    let unlagged = params.iter().any(is_cyc).then(|| crate::fit::Unlagged::of_runs(runs));
+    for axis in (0..2u8).filter(|_| unlagged.is_some()) {
+        if let Some(un) = &unlagged
+            && params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis))
+        {
             pitches[axis as usize] =
                 scan_pitch(axis, un, dirs, samples, &base_sol.residual, &shape, range);
         }
@@ -452,13 +459,15 @@ fn fit_planned(
         let lag_deg = scan_lag(dirs, un, &base_sol.residual, radius, pitches, config.max_lag_deg);
         shape.lag = Lag::new(lag_deg.to_radians());
     }
+    // The searches from the base residual are done.
+    drop((unlagged, base_sol));
     // 4. Spike shapes.
     if params.iter().any(is_spike) {
         shape.spike = scan_spike_shape(
             base,
             &extra,
             samples,
-            &y,
+            y,
             &shape,
             &config.spike_widths_deg,
             &config.spike_breakaways_deg,
@@ -466,11 +475,14 @@ fn fit_planned(
         )?;
     }
     // 5. The whole model, and a last refinement of the take-up zone.
-    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
+    let sol = solve_with(base, &extra, samples, y, &shape, &mut cache, Stats::Coefficients)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
     }
-    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
+    let mut sol = solve_with(base, &extra, samples, y, &shape, &mut cache, Stats::Full)?;
+    // The final design's columns are in the solution; nothing else cached
+    // is needed.
+    drop(cache);
 
     // Contributions of each term, per sample, from the final design, with
     // the range of samples outside which they are zero.
@@ -481,7 +493,10 @@ fn fit_planned(
             let e = sol.extents[j].clone();
             if p.term() == term && !e.is_empty() {
                 (lo, hi) = (lo.min(e.start), hi.max(e.end));
-                crate::trig::add_scaled(&mut out[e.clone()], *c, &sol.columns[j][e]);
+                let col = &sol.columns[j];
+                for &(a, b) in col.sup() {
+                    crate::trig::add_scaled(&mut out[a..b], *c, col.slice(a, b));
+                }
             }
         }
         lo.min(hi)..hi
@@ -543,19 +558,16 @@ fn fit_planned(
             [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
         })
     };
-    let own: Vec<(Vec<f64>, f64)> = runs
+    // Each run's own re-centring and the circular deviation it leaves (the
+    // re-centred residual itself is not stored).
+    let own: Vec<([f64; 3], f64)> = runs
         .iter()
         .enumerate()
         .map(|(k, run)| {
             let c = recentre(k, &geo[k], &run.cos, &run.sin);
-            let w: Vec<f64> = geo[k]
-                .iter()
-                .zip(&run.cos)
-                .zip(&run.sin)
-                .map(|((g, cs), sn)| g - c[0] - c[1] * cs - c[2] * sn)
-                .collect();
-            let (lo, hi) = crate::trig::min_max(&w);
-            (w, hi - lo)
+            let (lo, hi) =
+                crate::trig::recentred_min_max(&geo[k], c, &[], &run.cos, &run.sin, [0.0; 3]);
+            (c, hi - lo)
         })
         .collect();
     let circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
@@ -570,8 +582,14 @@ fn fit_planned(
                 }
                 let at = on.start - r.start..on.end - r.start;
                 let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                let (lo, hi) =
-                    crate::trig::recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
+                let (lo, hi) = crate::trig::recentred_min_max(
+                    &geo[k],
+                    own[k].0,
+                    &v[r.clone()],
+                    &run.cos,
+                    &run.sin,
+                    c,
+                );
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -639,6 +657,10 @@ fn fit_planned(
     }
 
     let errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
+    // Only the residual is read from here on: the columns and the what-if's
+    // arrays go before the model traces are made.
+    (sol.columns, sol.extents) = (Vec::new(), Vec::new());
+    drop((c, geo, own));
     let model_trace = runs
         .iter()
         .zip(&ranges)

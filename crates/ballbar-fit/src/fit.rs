@@ -30,9 +30,12 @@
 //! Columns whose R diagonal vanishes (1e-9 of the unit-norm design's) are
 //! reported as not identifiable and the fit is repeated without them.
 
+use std::sync::Arc;
+
 use faer::Mat;
 
 use crate::error::FitError;
+use crate::iso::RunPoints;
 use crate::model::{Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi};
 use crate::trig::by;
 
@@ -59,7 +62,7 @@ pub(crate) struct Solution {
     pub condition: f64,
     pub dropped: Vec<Param>,
     /// The design's columns (unscaled, shared), for contributions.
-    pub columns: Vec<std::sync::Arc<Vec<f64>>>,
+    pub columns: Vec<Arc<Stored>>,
     /// The sample range outside which each column is zero.
     pub extents: Vec<std::ops::Range<usize>>,
 }
@@ -67,7 +70,7 @@ pub(crate) struct Solution {
 /// A solution's columns with their extents.
 #[derive(Default)]
 struct Design {
-    columns: Vec<std::sync::Arc<Vec<f64>>>,
+    columns: Vec<Arc<Stored>>,
     extents: Vec<std::ops::Range<usize>>,
 }
 
@@ -77,10 +80,10 @@ fn design(base: &Base, ecols: &[Col]) -> Design {
     Design {
         columns: base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect(),
         extents: base
-            .support
+            .cols
             .iter()
-            .map(|s| extent(s))
-            .chain(ecols.iter().map(|c| extent(&c.sup)))
+            .map(|c| extent(c.sup()))
+            .chain(ecols.iter().map(|c| extent(c.sup())))
             .collect(),
     }
 }
@@ -90,6 +93,159 @@ fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
     match (sup.first(), sup.last()) {
         (Some(a), Some(b)) => a.0..b.1,
         _ => 0..0,
+    }
+}
+
+/// A design column kept only where it can be non-zero: its values over a
+/// few ranges of samples (ascending, disjoint), zero elsewhere. A run's
+/// columns are zero on the other run, a backlash step on half the circle,
+/// a spike beyond its reach past the reversal, so most columns keep half
+/// the samples or far fewer. Every product and update runs over the
+/// column's support ([`support`]), each range of which lies within one
+/// block, so the values read are those of the whole column.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Stored {
+    len: usize,
+    /// Where the column is not zero ([`support`]).
+    sup: Vec<(usize, usize)>,
+    /// The stored ranges, each its start and values.
+    blocks: Vec<(usize, Vec<f64>)>,
+}
+
+impl Stored {
+    /// From the whole column: the ranges of its support kept.
+    fn from_vec(mut v: Vec<f64>) -> Stored {
+        let (len, sup) = (v.len(), support(&v));
+        let blocks = if let [(lo, hi)] = sup[..] {
+            // One range: the vector itself, its ends cut off in place.
+            v.truncate(hi);
+            v.drain(..lo);
+            v.shrink_to_fit();
+            vec![(lo, v)]
+        } else {
+            sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect()
+        };
+        Stored { len, sup, blocks }
+    }
+
+    /// From its values over `lo..lo + v.len()` of `len` samples (one block).
+    fn from_window(len: usize, lo: usize, v: Vec<f64>) -> Stored {
+        // The support of the window is that of the whole column shifted:
+        // the zeros outside it end every range.
+        let sup = support(&v).into_iter().map(|(a, b)| (lo + a, lo + b)).collect();
+        Stored { len, sup, blocks: vec![(lo, v)] }
+    }
+
+    /// From its non-zero values `val` at the ascending samples `idx`.
+    fn from_nonzero(len: usize, idx: &[usize], val: &[f64]) -> Stored {
+        let sup = support_of(idx);
+        let mut blocks: Vec<(usize, Vec<f64>)> =
+            sup.iter().map(|&(lo, hi)| (lo, vec![0.0; hi - lo])).collect();
+        let mut b = 0;
+        for (&i, &v) in idx.iter().zip(val) {
+            while blocks[b].0 + blocks[b].1.len() <= i {
+                b += 1;
+            }
+            let (start, vals) = &mut blocks[b];
+            vals[i - *start] = v;
+        }
+        Stored { len, sup, blocks }
+    }
+
+    /// The ranges where the column is not zero.
+    pub(crate) fn sup(&self) -> &[(usize, usize)] {
+        &self.sup
+    }
+
+    /// The block holding sample `i`, if one does.
+    fn block_of(&self, i: usize) -> Option<&(usize, Vec<f64>)> {
+        let b = self.blocks.partition_point(|(s, _)| *s <= i).checked_sub(1)?;
+        let block = &self.blocks[b];
+        (i < block.0 + block.1.len()).then_some(block)
+    }
+
+    /// The values over `lo..hi`, which lie within one block (a range of
+    /// the support does).
+    pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
+        if lo >= hi {
+            return &[];
+        }
+        match self.block_of(lo) {
+            Some((s, v)) if hi <= s + v.len() => &v[lo - s..hi - s],
+            _ => panic!("samples {lo}..{hi} are not within one stored block of the column"),
+        }
+    }
+
+    /// The value at sample `i`.
+    fn get(&self, i: usize) -> f64 {
+        self.block_of(i).map_or(0.0, |(s, v)| v[i - s])
+    }
+
+    /// The stored blocks, as the pieces of [`crate::trig::dot_pieces`]
+    /// with `other` over the same samples.
+    fn pieces<'a>(
+        &'a self,
+        other: &'a [f64],
+    ) -> impl Iterator<Item = (usize, &'a [f64], &'a [f64])> + 'a {
+        self.blocks.iter().map(move |(s, v)| {
+            let e = (s + v.len()).min(other.len());
+            (*s, &v[..e.saturating_sub(*s)], &other[(*s).min(e)..e])
+        })
+    }
+
+    /// `dot` of the whole column with `y` (as long), the same bits.
+    fn dot_full(&self, y: &[f64]) -> f64 {
+        crate::trig::dot_pieces(y.len(), self.pieces(y))
+    }
+
+    /// `dot` of the whole column with itself, the same bits.
+    fn dot_self(&self) -> f64 {
+        crate::trig::dot_pieces(self.len, self.blocks.iter().map(|(s, v)| (*s, &v[..], &v[..])))
+    }
+
+    /// `dot` of the column's values over `lo..hi` with `v` (that long),
+    /// the same bits as `dot` of those values with their zeros.
+    fn dot_range(&self, lo: usize, hi: usize, v: &[f64]) -> f64 {
+        if let Some((s, b)) = self.block_of(lo)
+            && hi <= s + b.len()
+        {
+            return dot(&b[lo - s..hi - s], v);
+        }
+        let clipped = self.blocks.iter().filter_map(|(s, b)| {
+            let (a, e) = ((*s).max(lo), (s + b.len()).min(hi));
+            (a < e).then(|| (a - lo, &b[a - s..e - s], &v[a - lo..e - lo]))
+        });
+        crate::trig::dot_pieces(hi - lo, clipped)
+    }
+
+    /// Every value, zeros included, in order.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &f64> + '_ {
+        static ZERO: f64 = 0.0;
+        let ends = std::iter::once(0).chain(self.blocks.iter().map(|(s, v)| s + v.len()));
+        let last = self.blocks.last().map_or(0, |(s, v)| s + v.len());
+        self.blocks
+            .iter()
+            .zip(ends)
+            .flat_map(|((s, v), prev)| std::iter::repeat_n(&ZERO, s - prev).chain(v.iter()))
+            .chain(std::iter::repeat_n(&ZERO, self.len - last))
+    }
+
+    /// The whole column.
+    fn to_vec(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.len];
+        for (s, v) in &self.blocks {
+            out[*s..s + v.len()].copy_from_slice(v);
+        }
+        out
+    }
+}
+
+/// A run's values of a column kept over its run (as the cyclic columns
+/// are), for the reported values.
+impl std::ops::Index<std::ops::Range<usize>> for Stored {
+    type Output = [f64];
+    fn index(&self, r: std::ops::Range<usize>) -> &[f64] {
+        self.slice(r.start, r.end)
     }
 }
 
@@ -191,23 +347,26 @@ fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
 /// step (no take-up zone) only within the take-up of its lost motion, so
 /// both are evaluated at the samples within reach of their reversal alone.
 #[derive(Debug, Default)]
-pub(crate) struct Columns {
+pub(crate) struct Columns<'y> {
     cols: Vec<(Param, [f64; 3], Col)>,
     next_id: u64,
     /// Products of the cached columns, by their ids.
-    products: Products,
+    products: Products<'y>,
     /// Each backlash column as a plain step.
     steps: Vec<(Param, Col)>,
-    /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
-    travel: Vec<((u8, i8), Vec<f64>)>,
-    /// The samples within a reach of each reversal ([`Columns::within`]).
-    near: Vec<((u8, i8), f64, Vec<usize>)>,
-    /// The samples' coordinates as arrays, for the plain steps (the
-    /// base's, or made on first use).
-    coords: Option<std::sync::Arc<Coordinates>>,
+    /// The plain steps the base made, shared.
+    base_steps: Vec<((u8, i8), Arc<Stored>)>,
+    /// The samples near each reversal with their travel φ past it
+    /// ([`spike_phi`]), in order, and the reach they were kept for
+    /// ([`Columns::near`]).
+    near: Vec<NearList>,
+    /// The least reach (rad) a list of samples near a reversal is kept
+    /// for: the spike search's, so that one scan of the samples serves the
+    /// take-up zones, the search and the spike columns.
+    keep_reach: f64,
 }
 
-impl Columns {
+impl<'y> Columns<'y> {
     /// The shape constants a column depends on. Only the cyclic columns
     /// see the servo lag ([`basis`]): a new lag leaves the reversal
     /// columns and their products as they were.
@@ -229,65 +388,70 @@ impl Columns {
     }
 
     /// The samples whose travel past reversal (axis, end) is below `reach`
-    /// rad, in order: filtered from the list kept for that reversal where it
-    /// reaches as far (else one made twice as wide), so that a column near
-    /// its reversal does not scan every sample.
+    /// rad, in order.
     fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
-        let t = self.travel_at(axis, end, samples);
-        let travel = &self.travel[t].1;
-        let kept = self.near.iter().position(|(k, r, _)| *k == (axis, end) && *r >= reach);
+        let (idx, phi) = self.near(axis, end, samples, reach);
+        idx.iter().zip(phi).filter(|(_, p)| **p < reach).map(|(i, _)| *i).collect()
+    }
+
+    /// The samples near reversal (axis, end), in order, with their travel
+    /// past it: at least those below `reach` rad. Kept from the list made
+    /// for that reversal where it reaches as far, else made once more from
+    /// every sample (twice as wide as asked, or [`Columns::keep_reach`]):
+    /// only these samples' travel is kept, not every sample's.
+    fn near(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> (&[usize], &[f64]) {
+        let kept = self.near.iter().position(|l| l.at == (axis, end) && l.reach >= reach);
         let at = match kept {
             Some(at) => at,
             None => {
                 // Kept a little wider than asked: the refinements ask again
                 // with a lost motion a little larger.
-                let wide = 2.0 * reach;
-                let idx: Vec<usize> = (0..travel.len()).filter(|&i| travel[i] < wide).collect();
-                self.near.retain(|(k, _, _)| *k != (axis, end));
-                self.near.push(((axis, end), wide, idx));
+                let wide = (2.0 * reach).max(self.keep_reach);
+                let (mut idx, mut phi) = (Vec::new(), Vec::new());
+                for (i, s) in samples.iter().enumerate() {
+                    let p = spike_phi(axis, end, s);
+                    if p < wide {
+                        idx.push(i);
+                        phi.push(p);
+                    }
+                }
+                self.near.retain(|l| l.at != (axis, end));
+                self.near.push(NearList { at: (axis, end), reach: wide, idx, phi });
                 self.near.len() - 1
             }
         };
-        self.near[at].2.iter().copied().filter(|&i| travel[i] < reach).collect()
+        (&self.near[at].idx, &self.near[at].phi)
     }
 
-    /// The travel past reversal (axis, end) at every sample.
-    fn travel(&mut self, axis: u8, end: i8, samples: &[Sample]) -> &[f64] {
-        let at = self.travel_at(axis, end, samples);
-        &self.travel[at].1
-    }
-
-    /// Where [`Columns::travel`] keeps that of (axis, end), computed on the
-    /// first call.
-    fn travel_at(&mut self, axis: u8, end: i8, samples: &[Sample]) -> usize {
-        match self.travel.iter().position(|(k, _)| *k == (axis, end)) {
-            Some(at) => at,
-            None => {
-                let phi = samples.iter().map(|s| spike_phi(axis, end, s)).collect();
-                self.travel.push(((axis, end), phi));
-                self.travel.len() - 1
-            }
-        }
+    /// Keeps every list of samples near a reversal out to `reach` rad at
+    /// least (with a column's margin), so that the spike search (which
+    /// reaches that far) and the columns after it do not scan the samples
+    /// again.
+    pub(crate) fn keep_near(&mut self, reach: f64) {
+        self.keep_reach = self.keep_reach.max(reach_margin(reach));
     }
 
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
     /// differ from a column known beforehand (the same values as
     /// [`column`], tested).
     fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Col {
-        // Reach past the reversal in radians, with a margin: basis decides
-        // at every sample within it.
-        let margin = |r: f64| r * (1.0 + 1e-9) + 1e-12;
+        let margin = reach_margin;
         match p {
             Param::Backlash { axis, end } => {
                 let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
                     Some(at) => self.steps[at].1.clone(),
                     None => {
-                        let coords = self
-                            .coords
-                            .get_or_insert_with(|| std::sync::Arc::new(Coordinates::of(samples)));
-                        let v = step_column(axis, end, coords);
-                        let step = self.wrap(v, None);
+                        let v = match self.base_steps.iter().find(|(k, _)| *k == (axis, end)) {
+                            Some((_, v)) => v.clone(),
+                            None => Arc::new(Stored::from_vec(step_column(
+                                axis,
+                                end,
+                                &Coordinates::of(samples),
+                            ))),
+                        };
+                        self.next_id += 1;
+                        let step = Col { id: self.next_id, v, patch: None };
                         self.steps.push((p, step.clone()));
                         step
                     }
@@ -300,14 +464,48 @@ impl Columns {
                 // step's changed by as much.
                 let radius_um = shape.radius_mm * 1000.0;
                 let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
-                let mut col = step.v.to_vec();
-                let mut delta = Vec::new();
-                for i in self.within(axis, end, samples, reach) {
-                    col[i] = basis(p, &samples[i], shape);
-                    if col[i].to_bits() != step[i].to_bits() {
-                        delta.push((i, col[i] - step[i]));
+                let changed: Vec<(usize, f64)> = self
+                    .within(axis, end, samples, reach)
+                    .into_iter()
+                    .map(|i| (i, basis(p, &samples[i], shape)))
+                    .collect();
+                let delta: Vec<(usize, f64)> = changed
+                    .iter()
+                    .map(|&(i, v)| (i, v, step.get(i)))
+                    .filter(|(_, v, s)| v.to_bits() != s.to_bits())
+                    .map(|(i, v, s)| (i, v - s))
+                    .collect();
+                // The step's blocks changed where the take-up is; a value
+                // outside them (never seen: the take-up stays on the
+                // step's half) takes the whole column.
+                let mut col =
+                    Stored { len: step.len, sup: Vec::new(), blocks: step.blocks.clone() };
+                let inside = changed.iter().all(|&(i, v)| v == 0.0 || col.block_of(i).is_some());
+                let col = if inside {
+                    for &(i, v) in &changed {
+                        let b = col.blocks.partition_point(|(s, _)| *s <= i).wrapping_sub(1);
+                        if let Some((s, vals)) = col.blocks.get_mut(b)
+                            && i < *s + vals.len()
+                        {
+                            vals[i - *s] = v;
+                        }
                     }
-                }
+                    // Ranges of different blocks are 32 zeros apart or more
+                    // (the step's were), so the blocks' supports are the
+                    // column's.
+                    col.sup = col
+                        .blocks
+                        .iter()
+                        .flat_map(|(s, v)| support(v).into_iter().map(move |(a, b)| (s + a, s + b)))
+                        .collect();
+                    col
+                } else {
+                    let mut v = step.to_vec();
+                    for &(i, x) in &changed {
+                        v[i] = x;
+                    }
+                    Stored::from_vec(v)
+                };
                 self.wrap(col, Some(Patch { of: step, delta }))
             }
             Param::Spike { axis, end } => {
@@ -318,23 +516,23 @@ impl Columns {
                     SpikeShape::Stick { breakaway_deg } => breakaway_deg.to_radians(),
                 };
                 let reach = margin(reach);
-                let mut col = vec![0.0; samples.len()];
-                let mut nonzero = Vec::new();
+                let (mut idx, mut val) = (Vec::new(), Vec::new());
                 for i in self.within(axis, end, samples, reach) {
-                    col[i] = basis(p, &samples[i], shape);
-                    if col[i] != 0.0 {
-                        nonzero.push(i);
+                    let v = basis(p, &samples[i], shape);
+                    if v != 0.0 {
+                        idx.push(i);
+                        val.push(v);
                     }
                 }
-                self.wrap_sparse(col, &nonzero)
+                self.wrap(Stored::from_nonzero(samples.len(), &idx, &val), None)
             }
-            _ => self.wrap(column(p, samples, shape), None),
+            _ => self.wrap(Stored::from_vec(column(p, samples, shape)), None),
         }
     }
 
-    /// A cache for the solves on `base`, sharing its samples' coordinates.
-    pub(crate) fn for_base(base: &Base) -> Columns {
-        Columns { coords: Some(base.coords.clone()), ..Columns::default() }
+    /// A cache for the solves on `base`, sharing its plain steps.
+    pub(crate) fn for_base(base: &Base) -> Columns<'y> {
+        Columns { base_steps: base.steps.clone(), ..Columns::default() }
     }
 
     /// The columns of `params` under `shape`.
@@ -352,7 +550,7 @@ impl Columns {
                 }
                 if let Param::Cyclic { axis, d, cos } = p {
                     // Both parts at once; the other is asked for next.
-                    let (sc, cc) = cyclic_columns(axis, d, samples, shape);
+                    let (sc, cc) = cyclic_pair(axis, d, samples, shape);
                     let other = Param::Cyclic { axis, d, cos: !cos };
                     self.cols.retain(|(q, _, _)| *q != p && *q != other);
                     let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
@@ -370,33 +568,63 @@ impl Columns {
             .collect()
     }
 
-    /// [`Columns::wrap`] for a column whose nonzero samples are known, in
-    /// order: its support from them (the same as [`support`]'s).
-    fn wrap_sparse(&mut self, v: Vec<f64>, nonzero: &[usize]) -> Col {
+    /// A new column with a new id.
+    fn wrap(&mut self, v: Stored, patch: Option<Patch>) -> Col {
         self.next_id += 1;
-        let sup = std::sync::Arc::new(support_of(nonzero));
-        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch: None }
-    }
-
-    /// A new column with its support and a new id.
-    fn wrap(&mut self, v: Vec<f64>, patch: Option<Patch>) -> Col {
-        self.next_id += 1;
-        let sup = std::sync::Arc::new(support(&v));
-        let patch = patch.map(std::sync::Arc::new);
-        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch }
+        Col { id: self.next_id, v: Arc::new(v), patch: patch.map(Arc::new) }
     }
 }
 
-/// A shaped design column, shared rather than copied, with where it is not
-/// zero and an id its products are cached under (a new id for every new
-/// shape constant).
+/// The samples near a reversal ([`Columns::near`]).
+#[derive(Debug)]
+struct NearList {
+    /// The reversal (axis, end).
+    at: (u8, i8),
+    /// Every sample whose travel past it is below this (rad) is listed.
+    reach: f64,
+    idx: Vec<usize>,
+    /// The travel past the reversal at each ([`spike_phi`]).
+    phi: Vec<f64>,
+}
+
+/// A column's reach past its reversal in radians, with a margin: basis
+/// decides at every sample within it.
+fn reach_margin(r: f64) -> f64 {
+    r * (1.0 + 1e-9) + 1e-12
+}
+
+/// The sine and cosine columns of one axis's cyclic error on run `d`
+/// ([`cyclic_columns`]'s values), kept over the run's samples alone and
+/// computed a piece of the run at a time, so that the trigonometry's
+/// scratch stays small beside the columns.
+fn cyclic_pair(axis: u8, d: i8, samples: &[Sample], shape: &Shape) -> (Stored, Stored) {
+    const PIECE: usize = 1 << 14;
+    let n = samples.len();
+    let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
+    let lo = samples.iter().position(on_run).unwrap_or(n);
+    let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
+    let (sc, cc) = if hi - lo <= PIECE {
+        cyclic_columns(axis, d, &samples[lo..hi], shape)
+    } else {
+        let (mut sc, mut cc) = (Vec::with_capacity(hi - lo), Vec::with_capacity(hi - lo));
+        for a in (lo..hi).step_by(PIECE) {
+            let (s, c) = cyclic_columns(axis, d, &samples[a..(a + PIECE).min(hi)], shape);
+            sc.extend_from_slice(&s);
+            cc.extend_from_slice(&c);
+        }
+        (sc, cc)
+    };
+    (Stored::from_window(n, lo, sc), Stored::from_window(n, lo, cc))
+}
+
+/// A shaped design column, shared rather than copied, with an id its
+/// products are cached under (a new id for every new shape constant).
 #[derive(Clone, Debug)]
 pub(crate) struct Col {
     id: u64,
-    v: std::sync::Arc<Vec<f64>>,
-    sup: std::sync::Arc<Vec<(usize, usize)>>,
+    v: Arc<Stored>,
     /// The column it differs from at a few samples, when it does.
-    patch: Option<std::sync::Arc<Patch>>,
+    patch: Option<Arc<Patch>>,
 }
 
 /// A column as another changed at a few samples: `v = of + Σ δᵢ·eᵢ`.
@@ -407,8 +635,8 @@ pub(crate) struct Patch {
 }
 
 impl std::ops::Deref for Col {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
+    type Target = Stored;
+    fn deref(&self) -> &Stored {
         &self.v
     }
 }
@@ -416,12 +644,14 @@ impl std::ops::Deref for Col {
 /// Products of shaped columns with the base's and with each other, kept
 /// across the solves of one analysis: most solves change a few columns.
 #[derive(Debug, Default)]
-struct Products {
+struct Products<'y> {
     with_base: IdMap<u64, Vec<f64>>,
     pairs: IdMap<(u64, u64), f64>,
     /// The data the products below are with (every solve of an analysis
-    /// fits the same; another clears them).
-    y: Vec<f64>,
+    /// fits the same; another clears them), borrowed rather than copied:
+    /// while it is borrowed it cannot change, so the same slice is the
+    /// same data.
+    y: Option<&'y [f64]>,
     base_y: Vec<f64>,
     with_y: IdMap<u64, f64>,
 }
@@ -449,12 +679,12 @@ impl std::hash::Hasher for IdHasher {
     }
 }
 
-impl Products {
+impl<'y> Products<'y> {
     /// `xᵀy` for every base column, then for each of `ecols`.
-    fn with_data(&mut self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
-        if self.y != y {
-            self.y = y.to_vec();
-            self.base_y = base.cols.iter().map(|c| dot(c, y)).collect();
+    fn with_data(&mut self, base: &Base, ecols: &[Col], y: &'y [f64]) -> Vec<f64> {
+        if !self.y.is_some_and(|old| std::ptr::eq(old, y) || old == y) {
+            self.y = Some(y);
+            self.base_y = base.cols.iter().map(|c| c.dot_full(y)).collect();
             self.with_y.clear();
         }
         let mut out = self.base_y.clone();
@@ -472,7 +702,7 @@ impl Products {
             Some(p) => {
                 self.col_data(&p.of, y) + p.delta.iter().map(|&(i, d)| d * y[i]).sum::<f64>()
             }
-            None => c.sup.iter().map(|&(lo, hi)| dot(&c[lo..hi], &y[lo..hi])).sum(),
+            None => c.sup().iter().map(|&(lo, hi)| dot(c.slice(lo, hi), &y[lo..hi])).sum(),
         };
         self.with_y.insert(c.id, v);
         v
@@ -487,16 +717,11 @@ impl Products {
             Some(p) => {
                 let mut v = self.with_base(base, &p.of);
                 for (o, x) in v.iter_mut().zip(&base.cols) {
-                    *o += p.delta.iter().map(|&(i, d)| d * x[i]).sum::<f64>();
+                    *o += p.delta.iter().map(|&(i, d)| d * x.get(i)).sum::<f64>();
                 }
                 v
             }
-            None => base
-                .cols
-                .iter()
-                .zip(&base.support)
-                .map(|(x, sx)| dot_on(c, &c.sup, x, sx))
-                .collect(),
+            None => base.cols.iter().map(|x| dot_on(c, x)).collect(),
         };
         self.with_base.insert(c.id, v.clone());
         v
@@ -510,12 +735,12 @@ impl Products {
         }
         let v = match (&a.patch, &b.patch) {
             (Some(p), _) => {
-                self.pair(&p.of, b) + p.delta.iter().map(|&(i, d)| d * b[i]).sum::<f64>()
+                self.pair(&p.of, b) + p.delta.iter().map(|&(i, d)| d * b.get(i)).sum::<f64>()
             }
             (None, Some(p)) => {
-                self.pair(a, &p.of) + p.delta.iter().map(|&(i, d)| d * a[i]).sum::<f64>()
+                self.pair(a, &p.of) + p.delta.iter().map(|&(i, d)| d * a.get(i)).sum::<f64>()
             }
-            (None, None) => dot_on(a, &a.sup, b, &b.sup),
+            (None, None) => dot_on(a, b),
         };
         self.pairs.insert(key, v);
         v
@@ -531,15 +756,15 @@ impl Products {
 pub(crate) struct Base {
     params: Vec<Param>,
     dropped: Vec<Param>,
-    cols: Vec<std::sync::Arc<Vec<f64>>>,
+    cols: Vec<Arc<Stored>>,
     norms: Vec<f64>,
     /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
     /// path of the intermediate solves ([`Normal`]).
     gram: Vec<f64>,
-    /// Where each column is not zero ([`support`]).
-    support: Vec<Vec<(usize, usize)>>,
-    /// The samples' coordinates as arrays, shared with the column cache.
-    coords: std::sync::Arc<Coordinates>,
+    /// The plain backlash step (no take-up zone) of each reversal, made
+    /// here from the coordinates as arrays and shared with the column
+    /// cache, which keeps no coordinates of its own.
+    steps: Vec<((u8, i8), Arc<Stored>)>,
 }
 
 /// `Σ aᵢ` in four partial sums, several times faster than one running sum.
@@ -635,12 +860,13 @@ fn support_of(nonzero: &[usize]) -> Vec<(usize, usize)> {
 }
 
 /// `aᵀb` over the overlap of their supports.
-fn dot_on(a: &[f64], sa: &[(usize, usize)], b: &[f64], sb: &[(usize, usize)]) -> f64 {
+fn dot_on(a: &Stored, b: &Stored) -> f64 {
+    let (sa, sb) = (a.sup(), b.sup());
     let (mut i, mut j, mut sum) = (0, 0, 0.0);
     while i < sa.len() && j < sb.len() {
         let (lo, hi) = (sa[i].0.max(sb[j].0), sa[i].1.min(sb[j].1));
         if lo < hi {
-            sum += dot(&a[lo..hi], &b[lo..hi]);
+            sum += dot(a.slice(lo, hi), b.slice(lo, hi));
         }
         if sa[i].1 <= sb[j].1 {
             i += 1;
@@ -721,11 +947,11 @@ struct Normal {
 impl Normal {
     /// `Err(j)` names the first near-dependent column (base columns first).
     /// The extra columns' products come from (and go to) `products`.
-    fn new(
+    fn new<'y>(
         base: &Base,
         ecols: &[Col],
-        products: &mut Products,
-        y: &[f64],
+        products: &mut Products<'y>,
+        y: &'y [f64],
         tol: f64,
     ) -> Result<Normal, usize> {
         let (k0, m) = (base.cols.len(), ecols.len());
@@ -771,10 +997,12 @@ impl Normal {
     /// coefficients to the accuracy of a QR solve when κ²·ε is small.
     fn refine(&mut self, base: &Base, ecols: &[Col], r: &mut [f64]) {
         let k0 = base.cols.len();
-        let col = |j: usize| if j < k0 { &base.cols[j][..] } else { &ecols[j - k0][..] };
-        let sup = |j: usize| if j < k0 { &base.support[j][..] } else { &ecols[j - k0].sup[..] };
+        let col = |j: usize| if j < k0 { &*base.cols[j] } else { &*ecols[j - k0].v };
         let mut delta: Vec<f64> = (0..self.k)
-            .map(|j| sup(j).iter().map(|&(lo, hi)| dot(&col(j)[lo..hi], &r[lo..hi])).sum::<f64>())
+            .map(|j| {
+                let c = col(j);
+                c.sup().iter().map(|&(lo, hi)| dot(c.slice(lo, hi), &r[lo..hi])).sum::<f64>()
+            })
             .zip(&self.scale)
             .map(|(v, s)| v * s)
             .collect();
@@ -783,8 +1011,8 @@ impl Normal {
         for (j, (d, s)) in delta.iter().zip(&self.scale).enumerate() {
             let c = d * s;
             self.coef[j] += c;
-            for &(lo, hi) in sup(j) {
-                crate::trig::sub_scaled(&mut r[lo..hi], c, &col(j)[lo..hi]);
+            for &(lo, hi) in col(j).sup() {
+                crate::trig::sub_scaled(&mut r[lo..hi], c, col(j).slice(lo, hi));
             }
         }
     }
@@ -792,21 +1020,26 @@ impl Normal {
     /// `y` less the fitted columns.
     fn residual(&self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
-        let sups = base.support.iter().map(|s| &s[..]).chain(ecols.iter().map(|c| &c.sup[..]));
-        for ((c, col), sup) in self.coef.iter().zip(cols).zip(sups) {
-            for &(lo, hi) in sup {
-                crate::trig::sub_scaled(&mut r[lo..hi], *c, &col[lo..hi]);
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
+        for (c, col) in self.coef.iter().zip(cols) {
+            for &(lo, hi) in col.sup() {
+                crate::trig::sub_scaled(&mut r[lo..hi], *c, col.slice(lo, hi));
             }
         }
         r
     }
 }
 
-fn unit_norm(cols: &[Vec<f64>]) -> (Mat<f64>, Vec<f64>) {
-    let n = cols.first().map_or(0, Vec::len);
-    let norms: Vec<f64> = cols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
-    (Mat::from_fn(n, cols.len(), |i, j| cols[j][i] / norms[j]), norms)
+fn unit_norm(cols: &[Stored]) -> (Mat<f64>, Vec<f64>) {
+    let n = cols.first().map_or(0, |c| c.len);
+    let norms: Vec<f64> = cols.iter().map(|c| c.dot_self().sqrt().max(f64::MIN_POSITIVE)).collect();
+    let mut a = Mat::<f64>::zeros(n, cols.len());
+    for (j, (col, nrm)) in cols.iter().zip(&norms).enumerate() {
+        for (dst, v) in a.col_mut(j).iter_mut().zip(col.iter()) {
+            *dst = v / nrm;
+        }
+    }
+    (a, norms)
 }
 
 impl Base {
@@ -817,21 +1050,33 @@ impl Base {
         shape: &Shape,
     ) -> Result<Base, FitError> {
         let mut params = params.to_vec();
-        let coords = std::sync::Arc::new(Coordinates::of(samples));
-        let mut cols: Vec<Vec<f64>> = params
+        // The coordinates are needed only here: each column is kept over
+        // its support as soon as it is made.
+        let coords = Coordinates::of(samples);
+        let mut cols: Vec<Stored> = params
             .iter()
-            .map(|&p| geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)))
+            .map(|&p| {
+                Stored::from_vec(
+                    geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)),
+                )
+            })
             .collect();
+        let steps = (0..2u8)
+            .flat_map(|axis| [1i8, -1].map(|end| (axis, end)))
+            .map(|(axis, end)| {
+                ((axis, end), Arc::new(Stored::from_vec(step_column(axis, end, &coords))))
+            })
+            .collect();
+        drop(coords);
         let mut dropped = Vec::new();
         loop {
             let k = params.len();
             // Products over the overlaps of the columns' supports (a run's
             // own columns are zero on the other run).
-            let support: Vec<Vec<(usize, usize)>> = cols.iter().map(|c| support(c)).collect();
             let mut gram = vec![0.0; k * k];
             for i in 0..k {
                 for j in 0..=i {
-                    gram[i * k + j] = dot_on(&cols[i], &support[i], &cols[j], &support[j]);
+                    gram[i * k + j] = dot_on(&cols[i], &cols[j]);
                     gram[j * k + i] = gram[i * k + j];
                 }
             }
@@ -853,8 +1098,8 @@ impl Base {
                     continue;
                 }
             }
-            let cols = cols.into_iter().map(std::sync::Arc::new).collect();
-            return Ok(Base { params, dropped, cols, norms, gram, support, coords });
+            let cols = cols.into_iter().map(Arc::new).collect();
+            return Ok(Base { params, dropped, cols, norms, gram, steps });
         }
     }
 }
@@ -867,13 +1112,13 @@ impl Base {
 /// explicit residual (κ²·ε ≤ 2·10⁻⁸, so the refined coefficients are those
 /// of a QR solve to the printed digit). Otherwise by Householder QR
 /// ([`solve_qr`]), which decides what is dependent and drops it.
-pub(crate) fn solve_with(
+pub(crate) fn solve_with<'y>(
     base: &Base,
     extra: &[Param],
     samples: &[Sample],
-    y: &[f64],
+    y: &'y [f64],
     shape: &Shape,
-    cache: &mut Columns,
+    cache: &mut Columns<'y>,
     stats: Stats,
 ) -> Result<Solution, FitError> {
     let n = samples.len();
@@ -965,12 +1210,12 @@ fn solve_qr(
         // The base's columns were kept independent by its own QR; a shaped
         // column is dependent when its pivot vanishes.
         let enorms: Vec<f64> =
-            ecols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
+            ecols.iter().map(|c| c.dot_self().sqrt().max(f64::MIN_POSITIVE)).collect();
         let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
         let mut a = Mat::<f64>::zeros(n, k + 1);
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (j, (col, nrm)) in cols.zip(&norms).enumerate() {
-            for (dst, v) in a.col_mut(j).iter_mut().zip(col) {
+            for (dst, v) in a.col_mut(j).iter_mut().zip(col.iter()) {
                 *dst = v / nrm;
             }
         }
@@ -992,10 +1237,12 @@ fn solve_qr(
         }
         let coef: Vec<f64> = x.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
         let mut residual = y.to_vec();
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (c, col) in coef.iter().zip(cols) {
-            for (ri, v) in residual.iter_mut().zip(col) {
-                *ri -= c * v;
+            for &(lo, hi) in col.sup() {
+                for (ri, v) in residual[lo..hi].iter_mut().zip(col.slice(lo, hi)) {
+                    *ri -= c * v;
+                }
             }
         }
         let rss: f64 = dot(&residual, &residual);
@@ -1154,13 +1401,13 @@ pub(crate) struct Fixed<'a> {
 
 impl<'a> Fixed<'a> {
     /// The base and the `fixed` shaped columns under `shape`.
-    pub(crate) fn new(
+    pub(crate) fn new<'y>(
         base: &'a Base,
         fixed: &[Param],
         samples: &[Sample],
-        y: &[f64],
+        y: &'y [f64],
         shape: &Shape,
-        cache: &mut Columns,
+        cache: &mut Columns<'y>,
     ) -> Fixed<'a> {
         let k0 = base.cols.len();
         let mut ecols = cache.get(fixed, samples, shape);
@@ -1205,8 +1452,8 @@ impl<'a> Fixed<'a> {
             let v = &col.val[start..t];
             b += dot(&self.residual[lo..hi], v);
             for (j, c) in w.iter_mut().enumerate() {
-                let f = if j < k0 { &self.base.cols[j][..] } else { &self.ecols[j - k0][..] };
-                *c += dot(&f[lo..hi], v) * self.scale[j];
+                let f = if j < k0 { &*self.base.cols[j] } else { &*self.ecols[j - k0].v };
+                *c += f.dot_range(lo, hi, v) * self.scale[j];
             }
         }
         forward(&self.l, k, &mut w);
@@ -1220,14 +1467,14 @@ impl<'a> Fixed<'a> {
     /// products of a few samples each ([`Fixed::prepare_rows`]).
     fn rows(&self, idx: &[usize]) -> Vec<f64> {
         // The columns resolved once, not per value.
-        let cols: Vec<&[f64]> = (self.base.cols.iter().map(|c| &c[..]))
-            .chain(self.ecols.iter().map(|c| &c[..]))
+        let cols: Vec<&Stored> = (self.base.cols.iter().map(|c| &**c))
+            .chain(self.ecols.iter().map(|c| &*c.v))
             .take(self.k)
             .collect();
         let mut rows = vec![0.0; idx.len() * (self.k + 1)];
         for (row, &i) in rows.chunks_exact_mut(self.k + 1).zip(idx) {
             for ((r, f), s) in row.iter_mut().zip(&cols).zip(&self.scale) {
-                *r = f[i] * s;
+                *r = f.get(i) * s;
             }
             row[self.k] = self.residual[i];
         }
@@ -1371,8 +1618,8 @@ struct Near {
 }
 
 impl Near {
-    /// From the travel past the reversal at every sample, which the
-    /// column cache keeps ([`Columns`]).
+    /// From the samples near the reversal that the column cache keeps
+    /// with their travel past it ([`Columns::near`]).
     fn new(
         param: Param,
         cache: &mut Columns,
@@ -1389,12 +1636,8 @@ impl Near {
                 b_um: 0.0,
             };
         };
-        let (idx, phi) = cache
-            .travel(axis, end, samples)
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| **p < reach_rad)
-            .unzip();
+        let (near, travel) = cache.near(axis, end, samples, reach_rad);
+        let (idx, phi) = near.iter().zip(travel).filter(|(_, p)| **p < reach_rad).unzip();
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
         Near { axis: axis as usize, idx, phi, cos_phi: Vec::new(), b_um }
     }
@@ -1437,7 +1680,7 @@ impl Near {
 /// less than none.
 pub(crate) fn scan_lag(
     dirs: &[i8],
-    unlagged: &[Unlagged; 2],
+    unlagged: &Unlagged<'_>,
     y: &[f64],
     radius_mm: f64,
     pitches: [Option<f64>; 2],
@@ -1447,9 +1690,9 @@ pub(crate) fn scan_lag(
     let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
         let lag = crate::model::Lag::new(lag_deg * k);
         let mut out = (0.0, 0.0, 0.0);
-        for (un, p) in unlagged.iter().zip(pitches) {
+        for (axis, p) in (0..2u8).zip(pitches) {
             let Some(p) = p else { continue };
-            let scan = CyclicScan::at_lag(un, y, radius_mm, lag);
+            let scan = CyclicScan::at_lag(unlagged, axis, y, radius_mm, lag, true);
             let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
             // Derivatives by the lag in degrees.
             out = (out.0 + r, out.1 + g * k, out.2 + h * k * k);
@@ -1475,56 +1718,84 @@ pub(crate) fn scan_lag(
 /// The inputs of one axis's cyclic 2×2 problems for one lag laid out flat, so a
 /// pitch search reads 16 bytes per sample per candidate instead of the whole
 /// sample: each sample's projection on the axis (at the lagged angle) and
-/// its deviation, in runs of one direction.
+/// its deviation, in blocks of consecutive samples of one direction.
 pub(crate) struct CyclicScan<'a> {
-    /// Borrowed from the [`Unlagged`] projections at no lag.
-    proj: std::borrow::Cow<'a, [f64]>,
-    /// The projections' derivative by the lag, for the lag's Newton steps.
-    dproj: std::borrow::Cow<'a, [f64]>,
+    /// Per block: its samples `lo..hi`, its direction, the projections
+    /// (borrowed from [`Unlagged`] at no lag) and their derivative by the
+    /// lag for the lag's Newton steps (empty where not asked for).
+    blocks: Vec<Block<'a>>,
     y: &'a [f64],
-    /// Index ranges of consecutive samples of one run, with its direction.
-    runs: std::borrow::Cow<'a, [(usize, usize, i8)]>,
     radius_mm: f64,
 }
 
-/// One axis's projections at no lag, from which those at any lag follow by
+/// Consecutive samples `lo..hi` of one direction `d` with two arrays over
+/// them: cos θ and sin θ in [`Unlagged`], the projections and their
+/// derivative by the lag in [`CyclicScan`].
+struct Block<'a> {
+    lo: usize,
+    hi: usize,
+    d: i8,
+    first: Cow<'a, [f64]>,
+    second: Cow<'a, [f64]>,
+}
+
+/// The samples' cos θ and sin θ, in blocks of consecutive samples of one
+/// direction, from which either axis's projections at any lag follow by
 /// angle addition without reading the samples again: at lag φ the
 /// projection is `u·cos φ + v·sin φ` and its derivative by φ is
 /// `v·cos φ − u·sin φ` (for A `u = cos θ`, `v = d·sin θ`; for B
 /// `u = sin θ`, `v = −d·cos θ`), the same bits as [`Lag::turn`] since
-/// d = ±1 only changes signs.
-pub(crate) struct Unlagged {
-    u: Vec<f64>,
-    v: Vec<f64>,
-    /// Index ranges of consecutive samples of one run, with its direction.
-    runs: Vec<(usize, usize, i8)>,
+/// d = ±1 only changes signs. A block that is one run borrows the run's
+/// own cos θ and sin θ.
+pub(crate) struct Unlagged<'a> {
+    /// Per block: its samples `lo..hi`, its direction, cos θ and sin θ.
+    blocks: Vec<Block<'a>>,
 }
 
-impl Unlagged {
-    /// The projections and their derivatives at `lag`.
-    fn turned(&self, lag: crate::model::Lag) -> (Vec<f64>, Vec<f64>) {
-        let (c, s) = lag.cos_sin();
-        let proj = self.u.iter().zip(&self.v).map(|(u, v)| u * c + v * s).collect();
-        let dproj = self.u.iter().zip(&self.v).map(|(u, v)| v * c - u * s).collect();
-        (proj, dproj)
+use std::borrow::Cow;
+
+impl<'a> Unlagged<'a> {
+    /// From the runs in the order the design lays out their samples: runs
+    /// of one direction in a row make one block (copied together).
+    pub(crate) fn of_runs(runs: &'a [RunPoints]) -> Unlagged<'a> {
+        let mut blocks = Vec::new();
+        let mut lo = 0;
+        for group in runs.chunk_by(|a, b| (a.direction.sign() < 0.0) == (b.direction.sign() < 0.0))
+        {
+            let d = if group[0].direction.sign() < 0.0 { -1 } else { 1 };
+            let n: usize = group.iter().map(|r| r.theta.len()).sum();
+            let (cos, sin) = match group {
+                [r] => {
+                    (Cow::Borrowed(&r.cos[..r.theta.len()]), Cow::Borrowed(&r.sin[..r.theta.len()]))
+                }
+                _ => (
+                    Cow::Owned(
+                        group.iter().flat_map(|r| &r.cos[..r.theta.len()]).copied().collect(),
+                    ),
+                    Cow::Owned(
+                        group.iter().flat_map(|r| &r.sin[..r.theta.len()]).copied().collect(),
+                    ),
+                ),
+            };
+            blocks.push(Block { lo, hi: lo + n, d, first: cos, second: sin });
+            lo += n;
+        }
+        Unlagged { blocks }
     }
 
-    pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
-        let (u, v) = if axis == 0 {
-            (samples.iter().map(|s| s.cos).collect(), samples.iter().map(|s| s.d * s.sin).collect())
-        } else {
-            (
-                samples.iter().map(|s| s.sin).collect(),
-                samples.iter().map(|s| -(s.d * s.cos)).collect(),
-            )
-        };
-        let mut runs: Vec<(usize, usize, i8)> = Vec::new();
+    /// From the samples, copying their cos θ and sin θ.
+    #[cfg(test)]
+    pub(crate) fn of_samples(samples: &[Sample]) -> Unlagged<'static> {
+        let mut blocks = Vec::new();
         let mut lo = 0;
         for run in samples.chunk_by(|a, b| (a.d < 0.0) == (b.d < 0.0)) {
-            runs.push((lo, lo + run.len(), if run[0].d < 0.0 { -1 } else { 1 }));
+            let d = if run[0].d < 0.0 { -1 } else { 1 };
+            let cos = Cow::Owned(run.iter().map(|s| s.cos).collect());
+            let sin = Cow::Owned(run.iter().map(|s| s.sin).collect());
+            blocks.push(Block { lo, hi: lo + run.len(), d, first: cos, second: sin });
             lo += run.len();
         }
-        Unlagged { u, v, runs }
+        Unlagged { blocks }
     }
 }
 
@@ -1537,43 +1808,63 @@ impl<'a> CyclicScan<'a> {
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
-        use std::borrow::Cow;
-        let un = Unlagged::new(axis, samples);
-        let (proj, dproj) = if lag.rad == 0.0 { (un.u, un.v) } else { un.turned(lag) };
-        CyclicScan {
-            proj: Cow::Owned(proj),
-            dproj: Cow::Owned(dproj),
-            y,
-            runs: Cow::Owned(un.runs),
-            radius_mm,
-        }
+        let un = Unlagged::of_samples(samples);
+        let scan = CyclicScan::at_lag(&un, axis, y, radius_mm, lag, true);
+        let own = |c: Cow<'_, [f64]>| -> Cow<'a, [f64]> { Cow::Owned(c.into_owned()) };
+        let blocks = scan.blocks.into_iter().map(|b| Block {
+            first: own(b.first),
+            second: own(b.second),
+            ..b
+        });
+        CyclicScan { blocks: blocks.collect(), y, radius_mm }
     }
 
-    /// The scan at `lag` from the projections at none (borrowed at none).
+    /// The scan of `axis` at `lag` from the cos θ and sin θ at none (the
+    /// projections borrowed at none), with the projections' derivative by
+    /// the lag where `by_lag`.
     pub(crate) fn at_lag(
-        un: &'a Unlagged,
+        un: &'a Unlagged<'_>,
+        axis: u8,
         y: &'a [f64],
         radius_mm: f64,
         lag: crate::model::Lag,
+        by_lag: bool,
     ) -> CyclicScan<'a> {
-        use std::borrow::Cow;
-        let (proj, dproj) = if lag.rad == 0.0 {
-            (Cow::Borrowed(&un.u[..]), Cow::Borrowed(&un.v[..]))
-        } else {
-            let (p, d) = un.turned(lag);
-            (Cow::Owned(p), Cow::Owned(d))
-        };
-        CyclicScan { proj, dproj, y, runs: Cow::Borrowed(&un.runs[..]), radius_mm }
+        let (c, s) = lag.cos_sin();
+        let blocks = un
+            .blocks
+            .iter()
+            .map(|b| {
+                let (cos, sin) = (&b.first[..], &b.second[..]);
+                let (u, w) = if axis == 0 { (cos, sin) } else { (sin, cos) };
+                // v = d·sin θ for A, −(d·cos θ) for B.
+                let df = f64::from(b.d);
+                let v = |w: f64| if axis == 0 { df * w } else { -(df * w) };
+                let (proj, dproj): (Cow<'a, [f64]>, Cow<'a, [f64]>) = if lag.rad == 0.0 {
+                    let dproj = if by_lag { w.iter().map(|&w| v(w)).collect() } else { Vec::new() };
+                    (Cow::Borrowed(u), Cow::Owned(dproj))
+                } else {
+                    let proj = u.iter().zip(w).map(|(&u, &w)| u * c + v(w) * s).collect();
+                    let dproj = if by_lag {
+                        u.iter().zip(w).map(|(&u, &w)| v(w) * c - u * s).collect()
+                    } else {
+                        Vec::new()
+                    };
+                    (Cow::Owned(proj), Cow::Owned(dproj))
+                };
+                Block { lo: b.lo, hi: b.hi, d: b.d, first: proj, second: dproj }
+            })
+            .collect();
+        CyclicScan { blocks, y, radius_mm }
     }
 
     /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
     fn sums<const M: u8>(&self, omega: f64) -> [[f64; 16]; 2] {
         let mut sums = [[0.0f64; 16]; 2];
-        for &(lo, hi, d) in self.runs.iter() {
-            let dproj = if M == by::PROJ { &self.dproj[lo..hi] } else { &[][..] };
-            let got =
-                crate::trig::cyclic_sums::<M>(&self.proj[lo..hi], dproj, &self.y[lo..hi], omega);
-            for (acc, v) in sums[usize::from(d < 0)].iter_mut().zip(got) {
+        for b in &self.blocks {
+            let dproj = if M == by::PROJ { &b.second[..] } else { &[][..] };
+            let got = crate::trig::cyclic_sums::<M>(&b.first, dproj, &self.y[b.lo..b.hi], omega);
+            for (acc, v) in sums[usize::from(b.d < 0)].iter_mut().zip(got) {
                 *acc += v;
             }
         }
@@ -1687,7 +1978,7 @@ impl<'a> CyclicScan<'a> {
 /// exact residual, and the better kept: the spectrum only starts the search.
 pub(crate) fn scan_pitch(
     axis: u8,
-    unlagged: &Unlagged,
+    unlagged: &Unlagged<'_>,
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1730,7 +2021,7 @@ pub(crate) fn scan_pitch(
 /// The spectrum and refinement of [`scan_pitch`], with its FFT and buffers.
 #[allow(clippy::type_complexity)] // the FFT with its two buffers
 fn pitch_spectrum(
-    (axis, unlagged): (u8, &Unlagged),
+    (axis, unlagged): (u8, &Unlagged<'_>),
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1796,7 +2087,7 @@ fn pitch_spectrum(
     {
         peaks.truncate(1);
     }
-    let scan = CyclicScan::at_lag(unlagged, y, r, shape.lag);
+    let scan = CyclicScan::at_lag(unlagged, axis, y, r, shape.lag, false);
     let starts: Vec<_> = peaks
         .into_iter()
         .map(|k| {
@@ -1843,6 +2134,17 @@ fn pitch_spectrum(
     best.map(|(p, _)| p.clamp(lo, hi))
 }
 
+/// How far past its reversal (rad) any candidate of the spike search
+/// reaches: DECAY_REACH widths or the widest breakaway bracket.
+pub(crate) fn spike_reach(widths_deg: &[f64], breakaways_deg: &[f64]) -> f64 {
+    let reach_deg = widths_deg
+        .iter()
+        .map(|w| crate::model::DECAY_REACH * w)
+        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
+        .fold(0.0, f64::max);
+    reach_deg.to_radians().min(std::f64::consts::TAU)
+}
+
 /// Chooses the spike shapes by the residual the whole model leaves: one
 /// decay for both axes from `widths_deg`, then for each axis with spikes in
 /// turn the best of that and a stick breaking away at each of
@@ -1850,15 +2152,15 @@ fn pitch_spectrum(
 /// is scored by a Gram update of its own spike columns against the rest,
 /// factored once ([`Fixed`]).
 #[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
-pub(crate) fn scan_spike_shape(
+pub(crate) fn scan_spike_shape<'y>(
     base: &Base,
     extra: &[Param],
     samples: &[Sample],
-    y: &[f64],
+    y: &'y [f64],
     shape: &Shape,
     widths_deg: &[f64],
     breakaways_deg: &[f64],
-    cache: &mut Columns,
+    cache: &mut Columns<'y>,
 ) -> Result<[SpikeShape; 2], FitError> {
     let spikes_of = |axis: Option<u8>| -> Vec<Param> {
         extra
@@ -1872,14 +2174,7 @@ pub(crate) fn scan_spike_shape(
     };
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
-    // Every candidate reaches at most DECAY_REACH widths or the widest
-    // breakaway bracket past its reversal.
-    let reach_deg = widths_deg
-        .iter()
-        .map(|w| crate::model::DECAY_REACH * w)
-        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
-        .fold(0.0, f64::max);
-    let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
+    let reach = spike_reach(widths_deg, breakaways_deg);
     let near: Vec<Near> = all.iter().map(|&p| Near::new(p, cache, samples, shape, reach)).collect();
     // A stick reaches only its widest breakaway bracket.
     let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
@@ -2025,21 +2320,50 @@ mod tests {
         // and the derivative by the lag is the turned angle's.
         let samples = full_circle(500);
         let y = vec![0.0; samples.len()];
+        // The same from the runs' own cos θ and sin θ, borrowed.
+        let runs: Vec<RunPoints> = samples
+            .chunk_by(|a, b| (a.d > 0.0) == (b.d > 0.0))
+            .map(|run| RunPoints {
+                direction: if run[0].d > 0.0 {
+                    ballbar_data::Direction::Ccw
+                } else {
+                    ballbar_data::Direction::Cw
+                },
+                theta: run.iter().map(|s| s.theta).collect(),
+                cos: run.iter().map(|s| s.cos).collect(),
+                sin: run.iter().map(|s| s.sin).collect(),
+                dev_um: vec![0.0; run.len()],
+                rate_hz: None,
+            })
+            .collect();
+        let flat = |scan: &CyclicScan<'_>, dp: bool| -> Vec<f64> {
+            scan.blocks
+                .iter()
+                .flat_map(|b| if dp { b.second.to_vec() } else { b.first.to_vec() })
+                .collect()
+        };
+        let (un, of_runs) = (Unlagged::of_samples(&samples), Unlagged::of_runs(&runs));
+        assert!(of_runs.blocks.iter().all(|b| matches!(b.first, Cow::Borrowed(_))));
         for axis in 0..2u8 {
-            let un = Unlagged::new(axis, &samples);
             for rad in [0.0, 0.013, -0.4, 1.1] {
                 let lag = Lag::new(rad);
-                let scan = CyclicScan::at_lag(&un, &y, 100.0, lag);
+                let scan = CyclicScan::at_lag(&un, axis, &y, 100.0, lag, true);
+                let (proj, dproj) = (flat(&scan, false), flat(&scan, true));
                 for (i, smp) in samples.iter().enumerate() {
                     let (c, s) = lag.turn(smp);
                     let (p, dp) = if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) };
-                    assert_eq!(scan.proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
-                    assert_eq!(
-                        scan.dproj[i].to_bits(),
-                        dp.to_bits(),
-                        "axis {axis}, lag {rad}, {i}"
-                    );
+                    assert_eq!(proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
+                    assert_eq!(dproj[i].to_bits(), dp.to_bits(), "axis {axis}, lag {rad}, {i}");
                 }
+                let borrowed = CyclicScan::at_lag(&of_runs, axis, &y, 100.0, lag, true);
+                let same = |a: Vec<f64>, b: Vec<f64>| {
+                    a.len() == b.len() && a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits())
+                };
+                assert!(same(flat(&borrowed, false), proj) && same(flat(&borrowed, true), dproj));
+                // Without the derivative, the same projections and none of it.
+                let plain = CyclicScan::at_lag(&un, axis, &y, 100.0, lag, false);
+                assert!(same(flat(&plain, false), flat(&scan, false)));
+                assert!(plain.blocks.iter().all(|b| b.second.is_empty()));
             }
         }
     }
@@ -2074,7 +2398,7 @@ mod tests {
                 backlash_um: [[0.0; 2]; 2],
             };
             let dirs = [1i8, -1];
-            let un = Unlagged::new(0, &samples);
+            let un = Unlagged::of_samples(&samples);
             let found = scan_pitch(0, &un, &dirs, &samples, &y, &shape, scan_range).unwrap();
             let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
             let best = [4.1, 6.3]
@@ -2096,16 +2420,34 @@ mod tests {
 
     #[test]
     fn cached_columns_are_the_basis_at_every_sample() {
-        // Backlash with and without take-up, decay and stick spikes, on
-        // both runs of a full circle: the cache's columns, evaluated only
-        // within reach of their reversal, equal the basis everywhere.
+        // Backlash with and without take-up, decay and stick spikes, cyclic
+        // errors with a lag, on both runs of a full circle: the cache's
+        // columns, evaluated only within reach of their reversal and kept
+        // only where they can be non-zero, equal the basis everywhere (the
+        // zeros outside their support are not kept, nor their sign, which
+        // no product or update reads), with the steps made by the cache
+        // itself or taken from the base.
         let n = 700;
         let samples = full_circle(n);
-        let mut cache = Columns::default();
+        let geometry = [Param::Radius { d: 1 }, Param::Radius { d: -1 }, Param::Sin2];
+        let base_shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            lag: Lag::new(0.0),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[0.0; 2]; 2],
+        };
+        let base = Base::new(&geometry, &samples, &base_shape).unwrap();
+        let mut caches = [Columns::default(), Columns::for_base(&base)];
+        caches[1].keep_near(0.3);
         let params: Vec<Param> = (0..2u8)
             .flat_map(|axis| {
                 [1i8, -1].into_iter().flat_map(move |end| {
-                    [Param::Backlash { axis, end }, Param::Spike { axis, end }]
+                    [
+                        Param::Backlash { axis, end },
+                        Param::Spike { axis, end },
+                        Param::Cyclic { axis, d: end, cos: end > 0 },
+                    ]
                 })
             })
             .collect();
@@ -2118,15 +2460,63 @@ mod tests {
             let shape = Shape {
                 radius_mm: 100.0,
                 spike: [spike; 2],
-                lag: Lag::new(0.0),
+                lag: Lag::new(if b > 10.0 { 0.003 } else { 0.0 }),
                 pitch_mm: [5.0, 7.0],
                 backlash_um: [[b, 0.5 * b], [2.0 * b, b]],
             };
-            let got = cache.get(&params, &samples, &shape);
-            for (p, col) in params.iter().zip(&got) {
-                let want = column(*p, &samples, &shape);
-                assert!(col.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{p:?}");
-                assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
+            for cache in &mut caches {
+                let got = cache.get(&params, &samples, &shape);
+                for (p, col) in params.iter().zip(&got) {
+                    let want = column(*p, &samples, &shape);
+                    let inside = |i: usize| col.sup().iter().any(|&(lo, hi)| lo <= i && i < hi);
+                    assert_eq!(col.iter().count(), want.len(), "{p:?}");
+                    assert!(
+                        col.iter().zip(&want).enumerate().all(|(i, (a, b))| {
+                            a.to_bits() == b.to_bits() || (!inside(i) && *a == 0.0 && *b == 0.0)
+                        }),
+                        "{p:?}"
+                    );
+                    assert_eq!(col.sup(), &support(&want)[..], "{p:?}");
+                    assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
+                    // Kept over half the samples at most (a step's half
+                    // circle, a cyclic error's run), a spike over far fewer.
+                    let kept: usize = col.blocks.iter().map(|b| b.1.len()).sum();
+                    let most = if matches!(p, Param::Spike { .. }) { n / 4 } else { n + 32 };
+                    assert!(kept <= most, "{p:?} keeps {kept} of {}", 2 * n);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stored_columns_give_the_products_of_the_whole_columns() {
+        // Columns with blocks at every alignment to the sixteen lanes,
+        // against data of every length around them: the dot products of
+        // the stored blocks have the bits of those of the whole columns,
+        // and so do their values over any range.
+        for n in [1usize, 15, 16, 17, 40, 100, 333] {
+            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
+            for (lo, gap, len) in [(0, 0, n), (3, 40, 5), (17, 33, 20), (n / 2, 0, n - n / 2)] {
+                let on = |i: usize| {
+                    (i >= lo && i < lo + len) || (gap > 0 && i >= lo + len + gap && i + 1 < n)
+                };
+                let v: Vec<f64> =
+                    (0..n).map(|i| if on(i) { 1.0 + (i % 7) as f64 } else { 0.0 }).collect();
+                let stored = Stored::from_vec(v.clone());
+                assert_eq!(stored.sup(), &support(&v)[..]);
+                assert_eq!(stored.dot_full(&y).to_bits(), dot(&v, &y).to_bits(), "{n} {lo}");
+                assert_eq!(stored.dot_self().to_bits(), dot(&v, &v).to_bits(), "{n} {lo}");
+                for (a, b) in [(0, n), (lo.min(n), n), (0, n / 3), (n / 3, n / 2 + 1)] {
+                    let got = stored.dot_range(a, b, &y[a..b]);
+                    assert_eq!(got.to_bits(), dot(&v[a..b], &y[a..b]).to_bits(), "{a}..{b}");
+                }
+                assert!(stored.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert_eq!(stored.to_vec(), v);
+                let nz: Vec<usize> = (0..n).filter(|&i| v[i] != 0.0).collect();
+                let val: Vec<f64> = nz.iter().map(|&i| v[i]).collect();
+                let sparse = Stored::from_nonzero(n, &nz, &val);
+                assert_eq!(sparse.to_vec(), v);
+                assert_eq!(sparse.dot_full(&y).to_bits(), dot(&v, &y).to_bits());
             }
         }
     }
@@ -2284,7 +2674,8 @@ mod tests {
             (0..500).map(|i| if i > 120 && i < 300 { (i as f64).sin() } else { 0.0 }).collect();
         let (sa, sb) = (support(&a), support(&b));
         let full: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
-        assert!((dot_on(&a, &sa, &b, &sb) - full).abs() < 1e-12 * full.abs().max(1.0));
+        let (ca, cb) = (Stored::from_vec(a.clone()), Stored::from_vec(b.clone()));
+        assert!((dot_on(&ca, &cb) - full).abs() < 1e-12 * full.abs().max(1.0));
         assert!(sa.len() > 1 && sb.len() == 1);
         // The ranges are those of the definition: every nonzero inside one,
         // gaps of fewer than 32 zeros bridged.

@@ -142,6 +142,74 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     pulp::Arch::new().dispatch(Op(a, b))
 }
 
+/// [`dot`] of two vectors of length `n` that are zero outside `pieces`
+/// (each a start and both vectors' values from there; ascending and
+/// disjoint), without reading the zeros: every value goes to the lane
+/// [`dot`] gives its index and the sums are added as it adds them, so the
+/// bits are those of `dot` of the whole vectors. A zero adds nothing
+/// (`fma(±0, y, s)` is `s` for finite `y`, and no partial sum is −0).
+pub(crate) fn dot_pieces<'a>(
+    n: usize,
+    pieces: impl Iterator<Item = (usize, &'a [f64], &'a [f64])>,
+) -> f64 {
+    struct Op<I>(usize, I);
+    impl<'a, I: Iterator<Item = (usize, &'a [f64], &'a [f64])>> pulp::WithSimd for Op<I> {
+        type Output = f64;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, simd: S) -> f64 {
+            let Op(n, pieces) = self;
+            let full = n / 16 * 16;
+            let regs = 16 / S::F64_LANES;
+            let mut lanes = [0.0f64; 16];
+            let mut tail = 0.0f64;
+            for (start, a, b) in pieces {
+                let end = (start + a.len().min(b.len())).min(n);
+                let at = |i: usize| (a[i - start], b[i - start]);
+                // Up to the lanes' end: one by one to a multiple of 16,
+                // then sixteen at a time in vectors, then one by one.
+                let lane_end = end.min(full);
+                let mut i = start;
+                while i < lane_end && i % 16 != 0 {
+                    let (x, y) = at(i);
+                    lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+                    i += 1;
+                }
+                let body = i + lane_end.saturating_sub(i) / 16 * 16;
+                if body > i {
+                    let mut acc = [simd.splat_f64s(0.0); 16];
+                    let regs_of: &mut [f64] = pulp::bytemuck::cast_slice_mut(&mut acc[..regs]);
+                    regs_of.copy_from_slice(&lanes);
+                    let (ah, _) = S::as_simd_f64s(&a[i - start..body - start]);
+                    let (bh, _) = S::as_simd_f64s(&b[i - start..body - start]);
+                    for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
+                        for r in 0..regs {
+                            acc[r] = simd.mul_add_f64s(ca[r], cb[r], acc[r]);
+                        }
+                    }
+                    lanes.copy_from_slice(pulp::bytemuck::cast_slice(&acc[..regs]));
+                    i = body;
+                }
+                while i < lane_end {
+                    let (x, y) = at(i);
+                    lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+                    i += 1;
+                }
+                for i in start.max(full)..end {
+                    let (x, y) = at(i);
+                    tail = x.mul_add(y, tail);
+                }
+            }
+            for w in [8, 4, 2, 1] {
+                for i in 0..w {
+                    lanes[i] += lanes[i + w];
+                }
+            }
+            lanes[0] + tail
+        }
+    }
+    pulp::Arch::new().dispatch(Op(n, pieces))
+}
+
 /// `r −= c·x` elementwise over the shorter length, on pulp's lanes: the
 /// same bits as the scalar loop, as [`add_scaled`] of `−c` (`a − b` is
 /// `a + (−b)` exactly, and `(−c)·x` is `−(c·x)`).
@@ -172,43 +240,64 @@ pub(crate) fn add_scaled(r: &mut [f64], c: f64, x: &[f64]) {
     pulp::Arch::new().dispatch(Op(r, c, x));
 }
 
-/// [`min_max`] of `g − x + c₀ + c₁·cos + c₂·sin` elementwise (over the
-/// shortest length), evaluated left to right as written, without storing
-/// it: the what-if's residual of a run re-centred after a term's removal.
+/// [`min_max`] of `w − x + c₀ + c₁·cos + c₂·sin` elementwise (over the
+/// shortest length), where `w = g − o₀ − o₁·cos − o₂·sin`, each evaluated
+/// left to right as written, without storing either: the what-if's
+/// residual of a run re-centred after a term's removal, from the run's
+/// residual `g` from its own circle and that residual's own re-centring
+/// `o`. Where `x` is empty, of `w` itself (`c` unused).
 pub(crate) fn recentred_min_max(
     g: &[f64],
+    o: [f64; 3],
     x: &[f64],
     cos: &[f64],
     sin: &[f64],
     c: [f64; 3],
 ) -> (f64, f64) {
-    struct Op<'a>(&'a [f64], &'a [f64], &'a [f64], &'a [f64], [f64; 3]);
-    impl pulp::WithSimd for Op<'_> {
+    struct Op<'a, const X: bool>(&'a [f64], [f64; 3], &'a [f64], &'a [f64], &'a [f64], [f64; 3]);
+    impl<const X: bool> pulp::WithSimd for Op<'_, X> {
         type Output = (f64, f64);
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, f64) {
-            let n = self.0.len().min(self.1.len()).min(self.2.len()).min(self.3.len());
-            let (gh, gt) = S::as_simd_f64s(&self.0[..n]);
-            let (xh, xt) = S::as_simd_f64s(&self.1[..n]);
-            let (ch, ct) = S::as_simd_f64s(&self.2[..n]);
-            let (sh, st) = S::as_simd_f64s(&self.3[..n]);
-            let [c0, c1, c2] = self.4;
-            let (v0, v1, v2) = (simd.splat_f64s(c0), simd.splat_f64s(c1), simd.splat_f64s(c2));
+            let Op(g, o, x, cos, sin, c) = self;
+            let n = g.len().min(cos.len()).min(sin.len());
+            let n = if X { n.min(x.len()) } else { n };
+            let (gh, gt) = S::as_simd_f64s(&g[..n]);
+            // x is read only where it is given.
+            let (xh, xt) = S::as_simd_f64s(if X { &x[..n] } else { &g[..n] });
+            let (ch, ct) = S::as_simd_f64s(&cos[..n]);
+            let (sh, st) = S::as_simd_f64s(&sin[..n]);
+            let [o0, o1, o2] = o.map(|v| simd.splat_f64s(v));
+            let [v0, v1, v2] = c.map(|v| simd.splat_f64s(v));
             let (mut lo, mut hi) = (simd.splat_f64s(f64::MAX), simd.splat_f64s(f64::MIN));
             for (((g, x), cs), sn) in gh.iter().zip(xh).zip(ch).zip(sh) {
-                let w = add!(simd, add!(simd, sub!(simd, *g, *x), v0), mul!(simd, v1, *cs));
-                let w = add!(simd, w, mul!(simd, v2, *sn));
+                let w = sub!(
+                    simd,
+                    sub!(simd, sub!(simd, *g, o0), mul!(simd, o1, *cs)),
+                    mul!(simd, o2, *sn)
+                );
+                let w = if X {
+                    let w = add!(simd, add!(simd, sub!(simd, w, *x), v0), mul!(simd, v1, *cs));
+                    add!(simd, w, mul!(simd, v2, *sn))
+                } else {
+                    w
+                };
                 (lo, hi) = (simd.min_f64s(lo, w), simd.max_f64s(hi, w));
             }
             let mut out = (simd.reduce_min_f64s(lo), simd.reduce_max_f64s(hi));
             for (((g, x), cs), sn) in gt.iter().zip(xt).zip(ct).zip(st) {
-                let w = g - x + c0 + c1 * cs + c2 * sn;
+                let w = g - o[0] - o[1] * cs - o[2] * sn;
+                let w = if X { w - x + c[0] + c[1] * cs + c[2] * sn } else { w };
                 out = (out.0.min(w), out.1.max(w));
             }
             out
         }
     }
-    pulp::Arch::new().dispatch(Op(g, x, cos, sin, c))
+    if x.is_empty() {
+        pulp::Arch::new().dispatch(Op::<false>(g, o, x, cos, sin, c))
+    } else {
+        pulp::Arch::new().dispatch(Op::<true>(g, o, x, cos, sin, c))
+    }
 }
 
 /// The least and greatest of `v` (`f64::MAX` and `f64::MIN` when empty),
@@ -536,6 +625,37 @@ mod tests {
     }
 
     #[test]
+    fn dot_of_pieces_is_dot_of_the_whole_vectors() {
+        // Pieces at every alignment to the sixteen lanes, in the lanes and
+        // in the tail, one value to a hundred long, against dot of the
+        // vectors with their zeros.
+        for n in [1usize, 15, 16, 17, 33, 64, 100, 1507] {
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
+            for (start, len, gap) in
+                [(0, n, 0), (3, 5, 20), (15, 18, 1), (16, 48, 7), (n - 1, 1, 0)]
+            {
+                let mut a = vec![0.0; n];
+                let mut pieces = Vec::new();
+                let mut s = start;
+                while s < n {
+                    let e = (s + len).min(n);
+                    for (i, x) in a.iter_mut().enumerate().take(e).skip(s) {
+                        *x = ((i * 37) % 11) as f64 * 0.37 - 1.1;
+                    }
+                    pieces.push((s, e));
+                    s = e + gap.max(1);
+                }
+                let got = dot_pieces(n, pieces.iter().map(|&(s, e)| (s, &a[s..e], &b[s..e])));
+                assert_eq!(got.to_bits(), dot(&a, &b).to_bits(), "n {n}, {start} {len} {gap}");
+            }
+            assert_eq!(
+                dot_pieces(n, std::iter::empty()).to_bits(),
+                dot(&b, &vec![0.0; n]).to_bits()
+            );
+        }
+    }
+
+    #[test]
     fn min_max_finds_the_extremes_at_every_length_and_place() {
         for n in [0usize, 1, 3, 4, 7, 8, 9, 31, 64, 1507] {
             let v: Vec<f64> = (0..n).map(|i| ((i * 7919) % 97) as f64 - 40.5).collect();
@@ -559,12 +679,19 @@ mod tests {
                 (0..n).map(|i| (((i + k) * 7919) % 97) as f64 / 7.0 - 6.5).collect()
             };
             let (g, x, cs, sn) = (f(1), f(2), f(3), f(4));
-            let c = [0.3, -1.7, 2.9];
-            let w: Vec<f64> =
-                (0..n).map(|i| g[i] - x[i] + c[0] + c[1] * cs[i] + c[2] * sn[i]).collect();
-            let want = w.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-            let got = recentred_min_max(&g, &x, &cs, &sn, c);
-            assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()));
+            let (o, c) = ([-0.8, 0.45, 1.3], [0.3, -1.7, 2.9]);
+            let w: Vec<f64> = (0..n).map(|i| g[i] - o[0] - o[1] * cs[i] - o[2] * sn[i]).collect();
+            let v: Vec<f64> =
+                (0..n).map(|i| w[i] - x[i] + c[0] + c[1] * cs[i] + c[2] * sn[i]).collect();
+            let extremes = |v: &[f64]| {
+                let (lo, hi) =
+                    v.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+                (lo.to_bits(), hi.to_bits())
+            };
+            let got = recentred_min_max(&g, o, &x, &cs, &sn, c);
+            assert_eq!((got.0.to_bits(), got.1.to_bits()), extremes(&v), "n = {n}");
+            let got = recentred_min_max(&g, o, &[], &cs, &sn, c);
+            assert_eq!((got.0.to_bits(), got.1.to_bits()), extremes(&w), "n = {n}");
             let mut r = g.clone();
             add_scaled(&mut r, 0.37, &x);
             for i in 0..n {
