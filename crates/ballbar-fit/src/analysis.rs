@@ -495,7 +495,7 @@ fn fit_planned(
                 (lo, hi) = (lo.min(e.start), hi.max(e.end));
                 let col = &sol.columns[j];
                 for &(a, b) in col.sup() {
-                    crate::trig::add_scaled(&mut out[a..b], *c, col.slice(a, b));
+                    col.add_scaled_to(a, b, *c, out);
                 }
             }
         }

@@ -96,36 +96,63 @@ fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
     }
 }
 
-/// A design column kept only where it can be non-zero: its values over a
-/// few ranges of samples (ascending, disjoint), zero elsewhere. A run's
-/// columns are zero on the other run, a backlash step on half the circle,
-/// a spike beyond its reach past the reversal, so most columns keep half
-/// the samples or far fewer. Every product and update runs over the
-/// column's support ([`support`]), each range of which lies within one
-/// block, so the values read are those of the whole column.
-#[derive(Clone, Debug, Default)]
+/// A design column kept only where it can be non-zero ([`Values`]). A
+/// run's columns are zero on the other run, a backlash step on half the
+/// circle, a spike beyond its reach past the reversal, so most columns keep
+/// half the samples or far fewer; a run's radius keeps none, and a step
+/// with its take-up zone only the samples where it differs from the plain
+/// step. Every product and update runs over the column's support
+/// ([`support`]) and reads the values there, so they are those of the
+/// whole column.
+#[derive(Clone, Debug)]
 pub(crate) struct Stored {
     len: usize,
     /// Where the column is not zero ([`support`]).
     sup: Vec<(usize, usize)>,
-    /// The stored ranges, each its start and values.
-    blocks: Vec<(usize, Vec<f64>)>,
+    values: Values,
+}
+
+/// The values of a [`Stored`] column; zero wherever none is kept.
+#[derive(Clone, Debug)]
+enum Values {
+    /// The values over a few ranges (ascending, disjoint; each range of the
+    /// support lies within one), each its start and values.
+    Blocks(Vec<(usize, Vec<f64>)>),
+    /// One over `lo..hi` (a run's radius).
+    Ones(usize, usize),
+    /// Those of `of` (kept in blocks), but at the ascending samples `at`,
+    /// where they are `val`: a backlash step with its take-up zone.
+    Patched { of: Arc<Stored>, at: Vec<usize>, val: Vec<f64> },
+}
+
+/// Ones for [`Values::Ones`], read in pieces this long.
+static ONES: [f64; 4096] = [1.0; 4096];
+
+impl Default for Stored {
+    fn default() -> Stored {
+        Stored { len: 0, sup: Vec::new(), values: Values::Blocks(Vec::new()) }
+    }
 }
 
 impl Stored {
-    /// From the whole column: the ranges of its support kept.
+    /// From the whole column: the ranges of its support kept, or none where
+    /// it is one over a single range.
     fn from_vec(mut v: Vec<f64>) -> Stored {
         let (len, sup) = (v.len(), support(&v));
-        let blocks = if let [(lo, hi)] = sup[..] {
-            // One range: the vector itself, its ends cut off in place.
-            v.truncate(hi);
-            v.drain(..lo);
-            v.shrink_to_fit();
-            vec![(lo, v)]
+        let values = if let [(lo, hi)] = sup[..] {
+            if v[lo..hi].iter().all(|x| x.to_bits() == 1f64.to_bits()) {
+                Values::Ones(lo, hi)
+            } else {
+                // One range: the vector itself, its ends cut off in place.
+                v.truncate(hi);
+                v.drain(..lo);
+                v.shrink_to_fit();
+                Values::Blocks(vec![(lo, v)])
+            }
         } else {
-            sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect()
+            Values::Blocks(sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect())
         };
-        Stored { len, sup, blocks }
+        Stored { len, sup, values }
     }
 
     /// From its values over `lo..lo + v.len()` of `len` samples (one block).
@@ -133,7 +160,7 @@ impl Stored {
         // The support of the window is that of the whole column shifted:
         // the zeros outside it end every range.
         let sup = support(&v).into_iter().map(|(a, b)| (lo + a, lo + b)).collect();
-        Stored { len, sup, blocks: vec![(lo, v)] }
+        Stored { len, sup, values: Values::Blocks(vec![(lo, v)]) }
     }
 
     /// From its non-zero values `val` at the ascending samples `idx`.
@@ -149,7 +176,58 @@ impl Stored {
             let (start, vals) = &mut blocks[b];
             vals[i - *start] = v;
         }
-        Stored { len, sup, blocks }
+        Stored { len, sup, values: Values::Blocks(blocks) }
+    }
+
+    /// `of` with the values `changed` (at ascending samples) in place of
+    /// its own: only those that differ are kept, where `of` is kept in
+    /// blocks that hold every non-zero one (as a step's take-up zone lies
+    /// within its half circle); else the whole column.
+    fn patched(of: &Arc<Stored>, changed: &[(usize, f64)]) -> Stored {
+        let Values::Blocks(blocks) = &of.values else {
+            return Stored::from_vec(Stored::with(of, changed));
+        };
+        let block_of = |i: usize| {
+            let b = blocks.partition_point(|(s, _)| *s <= i).checked_sub(1)?;
+            (i < blocks[b].0 + blocks[b].1.len()).then_some(b)
+        };
+        if changed.iter().any(|&(i, v)| v != 0.0 && block_of(i).is_none()) {
+            return Stored::from_vec(Stored::with(of, changed));
+        }
+        let (mut at, mut val) = (Vec::new(), Vec::new());
+        for &(i, v) in changed {
+            if v.to_bits() != of.get(i).to_bits() && block_of(i).is_some() {
+                at.push(i);
+                val.push(v);
+            }
+        }
+        // The support: that of the blocks the changes fall in, made again
+        // with them; ranges of different blocks are 32 zeros apart or more
+        // (the support's were), so the blocks' supports are the column's.
+        let mut sup = Vec::new();
+        for (b, (s, v)) in blocks.iter().enumerate() {
+            let (from, to) =
+                (at.partition_point(|&i| i < *s), at.partition_point(|&i| i < s + v.len()));
+            if from == to {
+                sup.extend(of.sup.iter().copied().filter(|&(lo, _)| block_of(lo) == Some(b)));
+                continue;
+            }
+            let mut w = v.clone();
+            for (&i, &x) in at[from..to].iter().zip(&val[from..to]) {
+                w[i - s] = x;
+            }
+            sup.extend(support(&w).into_iter().map(|(a, e)| (s + a, s + e)));
+        }
+        Stored { len: of.len, sup, values: Values::Patched { of: of.clone(), at, val } }
+    }
+
+    /// The whole of `of` with the values `changed` in place of its own.
+    fn with(of: &Stored, changed: &[(usize, f64)]) -> Vec<f64> {
+        let mut v = of.to_vec();
+        for &(i, x) in changed {
+            v[i] = x;
+        }
+        v
     }
 
     /// The ranges where the column is not zero.
@@ -157,74 +235,174 @@ impl Stored {
         &self.sup
     }
 
-    /// The block holding sample `i`, if one does.
-    fn block_of(&self, i: usize) -> Option<&(usize, Vec<f64>)> {
-        let b = self.blocks.partition_point(|(s, _)| *s <= i).checked_sub(1)?;
-        let block = &self.blocks[b];
-        (i < block.0 + block.1.len()).then_some(block)
+    /// The values over `lo..hi` as one slice, where they are kept so (or
+    /// are ones, up to [`ONES`]'s length).
+    fn one_slice(&self, lo: usize, hi: usize) -> Option<&[f64]> {
+        if lo >= hi {
+            return Some(&[]);
+        }
+        match &self.values {
+            Values::Blocks(blocks) => {
+                let b = blocks.partition_point(|(s, _)| *s <= lo).checked_sub(1)?;
+                let (s, v) = &blocks[b];
+                (hi <= s + v.len()).then(|| &v[lo - s..hi - s])
+            }
+            Values::Ones(a, b) => {
+                (*a <= lo && hi <= *b && hi - lo <= ONES.len()).then(|| &ONES[..hi - lo])
+            }
+            Values::Patched { .. } => None,
+        }
     }
 
-    /// The values over `lo..hi`, which lie within one block (a range of
-    /// the support does).
-    pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
-        if lo >= hi {
-            return &[];
+    /// The values kept within `lo..hi`, in order, as pieces (start, values);
+    /// the column is zero between them.
+    fn pieces(&self, lo: usize, hi: usize) -> Vec<(usize, &[f64])> {
+        let mut out = Vec::new();
+        match &self.values {
+            Values::Blocks(blocks) => {
+                let first = blocks.partition_point(|(s, v)| s + v.len() <= lo);
+                for (s, v) in blocks[first..].iter().take_while(|(s, _)| *s < hi) {
+                    let (a, e) = ((*s).max(lo), (s + v.len()).min(hi));
+                    if a < e {
+                        out.push((a, &v[a - s..e - s]));
+                    }
+                }
+            }
+            Values::Ones(a, b) => {
+                let (mut p, e) = ((*a).max(lo), (*b).min(hi));
+                while p < e {
+                    let n = (e - p).min(ONES.len());
+                    out.push((p, &ONES[..n]));
+                    p += n;
+                }
+            }
+            Values::Patched { of, at, val } => {
+                // The blocks' pieces, each split at the changed samples.
+                let mut j = at.partition_point(|&i| i < lo);
+                for (s, v) in of.pieces(lo, hi) {
+                    let mut p = s;
+                    while j < at.len() && at[j] < s + v.len() {
+                        let i = at[j];
+                        if i > p {
+                            out.push((p, &v[p - s..i - s]));
+                        }
+                        out.push((i, &val[j..j + 1]));
+                        (p, j) = (i + 1, j + 1);
+                    }
+                    if p < s + v.len() {
+                        out.push((p, &v[p - s..]));
+                    }
+                }
+            }
         }
-        match self.block_of(lo) {
-            Some((s, v)) if hi <= s + v.len() => &v[lo - s..hi - s],
-            _ => panic!("samples {lo}..{hi} are not within one stored block of the column"),
+        out
+    }
+
+    /// The values over `lo..hi`, which must lie within one slice the
+    /// column keeps (a run of a cyclic column).
+    pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
+        match self.one_slice(lo, hi) {
+            Some(v) => v,
+            None => panic!("samples {lo}..{hi} are not kept as one slice of the column"),
         }
     }
 
     /// The value at sample `i`.
     fn get(&self, i: usize) -> f64 {
-        self.block_of(i).map_or(0.0, |(s, v)| v[i - s])
+        match &self.values {
+            Values::Blocks(_) => self.one_slice(i, i + 1).map_or(0.0, |v| v[0]),
+            Values::Ones(a, b) => {
+                if (*a..*b).contains(&i) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Values::Patched { of, at, val } => match at.binary_search(&i) {
+                Ok(j) => val[j],
+                Err(_) => of.get(i),
+            },
+        }
     }
 
-    /// The stored blocks, as the pieces of [`crate::trig::dot_pieces`]
-    /// with `other` over the same samples.
-    fn pieces<'a>(
-        &'a self,
-        other: &'a [f64],
-    ) -> impl Iterator<Item = (usize, &'a [f64], &'a [f64])> + 'a {
-        self.blocks.iter().map(move |(s, v)| {
-            let e = (s + v.len()).min(other.len());
-            (*s, &v[..e.saturating_sub(*s)], &other[(*s).min(e)..e])
-        })
-    }
-
-    /// `dot` of the whole column with `y` (as long), the same bits.
-    fn dot_full(&self, y: &[f64]) -> f64 {
-        crate::trig::dot_pieces(y.len(), self.pieces(y))
-    }
-
-    /// `dot` of the whole column with itself, the same bits.
-    fn dot_self(&self) -> f64 {
-        crate::trig::dot_pieces(self.len, self.blocks.iter().map(|(s, v)| (*s, &v[..], &v[..])))
+    /// The value at each of the ascending samples `idx`, to `put` with its
+    /// place in `idx`: one walk over the blocks, not a search per value.
+    fn gather(&self, idx: &[usize], mut put: impl FnMut(usize, f64)) {
+        let Values::Blocks(blocks) = &self.values else {
+            for (t, &i) in idx.iter().enumerate() {
+                put(t, self.get(i));
+            }
+            return;
+        };
+        let mut b = 0;
+        for (t, &i) in idx.iter().enumerate() {
+            while b < blocks.len() && blocks[b].0 + blocks[b].1.len() <= i {
+                b += 1;
+            }
+            let v = match blocks.get(b) {
+                Some((s, v)) if *s <= i => v[i - s],
+                _ => 0.0,
+            };
+            put(t, v);
+        }
     }
 
     /// `dot` of the column's values over `lo..hi` with `v` (that long),
     /// the same bits as `dot` of those values with their zeros.
-    fn dot_range(&self, lo: usize, hi: usize, v: &[f64]) -> f64 {
-        if let Some((s, b)) = self.block_of(lo)
-            && hi <= s + b.len()
-        {
-            return dot(&b[lo - s..hi - s], v);
+    fn dot_with(&self, lo: usize, hi: usize, v: &[f64]) -> f64 {
+        if let Some(x) = self.one_slice(lo, hi) {
+            return dot(x, v);
         }
-        let clipped = self.blocks.iter().filter_map(|(s, b)| {
-            let (a, e) = ((*s).max(lo), (s + b.len()).min(hi));
-            (a < e).then(|| (a - lo, &b[a - s..e - s], &v[a - lo..e - lo]))
-        });
-        crate::trig::dot_pieces(hi - lo, clipped)
+        let pieces = self.pieces(lo, hi);
+        let pieces = pieces.iter().map(|&(s, x)| (s - lo, x, &v[s - lo..s - lo + x.len()]));
+        crate::trig::dot_pieces(hi - lo, pieces)
+    }
+
+    /// `dot` of the whole column with `y` (as long), the same bits.
+    fn dot_full(&self, y: &[f64]) -> f64 {
+        self.dot_with(0, self.len, y)
+    }
+
+    /// `dot` of the whole column with itself, the same bits.
+    fn dot_self(&self) -> f64 {
+        let pieces = self.pieces(0, self.len);
+        crate::trig::dot_pieces(self.len, pieces.iter().map(|&(s, x)| (s, x, x)))
+    }
+
+    /// `r[lo..hi] −= c·v` for the column's values `v` there (`sub_scaled`,
+    /// the same bits: elementwise).
+    fn sub_scaled_from(&self, lo: usize, hi: usize, c: f64, r: &mut [f64]) {
+        match self.one_slice(lo, hi) {
+            Some(x) => crate::trig::sub_scaled(&mut r[lo..hi], c, x),
+            None => {
+                for (s, x) in self.pieces(lo, hi) {
+                    crate::trig::sub_scaled(&mut r[s..s + x.len()], c, x);
+                }
+            }
+        }
+    }
+
+    /// `out[lo..hi] += c·v` for the column's values `v` there.
+    pub(crate) fn add_scaled_to(&self, lo: usize, hi: usize, c: f64, out: &mut [f64]) {
+        match self.one_slice(lo, hi) {
+            Some(x) => crate::trig::add_scaled(&mut out[lo..hi], c, x),
+            None => {
+                for (s, x) in self.pieces(lo, hi) {
+                    crate::trig::add_scaled(&mut out[s..s + x.len()], c, x);
+                }
+            }
+        }
     }
 
     /// Every value, zeros included, in order.
     pub(crate) fn iter(&self) -> impl Iterator<Item = &f64> + '_ {
         static ZERO: f64 = 0.0;
-        let ends = std::iter::once(0).chain(self.blocks.iter().map(|(s, v)| s + v.len()));
-        let last = self.blocks.last().map_or(0, |(s, v)| s + v.len());
-        self.blocks
-            .iter()
+        let pieces = self.pieces(0, self.len);
+        let ends: Vec<usize> =
+            std::iter::once(0).chain(pieces.iter().map(|(s, v)| s + v.len())).collect();
+        let last = ends.last().copied().unwrap_or(0);
+        pieces
+            .into_iter()
             .zip(ends)
             .flat_map(|((s, v), prev)| std::iter::repeat_n(&ZERO, s - prev).chain(v.iter()))
             .chain(std::iter::repeat_n(&ZERO, self.len - last))
@@ -233,10 +411,21 @@ impl Stored {
     /// The whole column.
     fn to_vec(&self) -> Vec<f64> {
         let mut out = vec![0.0; self.len];
-        for (s, v) in &self.blocks {
-            out[*s..s + v.len()].copy_from_slice(v);
+        for (s, v) in self.pieces(0, self.len) {
+            out[s..s + v.len()].copy_from_slice(v);
         }
         out
+    }
+
+    /// How many values are kept (not counting those of a patched column's
+    /// step).
+    #[cfg(test)]
+    fn kept(&self) -> usize {
+        match &self.values {
+            Values::Blocks(blocks) => blocks.iter().map(|b| b.1.len()).sum(),
+            Values::Ones(..) => 0,
+            Values::Patched { val, .. } => val.len(),
+        }
     }
 }
 
@@ -423,6 +612,26 @@ impl<'y> Columns<'y> {
         (&self.near[at].idx, &self.near[at].phi)
     }
 
+    /// [`Columns::near`] of each reversal of `at` (none where `None`),
+    /// borrowed together.
+    fn near_lists(
+        &mut self,
+        at: &[Option<(u8, i8)>],
+        samples: &[Sample],
+        reach: f64,
+    ) -> Vec<Option<(&[usize], &[f64])>> {
+        for &(axis, end) in at.iter().flatten() {
+            self.near(axis, end, samples, reach);
+        }
+        let lists = &self.near;
+        at.iter()
+            .map(|k| {
+                let l = lists.iter().find(|l| Some(l.at) == *k && l.reach >= reach)?;
+                Some((&l.idx[..], &l.phi[..]))
+            })
+            .collect()
+    }
+
     /// Keeps every list of samples near a reversal out to `reach` rad at
     /// least (with a column's margin), so that the spike search (which
     /// reaches that far) and the columns after it do not scan the samples
@@ -475,37 +684,7 @@ impl<'y> Columns<'y> {
                     .filter(|(_, v, s)| v.to_bits() != s.to_bits())
                     .map(|(i, v, s)| (i, v - s))
                     .collect();
-                // The step's blocks changed where the take-up is; a value
-                // outside them (never seen: the take-up stays on the
-                // step's half) takes the whole column.
-                let mut col =
-                    Stored { len: step.len, sup: Vec::new(), blocks: step.blocks.clone() };
-                let inside = changed.iter().all(|&(i, v)| v == 0.0 || col.block_of(i).is_some());
-                let col = if inside {
-                    for &(i, v) in &changed {
-                        let b = col.blocks.partition_point(|(s, _)| *s <= i).wrapping_sub(1);
-                        if let Some((s, vals)) = col.blocks.get_mut(b)
-                            && i < *s + vals.len()
-                        {
-                            vals[i - *s] = v;
-                        }
-                    }
-                    // Ranges of different blocks are 32 zeros apart or more
-                    // (the step's were), so the blocks' supports are the
-                    // column's.
-                    col.sup = col
-                        .blocks
-                        .iter()
-                        .flat_map(|(s, v)| support(v).into_iter().map(move |(a, b)| (s + a, s + b)))
-                        .collect();
-                    col
-                } else {
-                    let mut v = step.to_vec();
-                    for &(i, x) in &changed {
-                        v[i] = x;
-                    }
-                    Stored::from_vec(v)
-                };
+                let col = Stored::patched(&step.v, &changed);
                 self.wrap(col, Some(Patch { of: step, delta }))
             }
             Param::Spike { axis, end } => {
@@ -702,7 +881,7 @@ impl<'y> Products<'y> {
             Some(p) => {
                 self.col_data(&p.of, y) + p.delta.iter().map(|&(i, d)| d * y[i]).sum::<f64>()
             }
-            None => c.sup().iter().map(|&(lo, hi)| dot(c.slice(lo, hi), &y[lo..hi])).sum(),
+            None => c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &y[lo..hi])).sum(),
         };
         self.with_y.insert(c.id, v);
         v
@@ -866,7 +1045,12 @@ fn dot_on(a: &Stored, b: &Stored) -> f64 {
     while i < sa.len() && j < sb.len() {
         let (lo, hi) = (sa[i].0.max(sb[j].0), sa[i].1.min(sb[j].1));
         if lo < hi {
-            sum += dot(a.slice(lo, hi), b.slice(lo, hi));
+            sum += match (a.one_slice(lo, hi), b.one_slice(lo, hi)) {
+                (Some(x), Some(y)) => dot(x, y),
+                (_, Some(y)) => a.dot_with(lo, hi, y),
+                (Some(x), None) => b.dot_with(lo, hi, x),
+                (None, None) => a.dot_with(lo, hi, &b.to_vec()[lo..hi]),
+            };
         }
         if sa[i].1 <= sb[j].1 {
             i += 1;
@@ -1001,7 +1185,7 @@ impl Normal {
         let mut delta: Vec<f64> = (0..self.k)
             .map(|j| {
                 let c = col(j);
-                c.sup().iter().map(|&(lo, hi)| dot(c.slice(lo, hi), &r[lo..hi])).sum::<f64>()
+                c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &r[lo..hi])).sum::<f64>()
             })
             .zip(&self.scale)
             .map(|(v, s)| v * s)
@@ -1012,7 +1196,7 @@ impl Normal {
             let c = d * s;
             self.coef[j] += c;
             for &(lo, hi) in col(j).sup() {
-                crate::trig::sub_scaled(&mut r[lo..hi], c, col(j).slice(lo, hi));
+                col(j).sub_scaled_from(lo, hi, c, r);
             }
         }
     }
@@ -1023,7 +1207,7 @@ impl Normal {
         let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (c, col) in self.coef.iter().zip(cols) {
             for &(lo, hi) in col.sup() {
-                crate::trig::sub_scaled(&mut r[lo..hi], *c, col.slice(lo, hi));
+                col.sub_scaled_from(lo, hi, *c, &mut r);
             }
         }
         r
@@ -1240,8 +1424,10 @@ fn solve_qr(
         let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (c, col) in coef.iter().zip(cols) {
             for &(lo, hi) in col.sup() {
-                for (ri, v) in residual[lo..hi].iter_mut().zip(col.slice(lo, hi)) {
-                    *ri -= c * v;
+                for (s, x) in col.pieces(lo, hi) {
+                    for (ri, v) in residual[s..s + x.len()].iter_mut().zip(x) {
+                        *ri -= c * v;
+                    }
                 }
             }
         }
@@ -1453,7 +1639,7 @@ impl<'a> Fixed<'a> {
             b += dot(&self.residual[lo..hi], v);
             for (j, c) in w.iter_mut().enumerate() {
                 let f = if j < k0 { &*self.base.cols[j] } else { &*self.ecols[j - k0].v };
-                *c += f.dot_range(lo, hi, v) * self.scale[j];
+                *c += f.dot_with(lo, hi, v) * self.scale[j];
             }
         }
         forward(&self.l, k, &mut w);
@@ -1471,11 +1657,12 @@ impl<'a> Fixed<'a> {
             .chain(self.ecols.iter().map(|c| &*c.v))
             .take(self.k)
             .collect();
-        let mut rows = vec![0.0; idx.len() * (self.k + 1)];
-        for (row, &i) in rows.chunks_exact_mut(self.k + 1).zip(idx) {
-            for ((r, f), s) in row.iter_mut().zip(&cols).zip(&self.scale) {
-                *r = f.get(i) * s;
-            }
+        let w = self.k + 1;
+        let mut rows = vec![0.0; idx.len() * w];
+        for (j, (f, s)) in cols.iter().zip(&self.scale).enumerate() {
+            f.gather(idx, |t, v| rows[t * w + j] = v * s);
+        }
+        for (row, &i) in rows.chunks_exact_mut(w).zip(idx) {
             row[self.k] = self.residual[i];
         }
         rows
@@ -1605,50 +1792,49 @@ impl Sparse {
 }
 
 /// The samples near one reversal that a spike column can reach: their
-/// indices and their travel φ past it, computed once per search so that a
-/// candidate shape costs one evaluation per sample it reaches.
+/// indices and their travel φ past it, so that a candidate shape costs one
+/// evaluation per sample it reaches. The decays' are the column cache's own
+/// lists, borrowed ([`Columns::near_lists`]); the sticks' a few of them.
 #[derive(Debug)]
-struct Near {
+struct Near<'c> {
     axis: usize,
-    idx: Vec<usize>,
-    phi: Vec<f64>,
+    /// The samples, ascending, with their travel; only those whose travel
+    /// is below `reach` are these.
+    idx: Cow<'c, [usize]>,
+    phi: Cow<'c, [f64]>,
+    reach: f64,
     /// cos φ, for the stick shapes (empty where only decays are tried).
     cos_phi: Vec<f64>,
     b_um: f64,
 }
 
-impl Near {
-    /// From the samples near the reversal that the column cache keeps
-    /// with their travel past it ([`Columns::near`]).
+impl<'c> Near<'c> {
+    /// From the samples near the reversal of `param` and their travel past
+    /// it (`near`: at least those below `reach_rad`).
     fn new(
         param: Param,
-        cache: &mut Columns,
-        samples: &[Sample],
+        near: Option<(&'c [usize], &'c [f64])>,
         shape: &Shape,
         reach_rad: f64,
-    ) -> Near {
-        let Param::Spike { axis, end } = param else {
-            return Near {
-                axis: 0,
-                idx: Vec::new(),
-                phi: Vec::new(),
-                cos_phi: Vec::new(),
-                b_um: 0.0,
-            };
+    ) -> Near<'c> {
+        let (Param::Spike { axis, end }, Some((idx, phi))) = (param, near) else {
+            let (idx, phi) = (Cow::Borrowed(&[][..]), Cow::Borrowed(&[][..]));
+            return Near { axis: 0, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
         };
-        let (near, travel) = cache.near(axis, end, samples, reach_rad);
-        let (idx, phi) = near.iter().zip(travel).filter(|(_, p)| **p < reach_rad).unzip();
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
-        Near { axis: axis as usize, idx, phi, cos_phi: Vec::new(), b_um }
+        let (idx, phi) = (Cow::Borrowed(idx), Cow::Borrowed(phi));
+        Near { axis: axis as usize, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
     }
 
     /// The samples of these within `reach_rad` of the reversal, with their
     /// cos φ for the stick shapes.
-    fn within(&self, reach_rad: f64) -> Near {
+    fn within(&self, reach_rad: f64) -> Near<'static> {
+        let reach = reach_rad.min(self.reach);
         let (idx, phi): (Vec<usize>, Vec<f64>) =
-            self.idx.iter().zip(&self.phi).filter(|(_, p)| **p < reach_rad).unzip();
+            self.idx.iter().zip(&self.phi[..]).filter(|(_, p)| **p < reach).unzip();
         let cos_phi = phi.iter().map(|p| p.cos()).collect();
-        Near { axis: self.axis, idx, phi, cos_phi, b_um: self.b_um }
+        let (idx, phi) = (Cow::Owned(idx), Cow::Owned(phi));
+        Near { axis: self.axis, idx, phi, reach, cos_phi, b_um: self.b_um }
     }
 
     /// The column of this spike under `spike`, its zeros left out, with
@@ -1658,7 +1844,10 @@ impl Near {
         let mut out = Sparse { idx: Vec::with_capacity(n), val: Vec::with_capacity(n) };
         let mut at = Vec::with_capacity(n);
         let on = spike.on(radius_um, self.b_um);
-        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi).enumerate() {
+        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
+            if p >= self.reach {
+                continue;
+            }
             let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.idx.push(i);
@@ -2175,35 +2364,61 @@ pub(crate) fn scan_spike_shape<'y>(
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
     let reach = spike_reach(widths_deg, breakaways_deg);
-    let near: Vec<Near> = all.iter().map(|&p| Near::new(p, cache, samples, shape, reach)).collect();
+    let at: Vec<Option<(u8, i8)>> = all
+        .iter()
+        .map(|p| match *p {
+            Param::Spike { axis, end } => Some((axis, end)),
+            _ => None,
+        })
+        .collect();
+    let lists = cache.near_lists(&at, samples, reach);
+    let near: Vec<Near> =
+        all.iter().zip(lists).map(|(&p, l)| Near::new(p, l, shape, reach)).collect();
     // A stick reaches only its widest breakaway bracket.
     let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
     let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
     // A stick column spans a few samples per run: its products come from
-    // rows of the fixed model at the samples it can reach.
-    let stick_rows: Vec<Vec<f64>> = near_stick.iter().map(|n| fixed.rows(&n.idx)).collect();
+    // rows of the fixed model at the samples it can reach, made for the
+    // reversals of the axes `axes` while their sticks are tried (every
+    // reversal's at once would hold the fixed model's k values per sample
+    // near all four).
+    let rows_of = |axes: &dyn Fn(usize) -> bool| -> Vec<Option<Vec<f64>>> {
+        near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
+    };
     let radius_um = shape.radius_mm * 1000.0;
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
-    let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Prepared>> {
+    let cols = |spike: [SpikeShape; 2],
+                axes: &dyn Fn(usize) -> bool,
+                rows: &[Option<Vec<f64>>]|
+     -> Vec<Option<Prepared>> {
         near.iter()
-            .zip(near_stick.iter().zip(&stick_rows))
-            .map(|(n, (ns, rows))| {
+            .zip(&near_stick)
+            .enumerate()
+            .map(|(r, (n, ns))| {
                 axes(n.axis).then(|| {
-                    if matches!(spike[n.axis], SpikeShape::Stick { .. }) {
-                        let (col, at) = ns.column(spike[n.axis], radius_um);
-                        fixed.prepare_rows(col, rows, &at)
-                    } else {
-                        fixed.prepare(n.column(spike[n.axis], radius_um).0)
+                    match (spike[n.axis], rows.get(r).and_then(Option::as_deref)) {
+                        (SpikeShape::Stick { .. }, Some(rows)) => {
+                            let (col, at) = ns.column(spike[n.axis], radius_um);
+                            fixed.prepare_rows(col, rows, &at)
+                        }
+                        // (Rows are made for every stick tried.)
+                        (SpikeShape::Stick { .. }, None) => {
+                            fixed.prepare(ns.column(spike[n.axis], radius_um).0)
+                        }
+                        (SpikeShape::Decay { .. }, _) => {
+                            fixed.prepare(n.column(spike[n.axis], radius_um).0)
+                        }
                     }
                 })
             })
             .collect()
     };
+    let is_stick = |s: SpikeShape| matches!(s, SpikeShape::Stick { .. });
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = fixed.rss_with(&cols(c, &|_| true).iter().flatten().collect::<Vec<_>>());
+        let r = fixed.rss_with(&cols(c, &|_| true, &[]).iter().flatten().collect::<Vec<_>>());
         if r < best.1 {
             best = (c, r);
         }
@@ -2221,9 +2436,10 @@ pub(crate) fn scan_spike_shape<'y>(
             c[axis] = SpikeShape::Stick { breakaway_deg: b };
             c
         };
-        let theirs = cols(start, &|a| a != axis);
+        let theirs = cols(start, &|a| a != axis, &rows_of(&|a| a != axis && is_stick(start[a])));
+        let rows = rows_of(&|a| a == axis);
         let rss = |b: f64| {
-            let mine = cols(at(b), &|a| a == axis);
+            let mine = cols(at(b), &|a| a == axis, &rows);
             let both: Vec<&Prepared> =
                 theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
             fixed.rss_with(&both)
@@ -2480,7 +2696,7 @@ mod tests {
                     assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
                     // Kept over half the samples at most (a step's half
                     // circle, a cyclic error's run), a spike over far fewer.
-                    let kept: usize = col.blocks.iter().map(|b| b.1.len()).sum();
+                    let kept = col.kept();
                     let most = if matches!(p, Param::Spike { .. }) { n / 4 } else { n + 32 };
                     assert!(kept <= most, "{p:?} keeps {kept} of {}", 2 * n);
                 }
@@ -2507,7 +2723,7 @@ mod tests {
                 assert_eq!(stored.dot_full(&y).to_bits(), dot(&v, &y).to_bits(), "{n} {lo}");
                 assert_eq!(stored.dot_self().to_bits(), dot(&v, &v).to_bits(), "{n} {lo}");
                 for (a, b) in [(0, n), (lo.min(n), n), (0, n / 3), (n / 3, n / 2 + 1)] {
-                    let got = stored.dot_range(a, b, &y[a..b]);
+                    let got = stored.dot_with(a, b, &y[a..b]);
                     assert_eq!(got.to_bits(), dot(&v[a..b], &y[a..b]).to_bits(), "{a}..{b}");
                 }
                 assert!(stored.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
@@ -2517,6 +2733,37 @@ mod tests {
                 let sparse = Stored::from_nonzero(n, &nz, &val);
                 assert_eq!(sparse.to_vec(), v);
                 assert_eq!(sparse.dot_full(&y).to_bits(), dot(&v, &y).to_bits());
+                // The same column changed at a few samples it keeps (one
+                // to zero), and ones over the first range (kept as none).
+                let of = Arc::new(stored.clone());
+                let changed: Vec<(usize, f64)> =
+                    nz.iter().step_by(3).enumerate().map(|(k, &i)| (i, 0.5 * k as f64)).collect();
+                let mut w = v.clone();
+                for &(i, x) in &changed {
+                    w[i] = x;
+                }
+                let ones: Vec<f64> =
+                    (0..n).map(|i| if i >= lo && i < lo + len { 1.0 } else { 0.0 }).collect();
+                for (col, want) in
+                    [(Stored::patched(&of, &changed), &w), (Stored::from_vec(ones.clone()), &ones)]
+                {
+                    assert_eq!(col.sup(), &support(want)[..]);
+                    assert_eq!(col.to_vec(), *want);
+                    assert!(col.iter().zip(want).all(|(a, b)| a.to_bits() == b.to_bits()));
+                    assert_eq!(col.dot_full(&y).to_bits(), dot(want, &y).to_bits());
+                    assert_eq!(col.dot_self().to_bits(), dot(want, want).to_bits());
+                    for (a, b) in [(0, n), (n / 3, n / 2 + 1)] {
+                        let got = col.dot_with(a, b, &y[a..b]);
+                        assert_eq!(got.to_bits(), dot(&want[a..b], &y[a..b]).to_bits());
+                        let (mut r, mut r0) = (y.clone(), y.clone());
+                        col.sub_scaled_from(a, b, 0.3, &mut r);
+                        crate::trig::sub_scaled(&mut r0[a..b], 0.3, &want[a..b]);
+                        assert!(r.iter().zip(&r0).all(|(x, z)| x.to_bits() == z.to_bits()));
+                    }
+                    let idx: Vec<usize> = (0..n).step_by(2).collect();
+                    col.gather(&idx, |t, x| assert_eq!(x.to_bits(), want[idx[t]].to_bits()));
+                }
+                assert_eq!(Stored::from_vec(ones).kept(), 0);
             }
         }
     }
