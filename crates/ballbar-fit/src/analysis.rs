@@ -377,7 +377,7 @@ fn fit_planned(
     y: &[f64],
 ) -> Result<Analysis, FitError> {
     let config = &plan.config;
-    let (iso, geo) = evaluate(test, runs, config.minimum_zone)?;
+    let (iso, own_circles) = evaluate(test, runs, config.minimum_zone)?;
     let samples: &[Sample] = &plan.samples;
     let run_of: &[usize] = &plan.run_of;
     let dirs: &[i8] = &plan.dirs;
@@ -537,6 +537,9 @@ fn fit_planned(
     // small change is exact to well below 0.001 µm. The re-centring is
     // linear: the circle's own part (and with it the what-if of a term
     // absent from a run) is found once, the term's from its extent alone.
+    // Each run's residual from its own circle, made again here rather than
+    // kept through the fit.
+    let geo: Vec<Vec<f64>> = runs.iter().zip(&own_circles).map(|(r, c)| c.residuals(r)).collect();
     let grams: Vec<Option<[[f64; 3]; 3]>> = ranges
         .iter()
         .map(|r| {

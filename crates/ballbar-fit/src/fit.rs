@@ -604,6 +604,9 @@ impl<'y> Columns<'y> {
                         phi.push(p);
                     }
                 }
+                // (Pushed one by one: their spare capacity is let go.)
+                idx.shrink_to_fit();
+                phi.shrink_to_fit();
                 self.near.retain(|l| l.at != (axis, end));
                 self.near.push(NearList { at: (axis, end), reach: wide, idx, phi });
                 self.near.len() - 1

@@ -54,17 +54,43 @@ pub struct Circle {
     pub radius_mm: f64,
 }
 
-/// Least-squares circle through points `(L + dev, θ)`; returns the circle
-/// and the residuals, µm.
-pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Vec<f64>>) {
-    // Work relative to the nominal circle, in µm, for precision.
-    let pts: Vec<(f64, f64, f64)> = runs
-        .iter()
-        .flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um).map(|((&c, &s), &d)| (c, s, d)))
-        .collect();
+/// A least-squares circle as fitted, relative to the nominal bar length
+/// (µm), from which its residuals are made again when needed
+/// ([`Fitted::residuals`]) rather than kept.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Fitted {
+    l_um: f64,
+    a: f64,
+    b: f64,
+    r: f64,
+}
+
+impl Fitted {
+    /// The residuals of a run's samples from the circle, µm: the distance
+    /// from its centre less its radius.
+    pub(crate) fn residuals(&self, run: &RunPoints) -> Vec<f64> {
+        let Fitted { l_um, a, b, r } = *self;
+        // Elementwise in pulp's lanes (square roots correctly rounded, no
+        // multiply-add formed: the bits of the plain loop).
+        crate::trig::map3(&run.cos, &run.sin, &run.dev_um, |c, s, d| {
+            let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
+            (x * x + y * y).sqrt() - (l_um + r)
+        })
+    }
+}
+
+/// Least-squares circle through points `(L + dev, θ)` of the runs.
+pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Fitted) {
+    // Work relative to the nominal circle, in µm, for precision. The
+    // points are read from the runs, not gathered.
+    let pts = || {
+        runs.iter()
+            .flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um).map(|((&c, &s), &d)| (c, s, d)))
+    };
+    let count = pts().count();
     let l_um = length_mm * 1000.0;
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
-    let (mut a, mut b, mut r) = limacon(&pts);
+    let (mut a, mut b, mut r) = limacon(pts(), count);
     for _ in 0..20 {
         // Gauss–Newton on f_i = |p_i − c| − ρ, in the 3 unknowns (a, b, ρ),
         // with Jacobian rows (−uₓ, −u_y, −1), u the unit vector from the
@@ -77,7 +103,7 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
             }
         }
         let [uxx, uxy, uyy, ux, uy, uxf, uyf, f] = sums;
-        let n = pts.len() as f64;
+        let n = count as f64;
         let jtj = [[uxx, uxy, ux], [uxy, uyy, uy], [ux, uy, n]];
         let jtf = [-uxf, -uyf, -f];
         let Some(step) = solve3(jtj, jtf) else { break };
@@ -89,21 +115,8 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Vec<Ve
             break;
         }
     }
-    let mut rest = &pts[..];
-    let residuals = runs
-        .iter()
-        .map(|run| {
-            let (mine, next) = rest.split_at(run.theta.len());
-            rest = next;
-            mine.iter()
-                .map(|&(c, s, d)| {
-                    let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
-                    (x * x + y * y).sqrt() - (l_um + r)
-                })
-                .collect()
-        })
-        .collect();
-    (Circle { centre_a_um: a, centre_b_um: b, radius_mm: length_mm + r / 1000.0 }, residuals)
+    let circle = Circle { centre_a_um: a, centre_b_um: b, radius_mm: length_mm + r / 1000.0 };
+    (circle, Fitted { l_um, a, b, r })
 }
 
 /// One Gauss–Newton pass of [`lsq_circle`] over a run: `Σuₓ², Σuₓu_y,
@@ -158,10 +171,10 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
     out
 }
 
-fn limacon(pts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
+fn limacon(pts: impl Iterator<Item = (f64, f64, f64)> + Clone, count: usize) -> (f64, f64, f64) {
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
-    for &(c, s, d) in pts {
+    for (c, s, d) in pts.clone() {
         let row = [c, s, 1.0];
         for p in 0..3 {
             v[p] += row[p] * d;
@@ -172,7 +185,7 @@ fn limacon(pts: &[(f64, f64, f64)]) -> (f64, f64, f64) {
     }
     match solve3(m, v) {
         Some(x) => (x[0], x[1], x[2]),
-        None => (0.0, 0.0, pts.iter().map(|p| p.2).sum::<f64>() / pts.len().max(1) as f64),
+        None => (0.0, 0.0, pts.map(|p| p.2).sum::<f64>() / count.max(1) as f64),
     }
 }
 
@@ -215,22 +228,34 @@ pub struct Extremes {
     pub min_location_deg: f64,
 }
 
-fn extremes(theta: &[f64], values: &[f64]) -> Extremes {
-    let (mut imax, mut imin) = (0, 0);
-    for i in 0..values.len() {
-        if values[i] > values[imax] {
-            imax = i;
-        }
-        if values[i] < values[imin] {
-            imin = i;
+/// The extremes of `f` of the values of the parts `(θ, values)` taken in
+/// order as one sequence (the first of equal extremes), without joining
+/// them.
+fn extremes(parts: &[(&[f64], &[f64])], f: impl Fn(f64) -> f64) -> Extremes {
+    let first = parts.iter().find_map(|(t, v)| Some((t.first()?, f(*v.first()?))));
+    let Some((&t0, v0)) = first else {
+        // (No run is empty.)
+        let nan = f64::NAN;
+        return Extremes { max_um: nan, max_location_deg: nan, min_um: nan, min_location_deg: nan };
+    };
+    let (mut max, mut min) = ((v0, t0), (v0, t0));
+    for (theta, values) in parts {
+        for (&t, &v) in theta.iter().zip(*values) {
+            let v = f(v);
+            if v > max.0 {
+                max = (v, t);
+            }
+            if v < min.0 {
+                min = (v, t);
+            }
         }
     }
     let wrap = |t: f64| t.to_degrees().rem_euclid(360.0);
     Extremes {
-        max_um: values[imax],
-        max_location_deg: wrap(theta[imax]),
-        min_um: values[imin],
-        min_location_deg: wrap(theta[imin]),
+        max_um: max.0,
+        max_location_deg: wrap(max.1),
+        min_um: min.0,
+        min_location_deg: wrap(min.1),
     }
 }
 
@@ -331,12 +356,13 @@ fn feed(test: &Test, run: &RunPoints) -> Option<f64> {
 }
 
 /// Evaluates the runs.
-/// Also gives each run's residual from its own least-squares circle, µm.
+/// Also gives each run's own least-squares circle, from which its residual
+/// (µm) is made again where needed.
 pub(crate) fn evaluate(
     test: &Test,
     runs: &[RunPoints],
     minimum_zone_too: bool,
-) -> Result<(IsoEvaluation, Vec<Vec<f64>>), FitError> {
+) -> Result<(IsoEvaluation, Vec<Fitted>), FitError> {
     let l = test.nominal_length_mm;
     let mut out = IsoEvaluation {
         nominal_radius_mm: test.test_radius_mm,
@@ -344,32 +370,32 @@ pub(crate) fn evaluate(
         runs: Vec::new(),
         bidirectional: None,
     };
-    let mut own: Vec<Vec<f64>> = Vec::new();
+    let (mut own, mut fitted): (Vec<Vec<f64>>, Vec<Fitted>) = (Vec::new(), Vec::new());
     for run in runs {
-        let (circle, res) = lsq_circle(l, &[run]);
-        let res = res.into_iter().next().unwrap_or_default();
-        let circular = extremes(&run.theta, &res);
+        let (circle, fit) = lsq_circle(l, &[run]);
+        let res = fit.residuals(run);
+        let circular = extremes(&[(&run.theta, &res)], |v| v);
         let offset_um = (circle.radius_mm - test.test_radius_mm) * 1000.0;
-        let radial_values: Vec<f64> = res.iter().map(|r| r + offset_um).collect();
         out.runs.push(RunEvaluation {
             direction: run.direction,
             samples: run.theta.len(),
             circle,
             circular_deviation_um: circular.max_um - circular.min_um,
             circular,
-            radial: extremes(&run.theta, &radial_values),
+            radial: extremes(&[(&run.theta, &res)], |r| r + offset_um),
             minimum_zone_deviation_um: minimum_zone_too.then(|| minimum_zone(&run.theta, &res)),
             calculated_feed_mm_per_min: feed(test, run),
         });
         own.push(res);
+        fitted.push(fit);
     }
     let ccw = runs.iter().position(|r| r.direction == Direction::Ccw);
     let cw = runs.iter().position(|r| r.direction == Direction::Cw);
     if let (Some(i), Some(j)) = (ccw, cw) {
-        let (circle, res) = lsq_circle(l, &[&runs[i], &runs[j]]);
-        let theta: Vec<f64> = runs[i].theta.iter().chain(&runs[j].theta).copied().collect();
-        let all: Vec<f64> = res.concat();
-        let circular = extremes(&theta, &all);
+        let (circle, fit) = lsq_circle(l, &[&runs[i], &runs[j]]);
+        let (ri, rj) = (fit.residuals(&runs[i]), fit.residuals(&runs[j]));
+        let circular = extremes(&[(&runs[i].theta, &ri), (&runs[j].theta, &rj)], |v| v);
+        drop((ri, rj));
         let g_bi = circular.max_um - circular.min_um;
         let g_max = out.runs[i].circular_deviation_um.max(out.runs[j].circular_deviation_um);
         // CCW residual interpolated at the CW angles (periodic in 360°).
@@ -391,7 +417,7 @@ pub(crate) fn evaluate(
             calculated_feed_mm_per_min: (feeds.len() == 2).then(|| 0.5 * (feeds[0] + feeds[1])),
         });
     }
-    Ok((out, own))
+    Ok((out, fitted))
 }
 
 /// Largest |a(θ) − b(θ)| over b's angles, with a interpolated linearly in
