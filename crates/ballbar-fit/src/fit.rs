@@ -88,6 +88,19 @@ fn design(base: &Base, ecols: &[Col]) -> Design {
     }
 }
 
+/// The parts of the support's ranges within `lo..hi`, in order.
+fn within(
+    sup: &[(usize, usize)],
+    lo: usize,
+    hi: usize,
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let first = sup.partition_point(|&(_, e)| e <= lo);
+    sup[first..]
+        .iter()
+        .take_while(move |&&(s, _)| s < hi)
+        .map(move |&(s, e)| (s.max(lo), e.min(hi)))
+}
+
 /// The range a support spans.
 fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
     match (sup.first(), sup.last()) {
@@ -99,17 +112,21 @@ fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
 /// A design column kept only where it can be non-zero ([`Values`]). A
 /// run's columns are zero on the other run, a backlash step on half the
 /// circle, a spike beyond its reach past the reversal, so most columns keep
-/// half the samples or far fewer; a run's radius keeps none, and a step
-/// with its take-up zone only the samples where it differs from the plain
-/// step. Every product and update runs over the column's support
-/// ([`support`]) and reads the values there, so they are those of the
-/// whole column.
+/// half the samples or far fewer; a run's radius keeps none, a step with
+/// its take-up zone only the samples where it differs from the plain step,
+/// and on a large test a geometry-only column none (it is made again from
+/// the coordinates where it is read). Every product and update runs over
+/// the column's support ([`support`]) and reads the values there, so they
+/// are those of the whole column.
 #[derive(Clone, Debug)]
 pub(crate) struct Stored {
     len: usize,
     /// Where the column is not zero ([`support`]).
     sup: Vec<(usize, usize)>,
     values: Values,
+    /// The whole column, made only where it is read as one
+    /// ([`Stored::iter`] of a column not kept in blocks).
+    whole: std::sync::OnceLock<Vec<f64>>,
 }
 
 /// The values of a [`Stored`] column; zero wherever none is kept.
@@ -120,21 +137,31 @@ enum Values {
     Blocks(Vec<(usize, Vec<f64>)>),
     /// One over `lo..hi` (a run's radius).
     Ones(usize, usize),
-    /// Those of `of` (kept in blocks), but at the ascending samples `at`,
-    /// where they are `val`: a backlash step with its take-up zone.
+    /// Those of `of`, but at the ascending samples `at`, where they are
+    /// `val`: a backlash step with its take-up zone.
     Patched { of: Arc<Stored>, at: Vec<usize>, val: Vec<f64> },
+    /// Made from the coordinates a piece at a time ([`fill`]): a
+    /// geometry-only column or a plain step of a large test.
+    Made { p: Param, x: Arc<Coordinates> },
 }
 
 /// Ones for [`Values::Ones`], read in pieces this long.
 static ONES: [f64; 4096] = [1.0; 4096];
 
+/// How many values of a [`Values::Made`] column are made at a time.
+const MADE_PIECE: usize = 1024;
+
 impl Default for Stored {
     fn default() -> Stored {
-        Stored { len: 0, sup: Vec::new(), values: Values::Blocks(Vec::new()) }
+        Stored::new(0, Vec::new(), Values::Blocks(Vec::new()))
     }
 }
 
 impl Stored {
+    fn new(len: usize, sup: Vec<(usize, usize)>, values: Values) -> Stored {
+        Stored { len, sup, values, whole: std::sync::OnceLock::new() }
+    }
+
     /// From the whole column: the ranges of its support kept, or none where
     /// it is one over a single range.
     fn from_vec(mut v: Vec<f64>) -> Stored {
@@ -152,7 +179,7 @@ impl Stored {
         } else {
             Values::Blocks(sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect())
         };
-        Stored { len, sup, values }
+        Stored::new(len, sup, values)
     }
 
     /// From its values over `lo..lo + v.len()` of `len` samples (one block).
@@ -160,7 +187,7 @@ impl Stored {
         // The support of the window is that of the whole column shifted:
         // the zeros outside it end every range.
         let sup = support(&v).into_iter().map(|(a, b)| (lo + a, lo + b)).collect();
-        Stored { len, sup, values: Values::Blocks(vec![(lo, v)]) }
+        Stored::new(len, sup, Values::Blocks(vec![(lo, v)]))
     }
 
     /// From its non-zero values `val` at the ascending samples `idx`.
@@ -176,49 +203,58 @@ impl Stored {
             let (start, vals) = &mut blocks[b];
             vals[i - *start] = v;
         }
-        Stored { len, sup, values: Values::Blocks(blocks) }
+        Stored::new(len, sup, Values::Blocks(blocks))
+    }
+
+    /// Column `p` made from the coordinates where it is read; its support
+    /// found once from the whole column.
+    fn made(p: Param, x: &Arc<Coordinates>) -> Stored {
+        let mut whole = Vec::with_capacity(x.len());
+        fill(p, x, 0, x.len(), &mut whole);
+        Stored::new(x.len(), support(&whole), Values::Made { p, x: x.clone() })
     }
 
     /// `of` with the values `changed` (at ascending samples) in place of
-    /// its own: only those that differ are kept, where `of` is kept in
-    /// blocks that hold every non-zero one (as a step's take-up zone lies
+    /// its own: only those that differ are kept, where every non-zero one
+    /// lies within the support of `of` (as a step's take-up zone lies
     /// within its half circle); else the whole column.
     fn patched(of: &Arc<Stored>, changed: &[(usize, f64)]) -> Stored {
-        let Values::Blocks(blocks) = &of.values else {
-            return Stored::from_vec(Stored::with(of, changed));
+        let within = |i: usize| {
+            let r = of.sup.partition_point(|&(_, hi)| hi <= i);
+            of.sup.get(r).is_some_and(|&(lo, _)| lo <= i)
         };
-        let block_of = |i: usize| {
-            let b = blocks.partition_point(|(s, _)| *s <= i).checked_sub(1)?;
-            (i < blocks[b].0 + blocks[b].1.len()).then_some(b)
-        };
-        if changed.iter().any(|&(i, v)| v != 0.0 && block_of(i).is_none()) {
+        if matches!(of.values, Values::Patched { .. })
+            || changed.iter().any(|&(i, v)| v != 0.0 && !within(i))
+        {
             return Stored::from_vec(Stored::with(of, changed));
         }
         let (mut at, mut val) = (Vec::new(), Vec::new());
         for &(i, v) in changed {
-            if v.to_bits() != of.get(i).to_bits() && block_of(i).is_some() {
+            if v.to_bits() != of.get(i).to_bits() && within(i) {
                 at.push(i);
                 val.push(v);
             }
         }
-        // The support: that of the blocks the changes fall in, made again
-        // with them; ranges of different blocks are 32 zeros apart or more
-        // (the support's were), so the blocks' supports are the column's.
+        // The support: that of `of` but in the ranges the changes fall in,
+        // made again there with them; the ranges are 32 zeros apart or
+        // more, so each one's support is the column's there.
         let mut sup = Vec::new();
-        for (b, (s, v)) in blocks.iter().enumerate() {
-            let (from, to) =
-                (at.partition_point(|&i| i < *s), at.partition_point(|&i| i < s + v.len()));
+        let mut scratch = Vec::new();
+        for &(lo, hi) in &of.sup {
+            let (from, to) = (at.partition_point(|&i| i < lo), at.partition_point(|&i| i < hi));
             if from == to {
-                sup.extend(of.sup.iter().copied().filter(|&(lo, _)| block_of(lo) == Some(b)));
+                sup.push((lo, hi));
                 continue;
             }
-            let mut w = v.clone();
+            scratch.clear();
+            scratch.resize(hi - lo, 0.0);
+            of.for_pieces(lo, hi, |s, v| scratch[s - lo..s - lo + v.len()].copy_from_slice(v));
             for (&i, &x) in at[from..to].iter().zip(&val[from..to]) {
-                w[i - s] = x;
+                scratch[i - lo] = x;
             }
-            sup.extend(support(&w).into_iter().map(|(a, e)| (s + a, s + e)));
+            sup.extend(support(&scratch).into_iter().map(|(a, e)| (lo + a, lo + e)));
         }
-        Stored { len: of.len, sup, values: Values::Patched { of: of.clone(), at, val } }
+        Stored::new(of.len, sup, Values::Patched { of: of.clone(), at, val })
     }
 
     /// The whole of `of` with the values `changed` in place of its own.
@@ -250,21 +286,26 @@ impl Stored {
             Values::Ones(a, b) => {
                 (*a <= lo && hi <= *b && hi - lo <= ONES.len()).then(|| &ONES[..hi - lo])
             }
-            Values::Patched { .. } => None,
+            Values::Patched { .. } | Values::Made { .. } => None,
         }
     }
 
-    /// The values kept within `lo..hi`, in order, as pieces (start, values);
-    /// the column is zero between them.
-    fn pieces(&self, lo: usize, hi: usize) -> Vec<(usize, &[f64])> {
-        let mut out = Vec::new();
+    /// The values within `lo..hi` that are kept (or made), in order, to `f`
+    /// as pieces (start, values); the column is zero between them.
+    fn for_pieces(&self, lo: usize, hi: usize, mut f: impl FnMut(usize, &[f64])) {
+        self.pieces_to(lo, hi, &mut f);
+    }
+
+    /// [`Stored::for_pieces`] (not generic, as a patched column's calls
+    /// its step's).
+    fn pieces_to(&self, lo: usize, hi: usize, f: &mut dyn FnMut(usize, &[f64])) {
         match &self.values {
             Values::Blocks(blocks) => {
                 let first = blocks.partition_point(|(s, v)| s + v.len() <= lo);
                 for (s, v) in blocks[first..].iter().take_while(|(s, _)| *s < hi) {
                     let (a, e) = ((*s).max(lo), (s + v.len()).min(hi));
                     if a < e {
-                        out.push((a, &v[a - s..e - s]));
+                        f(a, &v[a - s..e - s]);
                     }
                 }
             }
@@ -272,30 +313,51 @@ impl Stored {
                 let (mut p, e) = ((*a).max(lo), (*b).min(hi));
                 while p < e {
                     let n = (e - p).min(ONES.len());
-                    out.push((p, &ONES[..n]));
+                    f(p, &ONES[..n]);
                     p += n;
                 }
             }
             Values::Patched { of, at, val } => {
-                // The blocks' pieces, each split at the changed samples.
+                // The pieces of `of`, each split at the changed samples.
                 let mut j = at.partition_point(|&i| i < lo);
-                for (s, v) in of.pieces(lo, hi) {
+                of.pieces_to(lo, hi, &mut |s, v| {
                     let mut p = s;
                     while j < at.len() && at[j] < s + v.len() {
                         let i = at[j];
                         if i > p {
-                            out.push((p, &v[p - s..i - s]));
+                            f(p, &v[p - s..i - s]);
                         }
-                        out.push((i, &val[j..j + 1]));
-                        (p, j) = (i + 1, j + 1);
+                        // Changed samples in a row, one piece.
+                        let mut m = j + 1;
+                        while m < at.len() && at[m] == at[m - 1] + 1 && at[m] < s + v.len() {
+                            m += 1;
+                        }
+                        f(i, &val[j..m]);
+                        (p, j) = (at[m - 1] + 1, m);
                     }
                     if p < s + v.len() {
-                        out.push((p, &v[p - s..]));
+                        f(p, &v[p - s..]);
+                    }
+                });
+            }
+            Values::Made { p, x } => {
+                // Over the support only: the column is zero elsewhere. (A
+                // scratch no longer than asked for: a short range is read
+                // often.)
+                let mut buf = Vec::with_capacity(hi.saturating_sub(lo).min(MADE_PIECE));
+                let first = self.sup.partition_point(|&(_, e)| e <= lo);
+                for &(a, e) in self.sup[first..].iter().take_while(|(a, _)| *a < hi) {
+                    let (mut s, e) = (a.max(lo), e.min(hi));
+                    while s < e {
+                        let n = (e - s).min(MADE_PIECE);
+                        buf.clear();
+                        fill(*p, x, s, s + n, &mut buf);
+                        f(s, &buf);
+                        s += n;
                     }
                 }
             }
         }
-        out
     }
 
     /// The values over `lo..hi`, which must lie within one slice the
@@ -322,17 +384,45 @@ impl Stored {
                 Ok(j) => val[j],
                 Err(_) => of.get(i),
             },
+            Values::Made { p, x } => {
+                let r = self.sup.partition_point(|&(_, hi)| hi <= i);
+                let mut v = Vec::with_capacity(1);
+                if self.sup.get(r).is_some_and(|&(lo, _)| lo <= i) {
+                    fill(*p, x, i, i + 1, &mut v);
+                }
+                v.first().copied().unwrap_or(0.0)
+            }
         }
     }
 
     /// The value at each of the ascending samples `idx`, to `put` with its
     /// place in `idx`: one walk over the blocks, not a search per value.
+    #[cfg(test)]
     fn gather(&self, idx: &[usize], mut put: impl FnMut(usize, f64)) {
-        let Values::Blocks(blocks) = &self.values else {
-            for (t, &i) in idx.iter().enumerate() {
-                put(t, self.get(i));
+        let blocks = match &self.values {
+            Values::Blocks(blocks) => blocks,
+            Values::Made { .. } => {
+                // By runs of consecutive samples, each made at once.
+                let (mut t, mut v) = (0, Vec::new());
+                while t < idx.len() {
+                    let mut e = t + 1;
+                    while e < idx.len() && idx[e] == idx[e - 1] + 1 && e - t < MADE_PIECE {
+                        e += 1;
+                    }
+                    self.range_into(idx[t], idx[e - 1] + 1, &mut v);
+                    for (k, x) in v.iter().enumerate() {
+                        put(t + k, *x);
+                    }
+                    t = e;
+                }
+                return;
             }
-            return;
+            _ => {
+                for (t, &i) in idx.iter().enumerate() {
+                    put(t, self.get(i));
+                }
+                return;
+            }
         };
         let mut b = 0;
         for (t, &i) in idx.iter().enumerate() {
@@ -353,9 +443,9 @@ impl Stored {
         if let Some(x) = self.one_slice(lo, hi) {
             return dot(x, v);
         }
-        let pieces = self.pieces(lo, hi);
-        let pieces = pieces.iter().map(|&(s, x)| (s - lo, x, &v[s - lo..s - lo + x.len()]));
-        crate::trig::dot_pieces(hi - lo, pieces)
+        let mut acc = crate::trig::Dot::new(hi - lo);
+        self.for_pieces(lo, hi, |s, x| acc.feed(s - lo, x, &v[s - lo..s - lo + x.len()]));
+        acc.finish()
     }
 
     /// `dot` of the whole column with `y` (as long), the same bits.
@@ -365,8 +455,9 @@ impl Stored {
 
     /// `dot` of the whole column with itself, the same bits.
     fn dot_self(&self) -> f64 {
-        let pieces = self.pieces(0, self.len);
-        crate::trig::dot_pieces(self.len, pieces.iter().map(|&(s, x)| (s, x, x)))
+        let mut acc = crate::trig::Dot::new(self.len);
+        self.for_pieces(0, self.len, |s, x| acc.feed(s, x, x));
+        acc.finish()
     }
 
     /// `r[lo..hi] −= c·v` for the column's values `v` there (`sub_scaled`,
@@ -374,11 +465,9 @@ impl Stored {
     fn sub_scaled_from(&self, lo: usize, hi: usize, c: f64, r: &mut [f64]) {
         match self.one_slice(lo, hi) {
             Some(x) => crate::trig::sub_scaled(&mut r[lo..hi], c, x),
-            None => {
-                for (s, x) in self.pieces(lo, hi) {
-                    crate::trig::sub_scaled(&mut r[s..s + x.len()], c, x);
-                }
-            }
+            None => self.for_pieces(lo, hi, |s, x| {
+                crate::trig::sub_scaled(&mut r[s..s + x.len()], c, x);
+            }),
         }
     }
 
@@ -386,35 +475,66 @@ impl Stored {
     pub(crate) fn add_scaled_to(&self, lo: usize, hi: usize, c: f64, out: &mut [f64]) {
         match self.one_slice(lo, hi) {
             Some(x) => crate::trig::add_scaled(&mut out[lo..hi], c, x),
-            None => {
-                for (s, x) in self.pieces(lo, hi) {
-                    crate::trig::add_scaled(&mut out[s..s + x.len()], c, x);
-                }
-            }
+            None => self.for_pieces(lo, hi, |s, x| {
+                crate::trig::add_scaled(&mut out[s..s + x.len()], c, x);
+            }),
         }
     }
 
     /// Every value, zeros included, in order.
     pub(crate) fn iter(&self) -> impl Iterator<Item = &f64> + '_ {
         static ZERO: f64 = 0.0;
-        let pieces = self.pieces(0, self.len);
-        let ends: Vec<usize> =
-            std::iter::once(0).chain(pieces.iter().map(|(s, v)| s + v.len())).collect();
-        let last = ends.last().copied().unwrap_or(0);
-        pieces
-            .into_iter()
-            .zip(ends)
-            .flat_map(|((s, v), prev)| std::iter::repeat_n(&ZERO, s - prev).chain(v.iter()))
-            .chain(std::iter::repeat_n(&ZERO, self.len - last))
+        let blocks: &[(usize, Vec<f64>)] = match &self.values {
+            Values::Blocks(blocks) => blocks,
+            _ => &[],
+        };
+        let whole = match &self.values {
+            Values::Blocks(_) => &[][..],
+            _ => &self.whole.get_or_init(|| self.to_vec())[..],
+        };
+        let ends = std::iter::once(0).chain(blocks.iter().map(|(s, v)| s + v.len()));
+        let last = blocks.last().map_or(0, |(s, v)| s + v.len());
+        let rest = if whole.is_empty() { self.len - last } else { 0 };
+        whole.iter().chain(
+            blocks
+                .iter()
+                .zip(ends)
+                .flat_map(|((s, v), prev)| std::iter::repeat_n(&ZERO, s - prev).chain(v.iter()))
+                .chain(std::iter::repeat_n(&ZERO, rest)),
+        )
+    }
+
+    /// The values over `lo..hi`, zeros included.
+    fn range_to_vec(&self, lo: usize, hi: usize) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.range_into(lo, hi, &mut out);
+        out
+    }
+
+    /// The values at every sample of `lo..hi` as `out`, for reading within
+    /// the support only: a made column's are made there whatever they are
+    /// (zeros of either sign outside its support).
+    fn values_into(&self, lo: usize, hi: usize, out: &mut Vec<f64>) {
+        out.clear();
+        match &self.values {
+            Values::Made { p, x } => fill(*p, x, lo, hi, out),
+            _ => {
+                out.resize(hi - lo, 0.0);
+                self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
+            }
+        }
+    }
+
+    /// [`Stored::range_to_vec`] into `out`, its allocation reused.
+    fn range_into(&self, lo: usize, hi: usize, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(hi - lo, 0.0);
+        self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
     }
 
     /// The whole column.
     fn to_vec(&self) -> Vec<f64> {
-        let mut out = vec![0.0; self.len];
-        for (s, v) in self.pieces(0, self.len) {
-            out[s..s + v.len()].copy_from_slice(v);
-        }
-        out
+        self.range_to_vec(0, self.len)
     }
 
     /// How many values are kept (not counting those of a patched column's
@@ -423,7 +543,7 @@ impl Stored {
     fn kept(&self) -> usize {
         match &self.values {
             Values::Blocks(blocks) => blocks.iter().map(|b| b.1.len()).sum(),
-            Values::Ones(..) => 0,
+            Values::Ones(..) | Values::Made { .. } => 0,
             Values::Patched { val, .. } => val.len(),
         }
     }
@@ -471,62 +591,122 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
     }
 }
 
-/// The samples' coordinates as separate arrays, for [`geometry_column`].
+/// The samples' coordinates as arrays, from which the geometry-only columns
+/// and the plain backlash steps are made ([`fill`]): cos θ, sin θ and the
+/// time, and the direction by runs of consecutive samples.
 #[derive(Debug, Default)]
 struct Coordinates {
     cos: Vec<f64>,
     sin: Vec<f64>,
-    d: Vec<f64>,
     t_min: Vec<f64>,
+    /// Consecutive samples `lo..hi` of one direction `d`.
+    runs: Vec<(usize, usize, f64)>,
 }
 
 impl Coordinates {
     fn of(samples: &[Sample]) -> Coordinates {
+        let mut runs = Vec::new();
+        let mut lo = 0;
+        for run in samples.chunk_by(|a, b| a.d.to_bits() == b.d.to_bits()) {
+            runs.push((lo, lo + run.len(), run[0].d));
+            lo += run.len();
+        }
         Coordinates {
             cos: samples.iter().map(|s| s.cos).collect(),
             sin: samples.iter().map(|s| s.sin).collect(),
-            d: samples.iter().map(|s| s.d).collect(),
             t_min: samples.iter().map(|s| s.t_min).collect(),
+            runs,
         }
+    }
+
+    fn len(&self) -> usize {
+        self.cos.len()
     }
 }
 
-/// The column of a geometry-only parameter from the coordinates as
-/// arrays: [`basis`]'s formula, operation for operation (the same bits,
-/// tested), in loops over plain arrays that the compiler vectorises where
-/// the samples' records defeat it. `None` for the shaped parameters.
+/// Whether column `p` is made from the coordinates alone ([`fill`]; for a
+/// backlash, its plain step).
+fn is_made(p: Param) -> bool {
+    !matches!(p, Param::Spike { .. } | Param::Cyclic { .. })
+}
+
+/// The values of geometry-only column `p` (for a backlash, its plain step,
+/// no take-up zone) at the samples `lo..hi`, appended to `out`: [`basis`]'s
+/// formula, operation for operation (the same bits, tested), in loops over
+/// plain arrays compiled inside pulp's dispatch, which the compiler
+/// vectorises where the samples' records defeat it. Zero for the spikes
+/// and cyclic errors, which are not made so.
+fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Vec<f64>) {
+    struct Op<'a>(Param, &'a [f64], &'a [f64], &'a [f64], f64, &'a mut Vec<f64>);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            use crate::model::sign;
+            let Op(p, c, s, t, d, out) = self;
+            // Each kind its own loop.
+            macro_rules! each {
+                (|$c:ident, $s:ident, $t:ident| $e:expr) => {
+                    out.extend(c.iter().zip(s).map(|(&$c, &$s)| $e))
+                };
+            }
+            let run = |dir: i8| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
+            match p {
+                Param::Radius { d: dir } => out.resize(out.len() + c.len(), run(dir)),
+                Param::CentreA { d: dir } => each!(|c, _s, _t| c * run(dir)),
+                Param::CentreB { d: dir } => each!(|_c, s, _t| s * run(dir)),
+                Param::Cos2 => each!(|c, _s, _t| 2.0 * c * c - 1.0),
+                Param::Sin2 => each!(|c, s, _t| 2.0 * s * c),
+                Param::DirSin2 => each!(|c, s, _t| d * (2.0 * s * c)),
+                Param::StraightA => each!(|_c, s, _t| -(s * (3.0 - 4.0 * s * s)) / 4.0),
+                Param::StraightB => each!(|c, _s, _t| c * (4.0 * c * c - 3.0) / 4.0),
+                Param::Sin4 => each!(|c, s, _t| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
+                Param::LateralPlay { axis: 0 } => each!(|c, _s, _t| 0.5 * d * c.abs()),
+                Param::LateralPlay { .. } => each!(|_c, s, _t| 0.5 * d * s.abs()),
+                Param::Drift => out.extend_from_slice(t),
+                Param::Backlash { axis, end } => {
+                    // The axis's own projection and the other's, whose sign
+                    // the step takes.
+                    let half = if axis == 0 { 0.5 } else { -0.5 };
+                    let step = |own: f64, other: f64| {
+                        let side = if own != 0.0 && (own > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+                        half * d * sign(other) * own * side
+                    };
+                    if axis == 0 {
+                        each!(|c, s, _t| step(c, s));
+                    } else {
+                        each!(|c, s, _t| step(s, c));
+                    }
+                }
+                Param::Spike { .. } | Param::Cyclic { .. } => out.resize(out.len() + c.len(), 0.0),
+            }
+        }
+    }
+    let first = x.runs.partition_point(|&(_, e, _)| e <= lo);
+    for &(a, e, d) in x.runs[first..].iter().take_while(|(a, _, _)| *a < hi) {
+        let (a, e) = (a.max(lo), e.min(hi));
+        let (c, s, t) = (&x.cos[a..e], &x.sin[a..e], &x.t_min[a..e]);
+        pulp::Arch::new().dispatch(Op(p, c, s, t, d, out));
+    }
+}
+
+/// The whole column of a geometry-only parameter ([`fill`]); `None` for
+/// the shaped parameters.
 fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
-    use crate::trig::map3;
-    let run = |dir: i8, d: f64| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
-    let (c, s, d) = (&x.cos[..], &x.sin[..], &x.d[..]);
-    Some(match p {
-        Param::Radius { d: dir } => map3(d, d, d, |d, _, _| run(dir, d)),
-        Param::CentreA { d: dir } => map3(c, d, d, |c, d, _| c * run(dir, d)),
-        Param::CentreB { d: dir } => map3(s, d, d, |s, d, _| s * run(dir, d)),
-        Param::Cos2 => map3(c, c, c, |c, _, _| 2.0 * c * c - 1.0),
-        Param::Sin2 => map3(s, c, c, |s, c, _| 2.0 * s * c),
-        Param::DirSin2 => map3(s, c, d, |s, c, d| d * (2.0 * s * c)),
-        Param::StraightA => map3(s, s, s, |s, _, _| -(s * (3.0 - 4.0 * s * s)) / 4.0),
-        Param::StraightB => map3(c, c, c, |c, _, _| c * (4.0 * c * c - 3.0) / 4.0),
-        Param::Sin4 => map3(s, c, c, |s, c, _| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
-        Param::LateralPlay { axis: 0 } => map3(c, d, d, |c, d, _| 0.5 * d * c.abs()),
-        Param::LateralPlay { .. } => map3(s, d, d, |s, d, _| 0.5 * d * s.abs()),
-        Param::Drift => x.t_min.clone(),
-        Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. } => return None,
-    })
+    if !is_made(p) || matches!(p, Param::Backlash { .. }) {
+        return None;
+    }
+    let mut v = Vec::with_capacity(x.len());
+    fill(p, x, 0, x.len(), &mut v);
+    Some(v)
 }
 
 /// The backlash column of (`axis`, `end`) as a plain step (no take-up
-/// zone) from the coordinates as arrays: [`basis`] with no lost motion,
-/// operation for operation (tested).
+/// zone) ([`fill`]).
 fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
-    use crate::model::sign;
-    // The axis's own projection and the other's, whose sign the step takes.
-    let (own, other, half) = if axis == 0 { (&x.cos, &x.sin, 0.5) } else { (&x.sin, &x.cos, -0.5) };
-    crate::trig::map3(own, other, &x.d, |p, q, d| {
-        let side = if p != 0.0 && (p > 0.0) == (end > 0) { 1.0 } else { 0.0 };
-        half * d * sign(q) * p * side
-    })
+    let mut v = Vec::with_capacity(x.len());
+    fill(Param::Backlash { axis, end }, x, 0, x.len(), &mut v);
+    v
 }
 
 /// Design columns kept across the solves of one analysis: a column is
@@ -589,19 +769,39 @@ impl<'y> Columns<'y> {
     /// every sample (twice as wide as asked, or [`Columns::keep_reach`]):
     /// only these samples' travel is kept, not every sample's.
     fn near(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> (&[usize], &[f64]) {
-        let kept = self.near.iter().position(|l| l.at == (axis, end) && l.reach >= reach);
+        // The shortest list kept that reaches as far.
+        let kept = (self.near.iter().enumerate())
+            .filter(|(_, l)| l.at == (axis, end) && l.reach >= reach)
+            .min_by(|a, b| a.1.reach.total_cmp(&b.1.reach))
+            .map(|(at, l)| (at, l.reach));
         let at = match kept {
-            Some(at) => at,
+            // Far wider than asked (a take-up zone from the spike search's
+            // list): a short list is drawn from it once, so that the
+            // refinements that ask again read a few samples, not all near.
+            Some((at, wide)) if wide > 4.0 * reach && reach > 0.0 => {
+                let list = &self.near[at];
+                let (idx, phi): (Vec<usize>, Vec<f64>) =
+                    list.idx.iter().zip(&list.phi).filter(|(_, p)| **p < 2.0 * reach).unzip();
+                self.near.push(NearList { at: (axis, end), reach: 2.0 * reach, idx, phi });
+                self.near.len() - 1
+            }
+            Some((at, _)) => at,
             None => {
                 // Kept a little wider than asked: the refinements ask again
                 // with a lost motion a little larger.
                 let wide = (2.0 * reach).max(self.keep_reach);
                 let (mut idx, mut phi) = (Vec::new(), Vec::new());
-                for (i, s) in samples.iter().enumerate() {
-                    let p = spike_phi(axis, end, s);
-                    if p < wide {
-                        idx.push(i);
-                        phi.push(p);
+                // The travel a piece at a time (a loop the compiler
+                // vectorises), then the samples within reach.
+                let mut travel = Vec::with_capacity(samples.len().min(MADE_PIECE));
+                for (k, piece) in samples.chunks(MADE_PIECE).enumerate() {
+                    travel.clear();
+                    travel.extend(piece.iter().map(|s| spike_phi(axis, end, s)));
+                    for (j, &p) in travel.iter().enumerate() {
+                        if p < wide {
+                            idx.push(k * MADE_PIECE + j);
+                            phi.push(p);
+                        }
                     }
                 }
                 // (Pushed one by one: their spare capacity is let go.)
@@ -813,7 +1013,30 @@ pub(crate) struct Col {
 #[derive(Debug)]
 pub(crate) struct Patch {
     of: Col,
+    /// The changes, at ascending samples.
     delta: Vec<(usize, f64)>,
+}
+
+impl Patch {
+    /// `Σ δᵢ·xᵢ` over the changes in order, the column's values read in
+    /// one walk.
+    fn delta_with(&self, x: &Stored) -> f64 {
+        let Values::Blocks(blocks) = &x.values else {
+            return self.delta.iter().map(|&(i, d)| d * x.get(i)).sum::<f64>();
+        };
+        // The block holding each sample, found by walking on from the last.
+        let mut b = 0;
+        let value = |i: usize, b: &mut usize| {
+            while *b < blocks.len() && blocks[*b].0 + blocks[*b].1.len() <= i {
+                *b += 1;
+            }
+            match blocks.get(*b) {
+                Some((s, v)) if *s <= i => v[i - s],
+                _ => 0.0,
+            }
+        };
+        self.delta.iter().map(|&(i, d)| d * value(i, &mut b)).sum::<f64>()
+    }
 }
 
 impl std::ops::Deref for Col {
@@ -866,7 +1089,20 @@ impl<'y> Products<'y> {
     fn with_data(&mut self, base: &Base, ecols: &[Col], y: &'y [f64]) -> Vec<f64> {
         if !self.y.is_some_and(|old| std::ptr::eq(old, y) || old == y) {
             self.y = Some(y);
-            self.base_y = base.cols.iter().map(|c| c.dot_full(y)).collect();
+            self.base_y = if base.made {
+                let mut dots: Vec<_> =
+                    base.cols.iter().map(|_| crate::trig::Dot::new(y.len())).collect();
+                base.by_pieces(0, y.len(), |a, b, vals| {
+                    for ((dot, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
+                        for (s, e) in within(c.sup(), a, b) {
+                            dot.feed(s, &v[s - a..e - a], &y[s..e]);
+                        }
+                    }
+                });
+                dots.into_iter().map(crate::trig::Dot::finish).collect()
+            } else {
+                base.cols.iter().map(|c| c.dot_full(y)).collect()
+            };
             self.with_y.clear();
         }
         let mut out = self.base_y.clone();
@@ -899,10 +1135,11 @@ impl<'y> Products<'y> {
             Some(p) => {
                 let mut v = self.with_base(base, &p.of);
                 for (o, x) in v.iter_mut().zip(&base.cols) {
-                    *o += p.delta.iter().map(|&(i, d)| d * x.get(i)).sum::<f64>();
+                    *o += p.delta_with(x);
                 }
                 v
             }
+            None if base.made => base.products_by_pieces(c),
             None => base.cols.iter().map(|x| dot_on(c, x)).collect(),
         };
         self.with_base.insert(c.id, v.clone());
@@ -916,12 +1153,8 @@ impl<'y> Products<'y> {
             return *v;
         }
         let v = match (&a.patch, &b.patch) {
-            (Some(p), _) => {
-                self.pair(&p.of, b) + p.delta.iter().map(|&(i, d)| d * b.get(i)).sum::<f64>()
-            }
-            (None, Some(p)) => {
-                self.pair(a, &p.of) + p.delta.iter().map(|&(i, d)| d * a.get(i)).sum::<f64>()
-            }
+            (Some(p), _) => self.pair(&p.of, b) + p.delta_with(b),
+            (None, Some(p)) => self.pair(a, &p.of) + p.delta_with(a),
             (None, None) => dot_on(a, b),
         };
         self.pairs.insert(key, v);
@@ -947,6 +1180,10 @@ pub(crate) struct Base {
     /// here from the coordinates as arrays and shared with the column
     /// cache, which keeps no coordinates of its own.
     steps: Vec<((u8, i8), Arc<Stored>)>,
+    /// Whether the columns are made where read ([`MADE_ABOVE`]): then the
+    /// passes over them make every column a piece of samples at a time
+    /// ([`Base::by_pieces`]), reading the coordinates once for all.
+    made: bool,
 }
 
 /// `Σ aᵢ` in four partial sums, several times faster than one running sum.
@@ -1052,7 +1289,19 @@ fn dot_on(a: &Stored, b: &Stored) -> f64 {
                 (Some(x), Some(y)) => dot(x, y),
                 (_, Some(y)) => a.dot_with(lo, hi, y),
                 (Some(x), None) => b.dot_with(lo, hi, x),
-                (None, None) => a.dot_with(lo, hi, &b.to_vec()[lo..hi]),
+                (None, None) => {
+                    // Both made or patched: a piece of each at a time (the
+                    // zeros fed add nothing).
+                    let mut acc = crate::trig::Dot::new(hi - lo);
+                    let (mut xa, mut xb) = (Vec::new(), Vec::new());
+                    for s in (lo..hi).step_by(MADE_PIECE) {
+                        let e = (s + MADE_PIECE).min(hi);
+                        a.range_into(s, e, &mut xa);
+                        b.range_into(s, e, &mut xb);
+                        acc.feed(s - lo, &xa, &xb);
+                    }
+                    acc.finish()
+                }
             };
         }
         if sa[i].1 <= sb[j].1 {
@@ -1185,21 +1434,66 @@ impl Normal {
     fn refine(&mut self, base: &Base, ecols: &[Col], r: &mut [f64]) {
         let k0 = base.cols.len();
         let col = |j: usize| if j < k0 { &*base.cols[j] } else { &*ecols[j - k0].v };
-        let mut delta: Vec<f64> = (0..self.k)
-            .map(|j| {
-                let c = col(j);
-                c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &r[lo..hi])).sum::<f64>()
-            })
-            .zip(&self.scale)
-            .map(|(v, s)| v * s)
-            .collect();
+        let range_dots = |c: &Stored, r: &[f64]| -> f64 {
+            c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &r[lo..hi])).sum::<f64>()
+        };
+        let mut delta: Vec<f64> = if base.made {
+            // The base's products over each range of its supports, fed a
+            // piece at a time, summed as above.
+            let mut dots: Vec<Vec<crate::trig::Dot>> = base
+                .cols
+                .iter()
+                .map(|c| c.sup().iter().map(|&(lo, hi)| crate::trig::Dot::new(hi - lo)).collect())
+                .collect();
+            base.by_pieces(0, r.len(), |a, b, vals| {
+                for ((dots, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
+                    let first = c.sup().partition_point(|&(_, e)| e <= a);
+                    for (&(lo, hi), dot) in c.sup()[first..].iter().zip(&mut dots[first..]) {
+                        if lo >= b {
+                            break;
+                        }
+                        let (s, e) = (lo.max(a), hi.min(b));
+                        dot.feed(s - lo, &v[s - a..e - a], &r[s..e]);
+                    }
+                }
+            });
+            let base_part =
+                dots.into_iter().map(|d| d.into_iter().map(|d| d.finish()).sum::<f64>());
+            base_part.chain(ecols.iter().map(|c| range_dots(c, r))).collect()
+        } else {
+            (0..self.k).map(|j| range_dots(col(j), r)).collect()
+        };
+        for (d, s) in delta.iter_mut().zip(&self.scale) {
+            *d *= s;
+        }
         forward(&self.l, self.k, &mut delta);
         backward(&self.l, self.k, &mut delta);
-        for (j, (d, s)) in delta.iter().zip(&self.scale).enumerate() {
-            let c = d * s;
-            self.coef[j] += c;
-            for &(lo, hi) in col(j).sup() {
-                col(j).sub_scaled_from(lo, hi, c, r);
+        let step: Vec<f64> = delta.iter().zip(&self.scale).map(|(d, s)| d * s).collect();
+        for (c, s) in self.coef.iter_mut().zip(&step) {
+            *c += s;
+        }
+        self.subtract(base, ecols, &step, r);
+    }
+
+    /// `r −= Σ c_j·col_j` over the columns in order (the base's first),
+    /// each over its support: the base's a piece at a time where they are
+    /// made (every sample still sees the columns in the same order).
+    fn subtract(&self, base: &Base, ecols: &[Col], coef: &[f64], r: &mut [f64]) {
+        let k0 = base.cols.len();
+        if base.made {
+            base.by_pieces(0, r.len(), |a, b, vals| {
+                for ((c, col), v) in coef.iter().zip(&base.cols).zip(vals) {
+                    for (s, e) in within(col.sup(), a, b) {
+                        crate::trig::sub_scaled(&mut r[s..e], *c, &v[s - a..e - a]);
+                    }
+                }
+            });
+        }
+        let from = if base.made { k0 } else { 0 };
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
+        for (c, col) in coef.iter().zip(cols).skip(from) {
+            for &(lo, hi) in col.sup() {
+                col.sub_scaled_from(lo, hi, *c, r);
             }
         }
     }
@@ -1207,12 +1501,7 @@ impl Normal {
     /// `y` less the fitted columns.
     fn residual(&self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
-        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
-        for (c, col) in self.coef.iter().zip(cols) {
-            for &(lo, hi) in col.sup() {
-                col.sub_scaled_from(lo, hi, *c, &mut r);
-            }
-        }
+        self.subtract(base, ecols, &self.coef, &mut r);
         r
     }
 }
@@ -1222,36 +1511,121 @@ fn unit_norm(cols: &[Stored]) -> (Mat<f64>, Vec<f64>) {
     let norms: Vec<f64> = cols.iter().map(|c| c.dot_self().sqrt().max(f64::MIN_POSITIVE)).collect();
     let mut a = Mat::<f64>::zeros(n, cols.len());
     for (j, (col, nrm)) in cols.iter().zip(&norms).enumerate() {
-        for (dst, v) in a.col_mut(j).iter_mut().zip(col.iter()) {
+        for (dst, v) in a.col_mut(j).iter_mut().zip(col.to_vec()) {
             *dst = v / nrm;
         }
     }
     (a, norms)
 }
 
+/// Above this many samples (both runs) the geometry-only columns and the
+/// plain steps are not kept but made again from the samples' coordinates
+/// wherever they are read ([`Values::Made`]): 24 bytes per sample instead
+/// of about a hundred. Below it they are kept (a few megabytes at most),
+/// since reading them is cheaper than making them again.
+const MADE_ABOVE: usize = 1 << 16;
+
+#[cfg(test)]
+thread_local! {
+    /// [`MADE_ABOVE`] for the tests that make every column so.
+    static MADE_ABOVE_IN_TESTS: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
+}
+
 impl Base {
+    /// For each piece `a..b` of `lo..hi` in order (at most [`MADE_PIECE`]
+    /// long), every column's values at its samples, to `f`; only those
+    /// within a column's support are to be read.
+    fn by_pieces(&self, lo: usize, hi: usize, mut f: impl FnMut(usize, usize, &[Vec<f64>])) {
+        let len = hi.saturating_sub(lo).min(MADE_PIECE);
+        let mut bufs: Vec<Vec<f64>> = self.cols.iter().map(|_| Vec::with_capacity(len)).collect();
+        for a in (lo..hi).step_by(MADE_PIECE) {
+            let b = (a + MADE_PIECE).min(hi);
+            for (buf, c) in bufs.iter_mut().zip(&self.cols) {
+                c.values_into(a, b, buf);
+            }
+            f(a, b, &bufs);
+        }
+    }
+
+    /// `cᵀx` ([`dot_on`]) for every column x, the columns made a piece at
+    /// a time over c's support.
+    fn products_by_pieces(&self, c: &Stored) -> Vec<f64> {
+        // Each column's overlaps with c's support in dot_on's order, with
+        // the product over each.
+        let mut dots: Vec<Overlaps> = self
+            .cols
+            .iter()
+            .map(|x| {
+                let mut overlaps = Vec::new();
+                for &(lo, hi) in c.sup() {
+                    for (s, e) in within(x.sup(), lo, hi) {
+                        overlaps.push((s, e, crate::trig::Dot::new(e - s)));
+                    }
+                }
+                overlaps
+            })
+            .collect();
+        let mut cv = Vec::new();
+        for &(lo, hi) in c.sup() {
+            self.by_pieces(lo, hi, |a, b, vals| {
+                c.values_into(a, b, &mut cv);
+                for (overlaps, v) in dots.iter_mut().zip(vals) {
+                    let first = overlaps.partition_point(|o| o.1 <= a);
+                    for (s, e, dot) in overlaps[first..].iter_mut().take_while(|o| o.0 < b) {
+                        let (p, q) = ((*s).max(a), (*e).min(b));
+                        dot.feed(p - *s, &cv[p - a..q - a], &v[p - a..q - a]);
+                    }
+                }
+            });
+        }
+        dots.into_iter()
+            .map(|overlaps| overlaps.into_iter().fold(0.0, |sum, (_, _, dot)| sum + dot.finish()))
+            .collect()
+    }
+
     /// Factors the columns of `params`, dropping those that are dependent.
     pub(crate) fn new(
         params: &[Param],
         samples: &[Sample],
         shape: &Shape,
     ) -> Result<Base, FitError> {
+        #[cfg(test)]
+        let limit = MADE_ABOVE_IN_TESTS.get().unwrap_or(MADE_ABOVE);
+        #[cfg(not(test))]
+        let limit = MADE_ABOVE;
+        Base::made_above(params, samples, shape, limit)
+    }
+
+    /// [`Base::new`], its columns made where read when there are more than
+    /// `limit` samples.
+    fn made_above(
+        params: &[Param],
+        samples: &[Sample],
+        shape: &Shape,
+        limit: usize,
+    ) -> Result<Base, FitError> {
         let mut params = params.to_vec();
-        // The coordinates are needed only here: each column is kept over
-        // its support as soon as it is made.
-        let coords = Coordinates::of(samples);
+        let made = samples.len() > limit;
+        // Kept by the columns made from them; else needed only here, each
+        // column kept over its support as soon as it is made.
+        let coords = Arc::new(Coordinates::of(samples));
         let mut cols: Vec<Stored> = params
             .iter()
-            .map(|&p| {
-                Stored::from_vec(
-                    geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)),
-                )
+            .map(|&p| match geometry_column(p, &coords) {
+                Some(_) if made => Stored::made(p, &coords),
+                Some(v) => Stored::from_vec(v),
+                None => Stored::from_vec(column(p, samples, shape)),
             })
             .collect();
         let steps = (0..2u8)
             .flat_map(|axis| [1i8, -1].map(|end| (axis, end)))
             .map(|(axis, end)| {
-                ((axis, end), Arc::new(Stored::from_vec(step_column(axis, end, &coords))))
+                let step = if made {
+                    Stored::made(Param::Backlash { axis, end }, &coords)
+                } else {
+                    Stored::from_vec(step_column(axis, end, &coords))
+                };
+                ((axis, end), Arc::new(step))
             })
             .collect();
         drop(coords);
@@ -1260,13 +1634,18 @@ impl Base {
             let k = params.len();
             // Products over the overlaps of the columns' supports (a run's
             // own columns are zero on the other run).
-            let mut gram = vec![0.0; k * k];
-            for i in 0..k {
-                for j in 0..=i {
-                    gram[i * k + j] = dot_on(&cols[i], &cols[j]);
-                    gram[j * k + i] = gram[i * k + j];
+            let gram = if made {
+                gram_by_blocks(&cols)
+            } else {
+                let mut gram = vec![0.0; k * k];
+                for i in 0..k {
+                    for j in 0..=i {
+                        gram[i * k + j] = dot_on(&cols[i], &cols[j]);
+                        gram[j * k + i] = gram[i * k + j];
+                    }
                 }
-            }
+                gram
+            };
             let norms: Vec<f64> =
                 (0..k).map(|j| gram[j * k + j].sqrt().max(f64::MIN_POSITIVE)).collect();
             // Cholesky of the unit-scaled Gram matrix proves independence
@@ -1286,9 +1665,67 @@ impl Base {
                 }
             }
             let cols = cols.into_iter().map(Arc::new).collect();
-            return Ok(Base { params, dropped, cols, norms, gram, steps });
+            return Ok(Base { params, dropped, cols, norms, gram, steps, made });
         }
     }
+}
+
+/// The overlaps of two supports (`lo..hi`, in order), each with the
+/// product of two columns over it, fed a piece at a time.
+type Overlaps = Vec<(usize, usize, crate::trig::Dot)>;
+
+/// The Gram matrix of `cols` (row-major), [`dot_on`]'s products to the bit,
+/// with the columns made a block of samples at a time: a scratch of a block
+/// per column, not the whole columns, and each product fed a block at a
+/// time ([`crate::trig::Dot`]; the values fed outside a column's support
+/// are zeros, which add nothing).
+fn gram_by_blocks(cols: &[Stored]) -> Vec<f64> {
+    const BLOCK: usize = 1 << 14;
+    let (k, n) = (cols.len(), cols.first().map_or(0, |c| c.len));
+    // Each pair's overlaps of supports, as dot_on takes them, with the
+    // product over each.
+    let mut pairs: Vec<(usize, usize, Overlaps)> = Vec::new();
+    for i in 0..k {
+        for j in 0..=i {
+            let (sa, sb) = (cols[i].sup(), cols[j].sup());
+            let (mut a, mut b, mut overlaps) = (0, 0, Vec::new());
+            while a < sa.len() && b < sb.len() {
+                let (lo, hi) = (sa[a].0.max(sb[b].0), sa[a].1.min(sb[b].1));
+                if lo < hi {
+                    overlaps.push((lo, hi, crate::trig::Dot::new(hi - lo)));
+                }
+                if sa[a].1 <= sb[b].1 {
+                    a += 1;
+                } else {
+                    b += 1;
+                }
+            }
+            pairs.push((i, j, overlaps));
+        }
+    }
+    let mut bufs: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(BLOCK)).collect();
+    for a in (0..n).step_by(BLOCK) {
+        let b = (a + BLOCK).min(n);
+        for (buf, c) in bufs.iter_mut().zip(cols) {
+            c.values_into(a, b, buf);
+        }
+        for (i, j, overlaps) in &mut pairs {
+            for (lo, hi, dot) in overlaps.iter_mut() {
+                let (s, e) = ((*lo).max(a), (*hi).min(b));
+                if s < e {
+                    let (x, y) = (&bufs[*i], &bufs[*j]);
+                    dot.feed(s - *lo, &x[s - a..e - a], &y[s - a..e - a]);
+                }
+            }
+        }
+    }
+    let mut gram = vec![0.0; k * k];
+    for (i, j, overlaps) in pairs {
+        let sum = overlaps.into_iter().fold(0.0, |sum, (_, _, dot)| sum + dot.finish());
+        gram[i * k + j] = sum;
+        gram[j * k + i] = sum;
+    }
+    gram
 }
 
 /// Least squares of `y` on the base and the `extra` columns, by the
@@ -1402,7 +1839,7 @@ fn solve_qr(
         let mut a = Mat::<f64>::zeros(n, k + 1);
         let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (j, (col, nrm)) in cols.zip(&norms).enumerate() {
-            for (dst, v) in a.col_mut(j).iter_mut().zip(col.iter()) {
+            for (dst, v) in a.col_mut(j).iter_mut().zip(col.to_vec()) {
                 *dst = v / nrm;
             }
         }
@@ -1427,11 +1864,11 @@ fn solve_qr(
         let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (c, col) in coef.iter().zip(cols) {
             for &(lo, hi) in col.sup() {
-                for (s, x) in col.pieces(lo, hi) {
+                col.for_pieces(lo, hi, |s, x| {
                     for (ri, v) in residual[s..s + x.len()].iter_mut().zip(x) {
                         *ri -= c * v;
                     }
-                }
+                });
             }
         }
         let rss: f64 = dot(&residual, &residual);
@@ -1640,7 +2077,20 @@ impl<'a> Fixed<'a> {
             let (lo, hi) = (col.idx[start], col.idx[t - 1] + 1);
             let v = &col.val[start..t];
             b += dot(&self.residual[lo..hi], v);
-            for (j, c) in w.iter_mut().enumerate() {
+            if self.base.made {
+                // The base's columns made a piece at a time over the run.
+                let mut dots: Vec<_> = (0..k0).map(|_| crate::trig::Dot::new(hi - lo)).collect();
+                self.base.by_pieces(lo, hi, |a, e, vals| {
+                    for (dot, x) in dots.iter_mut().zip(vals) {
+                        dot.feed(a - lo, &x[..e - a], &v[a - lo..e - lo]);
+                    }
+                });
+                for ((c, dot), s) in w.iter_mut().zip(dots).zip(&self.scale) {
+                    *c += dot.finish() * s;
+                }
+            }
+            let from = if self.base.made { k0 } else { 0 };
+            for (j, c) in w.iter_mut().enumerate().skip(from) {
                 let f = if j < k0 { &*self.base.cols[j] } else { &*self.ecols[j - k0].v };
                 *c += f.dot_with(lo, hi, v) * self.scale[j];
             }
@@ -1662,11 +2112,34 @@ impl<'a> Fixed<'a> {
             .collect();
         let w = self.k + 1;
         let mut rows = vec![0.0; idx.len() * w];
-        for (j, (f, s)) in cols.iter().zip(&self.scale).enumerate() {
-            f.gather(idx, |t, v| rows[t * w + j] = v * s);
-        }
-        for (row, &i) in rows.chunks_exact_mut(w).zip(idx) {
-            row[self.k] = self.residual[i];
+        // By runs of consecutive samples: each column's values there as one
+        // slice where it keeps them so (else gathered), then row by row.
+        let mut gathered: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
+        let mut t = 0;
+        while t < idx.len() {
+            let mut e = t + 1;
+            while e < idx.len() && idx[e] == idx[e - 1] + 1 {
+                e += 1;
+            }
+            let (lo, hi) = (idx[t], idx[e - 1] + 1);
+            let vals: Vec<&[f64]> = cols
+                .iter()
+                .zip(&mut gathered)
+                .map(|(f, g)| match f.one_slice(lo, hi) {
+                    Some(v) => v,
+                    None => {
+                        f.range_into(lo, hi, g);
+                        &g[..]
+                    }
+                })
+                .collect();
+            for (k, row) in rows[t * w..e * w].chunks_exact_mut(w).enumerate() {
+                for ((r, v), sc) in row.iter_mut().zip(&vals).zip(&self.scale) {
+                    *r = v[k] * sc;
+                }
+                row[self.k] = self.residual[lo + k];
+            }
+            t = e;
         }
         rows
     }
@@ -2029,9 +2502,10 @@ impl<'a> CyclicScan<'a> {
             .map(|b| {
                 let (cos, sin) = (&b.first[..], &b.second[..]);
                 let (u, w) = if axis == 0 { (cos, sin) } else { (sin, cos) };
-                // v = d·sin θ for A, −(d·cos θ) for B.
-                let df = f64::from(b.d);
-                let v = |w: f64| if axis == 0 { df * w } else { -(df * w) };
+                // v = d·sin θ for A, −(d·cos θ) for B: a product by ±1,
+                // exact either way, so (−d)·cos θ has the same bits.
+                let dv = if axis == 0 { f64::from(b.d) } else { -f64::from(b.d) };
+                let v = |w: f64| dv * w;
                 let (proj, dproj): (Cow<'a, [f64]>, Cow<'a, [f64]>) = if lag.rad == 0.0 {
                     let dproj = if by_lag { w.iter().map(|&w| v(w)).collect() } else { Vec::new() };
                     (Cow::Borrowed(u), Cow::Owned(dproj))
@@ -2705,6 +3179,92 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn columns_made_where_read_give_the_analysis_of_kept_ones() {
+        // Every simulated scenario (servo drives with spikes and lag, the
+        // partial arc, cyclic errors on both axes): the whole analysis with
+        // every geometry-only column and plain step made again from the
+        // coordinates where it is read, as a large test's are, equals the
+        // analysis with them kept, to the bit (their Debug forms).
+        let config = crate::config::AnalysisConfig::default();
+        for scenario in ballbar_sim::scenarios() {
+            let test = ballbar_sim::simulate(&scenario.machine, &scenario.test).unwrap();
+            let kept = crate::analysis::analyse(&test, &config).unwrap();
+            MADE_ABOVE_IN_TESTS.set(Some(0));
+            let made = crate::analysis::analyse(&test, &config);
+            MADE_ABOVE_IN_TESTS.set(None);
+            assert_eq!(format!("{:?}", made.unwrap()), format!("{kept:?}"), "{}", scenario.name);
+        }
+    }
+
+    #[test]
+    fn made_columns_give_the_products_and_solves_of_kept_ones() {
+        // The base's Gram matrix, the solves and the fixed model's products
+        // from columns made where read equal those from columns kept.
+        let n = 900;
+        let samples = full_circle(n);
+        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Stick { breakaway_deg: 2.0 }; 2],
+            lag: Lag::new(0.002),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[2.0, 1.0], [0.5, 0.0]],
+        };
+        let shaped = |p: &Param| {
+            matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
+        };
+        let geometry: Vec<Param> = r.params.iter().copied().filter(|p| !shaped(p)).collect();
+        let extra: Vec<Param> = r.params.iter().copied().filter(shaped).collect();
+        let y: Vec<f64> = samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| 3.0 * s.h()[1] - 1.5 * s.cos + ((i * 7919) % 13) as f64 * 0.01)
+            .collect();
+        let bases = [
+            Base::made_above(&geometry, &samples, &shape, usize::MAX).unwrap(),
+            Base::made_above(&geometry, &samples, &shape, 0).unwrap(),
+        ];
+        assert!(bases[1].cols.iter().all(|c| matches!(c.values, Values::Made { .. })));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&bases[0].gram), bits(&bases[1].gram));
+        let got: Vec<_> = bases
+            .iter()
+            .map(|base| {
+                let mut cache = Columns::for_base(base);
+                let fast = solve_with(base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast)
+                    .unwrap();
+                let full = solve_with(base, &extra, &samples, &y, &shape, &mut cache, Stats::Full)
+                    .unwrap();
+                let spikes: Vec<Param> =
+                    extra.iter().copied().filter(|p| matches!(p, Param::Spike { .. })).collect();
+                let others: Vec<Param> =
+                    extra.iter().copied().filter(|p| !spikes.contains(p)).collect();
+                let fixed = Fixed::new(base, &others, &samples, &y, &shape, &mut cache);
+                let idx: Vec<usize> = (0..2 * n).step_by(37).collect();
+                let col = Sparse { val: idx.iter().map(|&i| (i % 5) as f64 - 2.0).collect(), idx };
+                let w = fixed.prepare(col).w;
+                (
+                    fast.coef,
+                    full.coef,
+                    full.residual,
+                    full.std_err,
+                    fixed.rss,
+                    w,
+                    fixed.rows(&[3, 4, 700]),
+                )
+            })
+            .collect();
+        let (a, b) = (&got[0], &got[1]);
+        assert_eq!(bits(&a.0), bits(&b.0));
+        assert_eq!(bits(&a.1), bits(&b.1));
+        assert_eq!(bits(&a.2), bits(&b.2));
+        assert_eq!(bits(&a.3), bits(&b.3));
+        assert_eq!(a.4.to_bits(), b.4.to_bits());
+        assert_eq!(bits(&a.5), bits(&b.5));
+        assert_eq!(bits(&a.6), bits(&b.6));
     }
 
     #[test]

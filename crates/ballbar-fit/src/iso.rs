@@ -87,7 +87,7 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Fitted
         runs.iter()
             .flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um).map(|((&c, &s), &d)| (c, s, d)))
     };
-    let count = pts().count();
+    let count: usize = runs.iter().map(|r| r.cos.len().min(r.sin.len()).min(r.dev_um.len())).sum();
     let l_um = length_mm * 1000.0;
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
     let (mut a, mut b, mut r) = limacon(pts(), count);

@@ -142,72 +142,94 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     pulp::Arch::new().dispatch(Op(a, b))
 }
 
-/// [`dot`] of two vectors of length `n` that are zero outside `pieces`
-/// (each a start and both vectors' values from there; ascending and
-/// disjoint), without reading the zeros: every value goes to the lane
-/// [`dot`] gives its index and the sums are added as it adds them, so the
-/// bits are those of `dot` of the whole vectors. A zero adds nothing
-/// (`fma(±0, y, s)` is `s` for finite `y`, and no partial sum is −0).
-pub(crate) fn dot_pieces<'a>(
+/// [`dot`]'s sixteen partial sums and its tail, kept between pieces: the
+/// dot product of two vectors of length `n` that are zero outside the
+/// pieces fed to it (ascending, disjoint), without reading the zeros. Every
+/// value goes to the lane [`dot`] gives its index and the sums are added as
+/// it adds them, so the bits are those of `dot` of the whole vectors
+/// however they are cut into pieces: a zero adds nothing (`fma(±0, y, s)`
+/// is `s` for finite `y`, and no partial sum is −0).
+#[derive(Clone, Debug)]
+pub(crate) struct Dot {
     n: usize,
-    pieces: impl Iterator<Item = (usize, &'a [f64], &'a [f64])>,
-) -> f64 {
-    struct Op<I>(usize, I);
-    impl<'a, I: Iterator<Item = (usize, &'a [f64], &'a [f64])>> pulp::WithSimd for Op<I> {
-        type Output = f64;
-        #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, simd: S) -> f64 {
-            let Op(n, pieces) = self;
-            let full = n / 16 * 16;
-            let regs = 16 / S::F64_LANES;
-            let mut lanes = [0.0f64; 16];
-            let mut tail = 0.0f64;
-            for (start, a, b) in pieces {
-                let end = (start + a.len().min(b.len())).min(n);
-                let at = |i: usize| (a[i - start], b[i - start]);
-                // Up to the lanes' end: one by one to a multiple of 16,
-                // then sixteen at a time in vectors, then one by one.
-                let lane_end = end.min(full);
-                let mut i = start;
-                while i < lane_end && i % 16 != 0 {
-                    let (x, y) = at(i);
-                    lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
-                    i += 1;
-                }
-                let body = i + lane_end.saturating_sub(i) / 16 * 16;
-                if body > i {
-                    let mut acc = [simd.splat_f64s(0.0); 16];
-                    let regs_of: &mut [f64] = pulp::bytemuck::cast_slice_mut(&mut acc[..regs]);
-                    regs_of.copy_from_slice(&lanes);
-                    let (ah, _) = S::as_simd_f64s(&a[i - start..body - start]);
-                    let (bh, _) = S::as_simd_f64s(&b[i - start..body - start]);
-                    for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
-                        for r in 0..regs {
-                            acc[r] = simd.mul_add_f64s(ca[r], cb[r], acc[r]);
-                        }
-                    }
-                    lanes.copy_from_slice(pulp::bytemuck::cast_slice(&acc[..regs]));
-                    i = body;
-                }
-                while i < lane_end {
-                    let (x, y) = at(i);
-                    lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
-                    i += 1;
-                }
-                for i in start.max(full)..end {
-                    let (x, y) = at(i);
-                    tail = x.mul_add(y, tail);
+    lanes: [f64; 16],
+    tail: f64,
+}
+
+impl Dot {
+    /// The product of vectors of length `n`, nothing fed yet.
+    pub(crate) fn new(n: usize) -> Dot {
+        Dot { n, lanes: [0.0; 16], tail: 0.0 }
+    }
+
+    /// Feeds both vectors' values from index `start` (after every piece fed
+    /// before).
+    pub(crate) fn feed(&mut self, start: usize, a: &[f64], b: &[f64]) {
+        struct Op<'a>(&'a mut Dot, usize, &'a [f64], &'a [f64]);
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, simd: S) {
+                let Op(dot, start, a, b) = self;
+                dot.feed_in(simd, start, a, b);
+            }
+        }
+        pulp::Arch::new().dispatch(Op(self, start, a, b));
+    }
+
+    /// [`Dot::feed`] inside a dispatch.
+    #[inline(always)]
+    fn feed_in<S: pulp::Simd>(&mut self, simd: S, start: usize, a: &[f64], b: &[f64]) {
+        let full = self.n / 16 * 16;
+        let regs = 16 / S::F64_LANES;
+        let end = (start + a.len().min(b.len())).min(self.n);
+        let at = |i: usize| (a[i - start], b[i - start]);
+        let lanes = &mut self.lanes;
+        // Up to the lanes' end: one by one to a multiple of 16, then
+        // sixteen at a time in vectors, then one by one.
+        let lane_end = end.min(full);
+        let mut i = start;
+        while i < lane_end && !i.is_multiple_of(16) {
+            let (x, y) = at(i);
+            lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+            i += 1;
+        }
+        let body = i + lane_end.saturating_sub(i) / 16 * 16;
+        if body > i {
+            let mut acc = [simd.splat_f64s(0.0); 16];
+            let regs_of: &mut [f64] = pulp::bytemuck::cast_slice_mut(&mut acc[..regs]);
+            regs_of.copy_from_slice(&lanes[..]);
+            let (ah, _) = S::as_simd_f64s(&a[i - start..body - start]);
+            let (bh, _) = S::as_simd_f64s(&b[i - start..body - start]);
+            for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
+                for r in 0..regs {
+                    acc[r] = simd.mul_add_f64s(ca[r], cb[r], acc[r]);
                 }
             }
-            for w in [8, 4, 2, 1] {
-                for i in 0..w {
-                    lanes[i] += lanes[i + w];
-                }
-            }
-            lanes[0] + tail
+            lanes.copy_from_slice(pulp::bytemuck::cast_slice(&acc[..regs]));
+            i = body;
+        }
+        while i < lane_end {
+            let (x, y) = at(i);
+            lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+            i += 1;
+        }
+        for i in start.max(full)..end {
+            let (x, y) = at(i);
+            self.tail = x.mul_add(y, self.tail);
         }
     }
-    pulp::Arch::new().dispatch(Op(n, pieces))
+
+    /// The product: the sixteen sums added pairwise, the tail last.
+    pub(crate) fn finish(self) -> f64 {
+        let mut lanes = self.lanes;
+        for w in [8, 4, 2, 1] {
+            for i in 0..w {
+                lanes[i] += lanes[i + w];
+            }
+        }
+        lanes[0] + self.tail
+    }
 }
 
 /// `r −= c·x` elementwise over the shorter length, on pulp's lanes: the
@@ -625,7 +647,7 @@ mod tests {
     }
 
     #[test]
-    fn dot_of_pieces_is_dot_of_the_whole_vectors() {
+    fn dot_fed_in_pieces_is_dot_of_the_whole_vectors() {
         // Pieces at every alignment to the sixteen lanes, in the lanes and
         // in the tail, one value to a hundred long, against dot of the
         // vectors with their zeros.
@@ -645,13 +667,23 @@ mod tests {
                     pieces.push((s, e));
                     s = e + gap.max(1);
                 }
-                let got = dot_pieces(n, pieces.iter().map(|&(s, e)| (s, &a[s..e], &b[s..e])));
+                let mut acc = Dot::new(n);
+                for &(s, e) in &pieces {
+                    acc.feed(s, &a[s..e], &b[s..e]);
+                }
+                let got = acc.finish();
                 assert_eq!(got.to_bits(), dot(&a, &b).to_bits(), "n {n}, {start} {len} {gap}");
+                // The same pieces cut again at every 7th sample.
+                let mut acc = Dot::new(n);
+                for &(s, e) in &pieces {
+                    for c in (s..e).step_by(7) {
+                        let ce = (c + 7).min(e);
+                        acc.feed(c, &a[c..ce], &b[c..ce]);
+                    }
+                }
+                assert_eq!(acc.finish().to_bits(), dot(&a, &b).to_bits(), "n {n}, cut by 7");
             }
-            assert_eq!(
-                dot_pieces(n, std::iter::empty()).to_bits(),
-                dot(&b, &vec![0.0; n]).to_bits()
-            );
+            assert_eq!(Dot::new(n).finish().to_bits(), dot(&b, &vec![0.0; n]).to_bits());
         }
     }
 
