@@ -561,16 +561,18 @@ fn fit_planned(
             [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
         })
     };
-    // Each run's own re-centring and the circular deviation it leaves (the
-    // re-centred residual itself is not stored).
-    let own: Vec<([f64; 3], f64)> = runs
-        .iter()
+    // Each run's residual re-centred, made in place of the residual.
+    let own: Vec<(Vec<f64>, f64)> = geo
+        .into_iter()
+        .zip(runs)
         .enumerate()
-        .map(|(k, run)| {
-            let c = recentre(k, &geo[k], &run.cos, &run.sin);
-            let (lo, hi) =
-                crate::trig::recentred_min_max(&geo[k], c, &[], &run.cos, &run.sin, [0.0; 3]);
-            (c, hi - lo)
+        .map(|(k, (mut w, run))| {
+            let c = recentre(k, &w, &run.cos, &run.sin);
+            for ((g, cs), sn) in w.iter_mut().zip(&run.cos).zip(&run.sin) {
+                *g = *g - c[0] - c[1] * cs - c[2] * sn;
+            }
+            let (lo, hi) = crate::trig::min_max(&w);
+            (w, hi - lo)
         })
         .collect();
     let circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
@@ -585,14 +587,8 @@ fn fit_planned(
                 }
                 let at = on.start - r.start..on.end - r.start;
                 let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                let (lo, hi) = crate::trig::recentred_min_max(
-                    &geo[k],
-                    own[k].0,
-                    &v[r.clone()],
-                    &run.cos,
-                    &run.sin,
-                    c,
-                );
+                let (lo, hi) =
+                    crate::trig::recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -663,7 +659,7 @@ fn fit_planned(
     // Only the residual is read from here on: the columns and the what-if's
     // arrays go before the model traces are made.
     (sol.columns, sol.extents) = (Vec::new(), Vec::new());
-    drop((c, geo, own));
+    drop((c, own));
     let model_trace = runs
         .iter()
         .zip(&ranges)

@@ -254,7 +254,25 @@ impl Stored {
             }
             sup.extend(support(&scratch).into_iter().map(|(a, e)| (lo + a, lo + e)));
         }
-        Stored::new(of.len, sup, Values::Patched { of: of.clone(), at, val })
+        let values = match &of.values {
+            // A step kept in blocks (a small test's) is copied with its
+            // changes, read as fast as any kept column; a made one (a large
+            // test's) keeps only its changes.
+            Values::Blocks(blocks) => {
+                let mut blocks = blocks.clone();
+                let mut b = 0;
+                for (&i, &x) in at.iter().zip(&val) {
+                    while blocks[b].0 + blocks[b].1.len() <= i {
+                        b += 1;
+                    }
+                    let (start, vals) = &mut blocks[b];
+                    vals[i - *start] = x;
+                }
+                Values::Blocks(blocks)
+            }
+            _ => Values::Patched { of: of.clone(), at, val },
+        };
+        Stored::new(of.len, sup, values)
     }
 
     /// The whole of `of` with the values `changed` in place of its own.
@@ -273,15 +291,18 @@ impl Stored {
 
     /// The values over `lo..hi` as one slice, where they are kept so (or
     /// are ones, up to [`ONES`]'s length).
+    #[inline]
     fn one_slice(&self, lo: usize, hi: usize) -> Option<&[f64]> {
         if lo >= hi {
             return Some(&[]);
         }
         match &self.values {
             Values::Blocks(blocks) => {
-                let b = blocks.partition_point(|(s, _)| *s <= lo).checked_sub(1)?;
-                let (s, v) = &blocks[b];
-                (hi <= s + v.len()).then(|| &v[lo - s..hi - s])
+                let (s, v) = match &blocks[..] {
+                    [only] => only,
+                    _ => &blocks[blocks.partition_point(|(s, _)| *s <= lo).checked_sub(1)?],
+                };
+                (*s <= lo && hi <= s + v.len()).then(|| &v[lo - s..hi - s])
             }
             Values::Ones(a, b) => {
                 (*a <= lo && hi <= *b && hi - lo <= ONES.len()).then(|| &ONES[..hi - lo])
@@ -840,7 +861,9 @@ impl<'y> Columns<'y> {
     /// reaches that far) and the columns after it do not scan the samples
     /// again.
     pub(crate) fn keep_near(&mut self, reach: f64) {
-        self.keep_reach = self.keep_reach.max(reach_margin(reach));
+        // A little more than the margin: the widest decay's own reach,
+        // made from its width by another rounding, may lie an ulp beyond.
+        self.keep_reach = self.keep_reach.max(reach_margin(reach) * (1.0 + 1e-6));
     }
 
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
@@ -2900,6 +2923,9 @@ pub(crate) fn scan_spike_shape<'y>(
             best = (c, r);
         }
     }
+    // The rows of the axis last searched, for the next one's view of its
+    // sticks.
+    let mut last: Option<(usize, Vec<Option<Vec<f64>>>)> = None;
     for axis in 0..2usize {
         let mine = spikes_of(Some(axis as u8));
         if mine.is_empty() {
@@ -2913,7 +2939,10 @@ pub(crate) fn scan_spike_shape<'y>(
             c[axis] = SpikeShape::Stick { breakaway_deg: b };
             c
         };
-        let theirs = cols(start, &|a| a != axis, &rows_of(&|a| a != axis && is_stick(start[a])));
+        let theirs = match last.take() {
+            Some((a, rows)) if a != axis => cols(start, &|a| a != axis, &rows),
+            _ => cols(start, &|a| a != axis, &rows_of(&|a| a != axis && is_stick(start[a]))),
+        };
         let rows = rows_of(&|a| a == axis);
         let rss = |b: f64| {
             let mine = cols(at(b), &|a| a == axis, &rows);
@@ -2941,6 +2970,7 @@ pub(crate) fn scan_spike_shape<'y>(
                 best = (at(b_best), r);
             }
         }
+        last = Some((axis, rows));
     }
     Ok(best.0)
 }

@@ -83,14 +83,10 @@ impl Fitted {
 pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Fitted) {
     // Work relative to the nominal circle, in µm, for precision. The
     // points are read from the runs, not gathered.
-    let pts = || {
-        runs.iter()
-            .flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um).map(|((&c, &s), &d)| (c, s, d)))
-    };
     let count: usize = runs.iter().map(|r| r.cos.len().min(r.sin.len()).min(r.dev_um.len())).sum();
     let l_um = length_mm * 1000.0;
     // Limaçon start: ρ ≈ r0 + a cos θ + b sin θ by linear least squares.
-    let (mut a, mut b, mut r) = limacon(pts(), count);
+    let (mut a, mut b, mut r) = limacon(runs, count);
     for _ in 0..20 {
         // Gauss–Newton on f_i = |p_i − c| − ρ, in the 3 unknowns (a, b, ρ),
         // with Jacobian rows (−uₓ, −u_y, −1), u the unit vector from the
@@ -171,21 +167,27 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
     out
 }
 
-fn limacon(pts: impl Iterator<Item = (f64, f64, f64)> + Clone, count: usize) -> (f64, f64, f64) {
+fn limacon(runs: &[&RunPoints], count: usize) -> (f64, f64, f64) {
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
-    for (c, s, d) in pts.clone() {
-        let row = [c, s, 1.0];
-        for p in 0..3 {
-            v[p] += row[p] * d;
-            for q in 0..3 {
-                m[p][q] += row[p] * row[q];
+    // Run by run, in the order of the points.
+    for run in runs {
+        for ((&c, &s), &d) in run.cos.iter().zip(&run.sin).zip(&run.dev_um) {
+            let row = [c, s, 1.0];
+            for p in 0..3 {
+                v[p] += row[p] * d;
+                for q in 0..3 {
+                    m[p][q] += row[p] * row[q];
+                }
             }
         }
     }
     match solve3(m, v) {
         Some(x) => (x[0], x[1], x[2]),
-        None => (0.0, 0.0, pts.map(|p| p.2).sum::<f64>() / count.max(1) as f64),
+        None => {
+            let devs = runs.iter().flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um));
+            (0.0, 0.0, devs.map(|(_, d)| *d).sum::<f64>() / count.max(1) as f64)
+        }
     }
 }
 

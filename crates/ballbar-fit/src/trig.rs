@@ -262,64 +262,43 @@ pub(crate) fn add_scaled(r: &mut [f64], c: f64, x: &[f64]) {
     pulp::Arch::new().dispatch(Op(r, c, x));
 }
 
-/// [`min_max`] of `w − x + c₀ + c₁·cos + c₂·sin` elementwise (over the
-/// shortest length), where `w = g − o₀ − o₁·cos − o₂·sin`, each evaluated
-/// left to right as written, without storing either: the what-if's
-/// residual of a run re-centred after a term's removal, from the run's
-/// residual `g` from its own circle and that residual's own re-centring
-/// `o`. Where `x` is empty, of `w` itself (`c` unused).
+/// [`min_max`] of `g − x + c₀ + c₁·cos + c₂·sin` elementwise (over the
+/// shortest length), evaluated left to right as written, without storing
+/// it: the what-if's residual of a run re-centred after a term's removal.
 pub(crate) fn recentred_min_max(
     g: &[f64],
-    o: [f64; 3],
     x: &[f64],
     cos: &[f64],
     sin: &[f64],
     c: [f64; 3],
 ) -> (f64, f64) {
-    struct Op<'a, const X: bool>(&'a [f64], [f64; 3], &'a [f64], &'a [f64], &'a [f64], [f64; 3]);
-    impl<const X: bool> pulp::WithSimd for Op<'_, X> {
+    struct Op<'a>(&'a [f64], &'a [f64], &'a [f64], &'a [f64], [f64; 3]);
+    impl pulp::WithSimd for Op<'_> {
         type Output = (f64, f64);
         #[inline(always)]
         fn with_simd<S: pulp::Simd>(self, simd: S) -> (f64, f64) {
-            let Op(g, o, x, cos, sin, c) = self;
-            let n = g.len().min(cos.len()).min(sin.len());
-            let n = if X { n.min(x.len()) } else { n };
-            let (gh, gt) = S::as_simd_f64s(&g[..n]);
-            // x is read only where it is given.
-            let (xh, xt) = S::as_simd_f64s(if X { &x[..n] } else { &g[..n] });
-            let (ch, ct) = S::as_simd_f64s(&cos[..n]);
-            let (sh, st) = S::as_simd_f64s(&sin[..n]);
-            let [o0, o1, o2] = o.map(|v| simd.splat_f64s(v));
-            let [v0, v1, v2] = c.map(|v| simd.splat_f64s(v));
+            let n = self.0.len().min(self.1.len()).min(self.2.len()).min(self.3.len());
+            let (gh, gt) = S::as_simd_f64s(&self.0[..n]);
+            let (xh, xt) = S::as_simd_f64s(&self.1[..n]);
+            let (ch, ct) = S::as_simd_f64s(&self.2[..n]);
+            let (sh, st) = S::as_simd_f64s(&self.3[..n]);
+            let [c0, c1, c2] = self.4;
+            let (v0, v1, v2) = (simd.splat_f64s(c0), simd.splat_f64s(c1), simd.splat_f64s(c2));
             let (mut lo, mut hi) = (simd.splat_f64s(f64::MAX), simd.splat_f64s(f64::MIN));
             for (((g, x), cs), sn) in gh.iter().zip(xh).zip(ch).zip(sh) {
-                let w = sub!(
-                    simd,
-                    sub!(simd, sub!(simd, *g, o0), mul!(simd, o1, *cs)),
-                    mul!(simd, o2, *sn)
-                );
-                let w = if X {
-                    let w = add!(simd, add!(simd, sub!(simd, w, *x), v0), mul!(simd, v1, *cs));
-                    add!(simd, w, mul!(simd, v2, *sn))
-                } else {
-                    w
-                };
+                let w = add!(simd, add!(simd, sub!(simd, *g, *x), v0), mul!(simd, v1, *cs));
+                let w = add!(simd, w, mul!(simd, v2, *sn));
                 (lo, hi) = (simd.min_f64s(lo, w), simd.max_f64s(hi, w));
             }
             let mut out = (simd.reduce_min_f64s(lo), simd.reduce_max_f64s(hi));
             for (((g, x), cs), sn) in gt.iter().zip(xt).zip(ct).zip(st) {
-                let w = g - o[0] - o[1] * cs - o[2] * sn;
-                let w = if X { w - x + c[0] + c[1] * cs + c[2] * sn } else { w };
+                let w = g - x + c0 + c1 * cs + c2 * sn;
                 out = (out.0.min(w), out.1.max(w));
             }
             out
         }
     }
-    if x.is_empty() {
-        pulp::Arch::new().dispatch(Op::<false>(g, o, x, cos, sin, c))
-    } else {
-        pulp::Arch::new().dispatch(Op::<true>(g, o, x, cos, sin, c))
-    }
+    pulp::Arch::new().dispatch(Op(g, x, cos, sin, c))
 }
 
 /// The least and greatest of `v` (`f64::MAX` and `f64::MIN` when empty),
@@ -711,19 +690,12 @@ mod tests {
                 (0..n).map(|i| (((i + k) * 7919) % 97) as f64 / 7.0 - 6.5).collect()
             };
             let (g, x, cs, sn) = (f(1), f(2), f(3), f(4));
-            let (o, c) = ([-0.8, 0.45, 1.3], [0.3, -1.7, 2.9]);
-            let w: Vec<f64> = (0..n).map(|i| g[i] - o[0] - o[1] * cs[i] - o[2] * sn[i]).collect();
-            let v: Vec<f64> =
-                (0..n).map(|i| w[i] - x[i] + c[0] + c[1] * cs[i] + c[2] * sn[i]).collect();
-            let extremes = |v: &[f64]| {
-                let (lo, hi) =
-                    v.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-                (lo.to_bits(), hi.to_bits())
-            };
-            let got = recentred_min_max(&g, o, &x, &cs, &sn, c);
-            assert_eq!((got.0.to_bits(), got.1.to_bits()), extremes(&v), "n = {n}");
-            let got = recentred_min_max(&g, o, &[], &cs, &sn, c);
-            assert_eq!((got.0.to_bits(), got.1.to_bits()), extremes(&w), "n = {n}");
+            let c = [0.3, -1.7, 2.9];
+            let w: Vec<f64> =
+                (0..n).map(|i| g[i] - x[i] + c[0] + c[1] * cs[i] + c[2] * sn[i]).collect();
+            let want = w.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            let got = recentred_min_max(&g, &x, &cs, &sn, c);
+            assert_eq!((got.0.to_bits(), got.1.to_bits()), (want.0.to_bits(), want.1.to_bits()));
             let mut r = g.clone();
             add_scaled(&mut r, 0.37, &x);
             for i in 0..n {
