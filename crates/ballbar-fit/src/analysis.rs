@@ -523,7 +523,7 @@ fn fit_planned(
     y: &[f64],
 ) -> Result<Analysis, FitError> {
     let config = &plan.config;
-    let (iso, geo) = evaluate(test, runs, config.minimum_zone)?;
+    let (iso, own_circles) = evaluate(test, runs, config.minimum_zone)?;
     let samples: &[Sample] = &plan.samples;
     let run_of: &[usize] = &plan.run_of;
     let dirs: &[i8] = &plan.dirs;
@@ -531,7 +531,6 @@ fn fit_planned(
     let arc = test.arc();
     let radius = test.test_radius_mm;
     let mut shape = base_shape(test, config);
-    let y = y.to_vec();
 
     let update_backlash = |sol: &Solution, shape: &mut Shape| {
         for axis in 0..2u8 {
@@ -550,11 +549,19 @@ fn fit_planned(
     let backlash: Vec<Param> = params.iter().copied().filter(is_bl).collect();
     let base = &plan.base;
     let mut cache = Columns::for_base(base);
+    if params.iter().any(is_spike) {
+        // The samples near each reversal are kept as far as the spike
+        // search reaches, found once for the take-up zones as well.
+        cache.keep_near(crate::fit::spike_reach(
+            &config.spike_widths_deg,
+            &config.spike_breakaways_deg,
+        ));
+    }
     // (The first solve's coefficients shape the second; its products are
     // kept, so where no take-up is found the second costs the residual.)
-    let first = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
+    let first = solve_with(base, &backlash, samples, y, &shape, &mut cache, Stats::Coefficients)?;
     update_backlash(&first, &mut shape);
-    let base_sol = solve_with(base, &backlash, samples, &y, &shape, &mut cache, Stats::Fast)?;
+    let base_sol = solve_with(base, &backlash, samples, y, &shape, &mut cache, Stats::Fast)?;
     update_backlash(&base_sol, &mut shape);
     // 2. Cyclic pitch per axis, from the spectrum of the base residual. The
     //    shortest pitch keeps four samples per period where the axis moves
@@ -563,13 +570,13 @@ fn fit_planned(
     let nyquist_mm = 4.0 * radius * arc.span_deg().to_radians() / n_min;
     let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
     let mut pitches: [Option<f64>; 2] = [None, None];
-    // Each axis's projections at no lag, for the pitch and lag searches.
-    let unlagged = params
-        .iter()
-        .any(is_cyc)
-        .then(|| [0u8, 1].map(|axis| crate::fit::Unlagged::new(axis, samples)));
-    for (axis, un) in (0..2u8).zip(unlagged.iter().flatten()) {
-        if params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis)) {
+    // The runs' cos θ and sin θ (borrowed), from which the pitch and lag
+    // searches make each axis's projections.
+    let unlagged = params.iter().any(is_cyc).then(|| crate::fit::Unlagged::of_runs(runs));
+    for axis in (0..2u8).filter(|_| unlagged.is_some()) {
+        if let Some(un) = &unlagged
+            && params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis))
+        {
             pitches[axis as usize] =
                 scan_pitch(axis, un, dirs, samples, &base_sol.residual, &shape, range);
         }
@@ -613,13 +620,15 @@ fn fit_planned(
         let lag_deg = scan_lag(dirs, un, &base_sol.residual, radius, pitches, config.max_lag_deg);
         shape.lag = Lag::new(lag_deg.to_radians());
     }
+    // The searches from the base residual are done.
+    drop((unlagged, base_sol));
     // 4. Spike shapes.
     if params.iter().any(is_spike) {
         shape.spike = scan_spike_shape(
             base,
             &extra,
             samples,
-            &y,
+            y,
             &shape,
             &config.spike_widths_deg,
             &config.spike_breakaways_deg,
@@ -627,7 +636,7 @@ fn fit_planned(
         )?;
     }
     // 5. The whole model, and a last refinement of the take-up zone.
-    let sol = solve_with(base, &extra, samples, &y, &shape, &mut cache, Stats::Coefficients)?;
+    let sol = solve_with(base, &extra, samples, y, &shape, &mut cache, Stats::Coefficients)?;
     if shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
         update_backlash(&sol, &mut shape);
     }
@@ -640,13 +649,12 @@ fn fit_planned(
     let mut rebuilt: Option<Base> = None;
     let sol = loop {
         let b = rebuilt.as_ref().unwrap_or(base);
-        let sol = solve_with(b, &extra, samples, &y, &shape, &mut cache, Stats::Full)?;
+        let sol = solve_with(b, &extra, samples, y, &shape, &mut cache, Stats::Full)?;
         // Only the shaped columns act locally; a smooth geometry column
         // reaches every sample of its run.
         let thin =
             sol.params.iter().enumerate().filter(|(_, p)| is_shaped(p)).find_map(|(j, p)| {
-                let col = &sol.columns[j][sol.extents[j].clone()];
-                let n = identify::support_up_to(col, identify::MIN_SUPPORT);
+                let n = sol.columns[j].support_up_to(identify::MIN_SUPPORT);
                 (n < identify::MIN_SUPPORT).then(|| (p.term(), identify::too_few(n)))
             });
         let s = identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
@@ -662,6 +670,10 @@ fn fit_planned(
             rebuilt = Some(new);
         }
     };
+    let mut sol = sol;
+    // The final design's columns are in the solution; nothing else cached
+    // is needed.
+    drop(cache);
     let structure =
         identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
 
@@ -674,7 +686,10 @@ fn fit_planned(
             let e = sol.extents[j].clone();
             if p.term() == term && !e.is_empty() {
                 (lo, hi) = (lo.min(e.start), hi.max(e.end));
-                crate::trig::add_scaled(&mut out[e.clone()], *c, &sol.columns[j][e]);
+                let col = &sol.columns[j];
+                for &(a, b) in col.sup() {
+                    col.add_scaled_to(a, b, *c, out);
+                }
             }
         }
         lo.min(hi)..hi
@@ -715,6 +730,9 @@ fn fit_planned(
     // small change is exact to well below 0.001 µm. The re-centring is
     // linear: the circle's own part (and with it the what-if of a term
     // absent from a run) is found once, the term's from its extent alone.
+    // Each run's residual from its own circle, made again here rather than
+    // kept through the fit.
+    let geo: Vec<Vec<f64>> = runs.iter().zip(&own_circles).map(|(r, c)| c.residuals(r)).collect();
     let grams: Vec<Option<[[f64; 3]; 3]>> = ranges
         .iter()
         .map(|r| {
@@ -736,17 +754,16 @@ fn fit_planned(
             [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
         })
     };
-    let own: Vec<(Vec<f64>, f64)> = runs
-        .iter()
+    // Each run's residual re-centred, made in place of the residual.
+    let own: Vec<(Vec<f64>, f64)> = geo
+        .into_iter()
+        .zip(runs)
         .enumerate()
-        .map(|(k, run)| {
-            let c = recentre(k, &geo[k], &run.cos, &run.sin);
-            let w: Vec<f64> = geo[k]
-                .iter()
-                .zip(&run.cos)
-                .zip(&run.sin)
-                .map(|((g, cs), sn)| g - c[0] - c[1] * cs - c[2] * sn)
-                .collect();
+        .map(|(k, (mut w, run))| {
+            let c = recentre(k, &w, &run.cos, &run.sin);
+            for ((g, cs), sn) in w.iter_mut().zip(&run.cos).zip(&run.sin) {
+                *g = *g - c[0] - c[1] * cs - c[2] * sn;
+            }
             let (lo, hi) = crate::trig::min_max(&w);
             (w, hi - lo)
         })
@@ -842,6 +859,10 @@ fn fit_planned(
         errors.scale_error_a_ppm = None;
         errors.scale_error_b_ppm = None;
     }
+    // Only the residual is read from here on: the columns and the what-if's
+    // arrays go before the model traces are made.
+    (sol.columns, sol.extents) = (Vec::new(), Vec::new());
+    drop((c, own));
     let model_trace = runs
         .iter()
         .zip(&ranges)

@@ -30,9 +30,12 @@
 //! Columns whose R diagonal vanishes (1e-9 of the unit-norm design's) are
 //! reported as not identifiable and the fit is repeated without them.
 
+use std::sync::Arc;
+
 use faer::Mat;
 
 use crate::error::FitError;
+use crate::iso::RunPoints;
 use crate::model::{Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi};
 use crate::trig::by;
 
@@ -63,7 +66,7 @@ pub(crate) struct Solution {
     pub condition: f64,
     pub dropped: Vec<Param>,
     /// The design's columns (unscaled, shared), for contributions.
-    pub columns: Vec<std::sync::Arc<Vec<f64>>>,
+    pub columns: Vec<Arc<Stored>>,
     /// The sample range outside which each column is zero.
     pub extents: Vec<std::ops::Range<usize>>,
 }
@@ -71,7 +74,7 @@ pub(crate) struct Solution {
 /// A solution's columns with their extents.
 #[derive(Default)]
 struct Design {
-    columns: Vec<std::sync::Arc<Vec<f64>>>,
+    columns: Vec<Arc<Stored>>,
     extents: Vec<std::ops::Range<usize>>,
 }
 
@@ -81,12 +84,25 @@ fn design(base: &Base, ecols: &[Col]) -> Design {
     Design {
         columns: base.cols.iter().cloned().chain(ecols.iter().map(|c| c.v.clone())).collect(),
         extents: base
-            .support
+            .cols
             .iter()
-            .map(|s| extent(s))
-            .chain(ecols.iter().map(|c| extent(&c.sup)))
+            .map(|c| extent(c.sup()))
+            .chain(ecols.iter().map(|c| extent(c.sup())))
             .collect(),
     }
+}
+
+/// The parts of the support's ranges within `lo..hi`, in order.
+fn within(
+    sup: &[(usize, usize)],
+    lo: usize,
+    hi: usize,
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let first = sup.partition_point(|&(_, e)| e <= lo);
+    sup[first..]
+        .iter()
+        .take_while(move |&&(s, _)| s < hi)
+        .map(move |&(s, e)| (s.max(lo), e.min(hi)))
 }
 
 /// The range a support spans.
@@ -94,6 +110,499 @@ fn extent(sup: &[(usize, usize)]) -> std::ops::Range<usize> {
     match (sup.first(), sup.last()) {
         (Some(a), Some(b)) => a.0..b.1,
         _ => 0..0,
+    }
+}
+
+/// A design column kept only where it can be non-zero ([`Values`]). A
+/// run's columns are zero on the other run, a backlash step on half the
+/// circle, a spike beyond its reach past the reversal, so most columns keep
+/// half the samples or far fewer; a run's radius keeps none, a step with
+/// its take-up zone only the samples where it differs from the plain step,
+/// and on a large test a geometry-only column none (it is made again from
+/// the coordinates where it is read). Every product and update runs over
+/// the column's support ([`support`]) and reads the values there, so they
+/// are those of the whole column.
+#[derive(Clone, Debug)]
+pub(crate) struct Stored {
+    len: usize,
+    /// Where the column is not zero ([`support`]).
+    sup: Vec<(usize, usize)>,
+    values: Values,
+    /// The whole column, made only where it is read as one
+    /// ([`Stored::iter`] of a column not kept in blocks).
+    whole: std::sync::OnceLock<Vec<f64>>,
+}
+
+/// The values of a [`Stored`] column; zero wherever none is kept.
+#[derive(Clone, Debug)]
+enum Values {
+    /// The values over a few ranges (ascending, disjoint; each range of the
+    /// support lies within one), each its start and values.
+    Blocks(Vec<(usize, Vec<f64>)>),
+    /// One over `lo..hi` (a run's radius).
+    Ones(usize, usize),
+    /// Those of `of`, but at the ascending samples `at`, where they are
+    /// `val`: a backlash step with its take-up zone.
+    Patched { of: Arc<Stored>, at: Vec<usize>, val: Vec<f64> },
+    /// Made from the coordinates a piece at a time ([`fill`]): a
+    /// geometry-only column or a plain step of a large test.
+    Made { p: Param, x: Arc<Coordinates> },
+}
+
+/// Ones for [`Values::Ones`], read in pieces this long.
+static ONES: [f64; 4096] = [1.0; 4096];
+
+/// How many values of a [`Values::Made`] column are made at a time.
+const MADE_PIECE: usize = 1024;
+
+impl Default for Stored {
+    fn default() -> Stored {
+        Stored::new(0, Vec::new(), Values::Blocks(Vec::new()))
+    }
+}
+
+impl Stored {
+    fn new(len: usize, sup: Vec<(usize, usize)>, values: Values) -> Stored {
+        Stored { len, sup, values, whole: std::sync::OnceLock::new() }
+    }
+
+    /// From the whole column: the ranges of its support kept, or none where
+    /// it is one over a single range.
+    fn from_vec(mut v: Vec<f64>) -> Stored {
+        let (len, sup) = (v.len(), support(&v));
+        let values = if let [(lo, hi)] = sup[..] {
+            if v[lo..hi].iter().all(|x| x.to_bits() == 1f64.to_bits()) {
+                Values::Ones(lo, hi)
+            } else {
+                // One range: the vector itself, its ends cut off in place.
+                v.truncate(hi);
+                v.drain(..lo);
+                v.shrink_to_fit();
+                Values::Blocks(vec![(lo, v)])
+            }
+        } else {
+            Values::Blocks(sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect())
+        };
+        Stored::new(len, sup, values)
+    }
+
+    /// From its values over `lo..lo + v.len()` of `len` samples (one block).
+    fn from_window(len: usize, lo: usize, v: Vec<f64>) -> Stored {
+        // The support of the window is that of the whole column shifted:
+        // the zeros outside it end every range.
+        let sup = support(&v).into_iter().map(|(a, b)| (lo + a, lo + b)).collect();
+        Stored::new(len, sup, Values::Blocks(vec![(lo, v)]))
+    }
+
+    /// From its non-zero values `val` at the ascending samples `idx`.
+    fn from_nonzero(len: usize, idx: &[usize], val: &[f64]) -> Stored {
+        let sup = support_of(idx);
+        let mut blocks: Vec<(usize, Vec<f64>)> =
+            sup.iter().map(|&(lo, hi)| (lo, vec![0.0; hi - lo])).collect();
+        let mut b = 0;
+        for (&i, &v) in idx.iter().zip(val) {
+            while blocks[b].0 + blocks[b].1.len() <= i {
+                b += 1;
+            }
+            let (start, vals) = &mut blocks[b];
+            vals[i - *start] = v;
+        }
+        Stored::new(len, sup, Values::Blocks(blocks))
+    }
+
+    /// Column `p` made from the coordinates where it is read; its support
+    /// found once from the whole column.
+    fn made(p: Param, x: &Arc<Coordinates>) -> Stored {
+        let mut whole = Vec::with_capacity(x.len());
+        fill(p, x, 0, x.len(), &mut whole);
+        Stored::new(x.len(), support(&whole), Values::Made { p, x: x.clone() })
+    }
+
+    /// `of` with the values `changed` (at ascending samples) in place of
+    /// its own: only those that differ are kept, where every non-zero one
+    /// lies within the support of `of` (as a step's take-up zone lies
+    /// within its half circle); else the whole column.
+    fn patched(of: &Arc<Stored>, changed: &[(usize, f64)]) -> Stored {
+        let within = |i: usize| {
+            let r = of.sup.partition_point(|&(_, hi)| hi <= i);
+            of.sup.get(r).is_some_and(|&(lo, _)| lo <= i)
+        };
+        if matches!(of.values, Values::Patched { .. })
+            || changed.iter().any(|&(i, v)| v != 0.0 && !within(i))
+        {
+            return Stored::from_vec(Stored::with(of, changed));
+        }
+        let (mut at, mut val) = (Vec::new(), Vec::new());
+        for &(i, v) in changed {
+            if v.to_bits() != of.get(i).to_bits() && within(i) {
+                at.push(i);
+                val.push(v);
+            }
+        }
+        // The support: that of `of` but in the ranges the changes fall in,
+        // made again there with them; the ranges are 32 zeros apart or
+        // more, so each one's support is the column's there.
+        let mut sup = Vec::new();
+        let mut scratch = Vec::new();
+        for &(lo, hi) in &of.sup {
+            let (from, to) = (at.partition_point(|&i| i < lo), at.partition_point(|&i| i < hi));
+            if from == to {
+                sup.push((lo, hi));
+                continue;
+            }
+            scratch.clear();
+            scratch.resize(hi - lo, 0.0);
+            of.for_pieces(lo, hi, |s, v| scratch[s - lo..s - lo + v.len()].copy_from_slice(v));
+            for (&i, &x) in at[from..to].iter().zip(&val[from..to]) {
+                scratch[i - lo] = x;
+            }
+            sup.extend(support(&scratch).into_iter().map(|(a, e)| (lo + a, lo + e)));
+        }
+        let values = match &of.values {
+            // A step kept in blocks (a small test's) is copied with its
+            // changes, read as fast as any kept column; a made one (a large
+            // test's) keeps only its changes.
+            Values::Blocks(blocks) => {
+                let mut blocks = blocks.clone();
+                let mut b = 0;
+                for (&i, &x) in at.iter().zip(&val) {
+                    while blocks[b].0 + blocks[b].1.len() <= i {
+                        b += 1;
+                    }
+                    let (start, vals) = &mut blocks[b];
+                    vals[i - *start] = x;
+                }
+                Values::Blocks(blocks)
+            }
+            _ => Values::Patched { of: of.clone(), at, val },
+        };
+        Stored::new(of.len, sup, values)
+    }
+
+    /// The whole of `of` with the values `changed` in place of its own.
+    fn with(of: &Stored, changed: &[(usize, f64)]) -> Vec<f64> {
+        let mut v = of.to_vec();
+        for &(i, x) in changed {
+            v[i] = x;
+        }
+        v
+    }
+
+    /// The ranges where the column is not zero.
+    /// Samples at a tenth of the column's peak or more, counted up to
+    /// `enough` ([`crate::identify::support`]), over its kept pieces.
+    pub(crate) fn support_up_to(&self, enough: usize) -> usize {
+        let mut peak = 0.0f64;
+        for &(lo, hi) in self.sup() {
+            self.for_pieces(lo, hi, |_, v| {
+                let (a, b) = crate::trig::min_max(v);
+                peak = peak.max(a.abs()).max(b.abs());
+            });
+        }
+        if peak.is_nan() || peak <= 0.0 {
+            return 0;
+        }
+        let mut n = 0;
+        for &(lo, hi) in self.sup() {
+            self.for_pieces(lo, hi, |_, v| n += v.iter().filter(|x| x.abs() >= 0.1 * peak).count());
+            if n >= enough {
+                break;
+            }
+        }
+        n
+    }
+
+    pub(crate) fn sup(&self) -> &[(usize, usize)] {
+        &self.sup
+    }
+
+    /// The values over `lo..hi` as one slice, where they are kept so (or
+    /// are ones, up to [`ONES`]'s length).
+    #[inline]
+    fn one_slice(&self, lo: usize, hi: usize) -> Option<&[f64]> {
+        if lo >= hi {
+            return Some(&[]);
+        }
+        match &self.values {
+            Values::Blocks(blocks) => {
+                let (s, v) = match &blocks[..] {
+                    [only] => only,
+                    _ => &blocks[blocks.partition_point(|(s, _)| *s <= lo).checked_sub(1)?],
+                };
+                (*s <= lo && hi <= s + v.len()).then(|| &v[lo - s..hi - s])
+            }
+            Values::Ones(a, b) => {
+                (*a <= lo && hi <= *b && hi - lo <= ONES.len()).then(|| &ONES[..hi - lo])
+            }
+            Values::Patched { .. } | Values::Made { .. } => None,
+        }
+    }
+
+    /// The values within `lo..hi` that are kept (or made), in order, to `f`
+    /// as pieces (start, values); the column is zero between them.
+    fn for_pieces(&self, lo: usize, hi: usize, mut f: impl FnMut(usize, &[f64])) {
+        self.pieces_to(lo, hi, &mut f);
+    }
+
+    /// [`Stored::for_pieces`] (not generic, as a patched column's calls
+    /// its step's).
+    fn pieces_to(&self, lo: usize, hi: usize, f: &mut dyn FnMut(usize, &[f64])) {
+        match &self.values {
+            Values::Blocks(blocks) => {
+                let first = blocks.partition_point(|(s, v)| s + v.len() <= lo);
+                for (s, v) in blocks[first..].iter().take_while(|(s, _)| *s < hi) {
+                    let (a, e) = ((*s).max(lo), (s + v.len()).min(hi));
+                    if a < e {
+                        f(a, &v[a - s..e - s]);
+                    }
+                }
+            }
+            Values::Ones(a, b) => {
+                let (mut p, e) = ((*a).max(lo), (*b).min(hi));
+                while p < e {
+                    let n = (e - p).min(ONES.len());
+                    f(p, &ONES[..n]);
+                    p += n;
+                }
+            }
+            Values::Patched { of, at, val } => {
+                // The pieces of `of`, each split at the changed samples.
+                let mut j = at.partition_point(|&i| i < lo);
+                of.pieces_to(lo, hi, &mut |s, v| {
+                    let mut p = s;
+                    while j < at.len() && at[j] < s + v.len() {
+                        let i = at[j];
+                        if i > p {
+                            f(p, &v[p - s..i - s]);
+                        }
+                        // Changed samples in a row, one piece.
+                        let mut m = j + 1;
+                        while m < at.len() && at[m] == at[m - 1] + 1 && at[m] < s + v.len() {
+                            m += 1;
+                        }
+                        f(i, &val[j..m]);
+                        (p, j) = (at[m - 1] + 1, m);
+                    }
+                    if p < s + v.len() {
+                        f(p, &v[p - s..]);
+                    }
+                });
+            }
+            Values::Made { p, x } => {
+                // Over the support only: the column is zero elsewhere. (A
+                // scratch no longer than asked for: a short range is read
+                // often.)
+                let mut buf = Vec::with_capacity(hi.saturating_sub(lo).min(MADE_PIECE));
+                let first = self.sup.partition_point(|&(_, e)| e <= lo);
+                for &(a, e) in self.sup[first..].iter().take_while(|(a, _)| *a < hi) {
+                    let (mut s, e) = (a.max(lo), e.min(hi));
+                    while s < e {
+                        let n = (e - s).min(MADE_PIECE);
+                        buf.clear();
+                        fill(*p, x, s, s + n, &mut buf);
+                        f(s, &buf);
+                        s += n;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The values over `lo..hi`, which must lie within one slice the
+    /// column keeps (a run of a cyclic column).
+    pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
+        match self.one_slice(lo, hi) {
+            Some(v) => v,
+            None => panic!("samples {lo}..{hi} are not kept as one slice of the column"),
+        }
+    }
+
+    /// The value at sample `i`.
+    fn get(&self, i: usize) -> f64 {
+        match &self.values {
+            Values::Blocks(_) => self.one_slice(i, i + 1).map_or(0.0, |v| v[0]),
+            Values::Ones(a, b) => {
+                if (*a..*b).contains(&i) {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Values::Patched { of, at, val } => match at.binary_search(&i) {
+                Ok(j) => val[j],
+                Err(_) => of.get(i),
+            },
+            Values::Made { p, x } => {
+                let r = self.sup.partition_point(|&(_, hi)| hi <= i);
+                let mut v = Vec::with_capacity(1);
+                if self.sup.get(r).is_some_and(|&(lo, _)| lo <= i) {
+                    fill(*p, x, i, i + 1, &mut v);
+                }
+                v.first().copied().unwrap_or(0.0)
+            }
+        }
+    }
+
+    /// The value at each of the ascending samples `idx`, to `put` with its
+    /// place in `idx`: one walk over the blocks, not a search per value.
+    #[cfg(test)]
+    fn gather(&self, idx: &[usize], mut put: impl FnMut(usize, f64)) {
+        let blocks = match &self.values {
+            Values::Blocks(blocks) => blocks,
+            Values::Made { .. } => {
+                // By runs of consecutive samples, each made at once.
+                let (mut t, mut v) = (0, Vec::new());
+                while t < idx.len() {
+                    let mut e = t + 1;
+                    while e < idx.len() && idx[e] == idx[e - 1] + 1 && e - t < MADE_PIECE {
+                        e += 1;
+                    }
+                    self.range_into(idx[t], idx[e - 1] + 1, &mut v);
+                    for (k, x) in v.iter().enumerate() {
+                        put(t + k, *x);
+                    }
+                    t = e;
+                }
+                return;
+            }
+            _ => {
+                for (t, &i) in idx.iter().enumerate() {
+                    put(t, self.get(i));
+                }
+                return;
+            }
+        };
+        let mut b = 0;
+        for (t, &i) in idx.iter().enumerate() {
+            while b < blocks.len() && blocks[b].0 + blocks[b].1.len() <= i {
+                b += 1;
+            }
+            let v = match blocks.get(b) {
+                Some((s, v)) if *s <= i => v[i - s],
+                _ => 0.0,
+            };
+            put(t, v);
+        }
+    }
+
+    /// `dot` of the column's values over `lo..hi` with `v` (that long),
+    /// the same bits as `dot` of those values with their zeros.
+    fn dot_with(&self, lo: usize, hi: usize, v: &[f64]) -> f64 {
+        if let Some(x) = self.one_slice(lo, hi) {
+            return dot(x, v);
+        }
+        let mut acc = crate::trig::Dot::new(hi - lo);
+        self.for_pieces(lo, hi, |s, x| acc.feed(s - lo, x, &v[s - lo..s - lo + x.len()]));
+        acc.finish()
+    }
+
+    /// `dot` of the whole column with `y` (as long), the same bits.
+    fn dot_full(&self, y: &[f64]) -> f64 {
+        self.dot_with(0, self.len, y)
+    }
+
+    /// `dot` of the whole column with itself, the same bits.
+    fn dot_self(&self) -> f64 {
+        let mut acc = crate::trig::Dot::new(self.len);
+        self.for_pieces(0, self.len, |s, x| acc.feed(s, x, x));
+        acc.finish()
+    }
+
+    /// `r[lo..hi] −= c·v` for the column's values `v` there (`sub_scaled`,
+    /// the same bits: elementwise).
+    fn sub_scaled_from(&self, lo: usize, hi: usize, c: f64, r: &mut [f64]) {
+        match self.one_slice(lo, hi) {
+            Some(x) => crate::trig::sub_scaled(&mut r[lo..hi], c, x),
+            None => self.for_pieces(lo, hi, |s, x| {
+                crate::trig::sub_scaled(&mut r[s..s + x.len()], c, x);
+            }),
+        }
+    }
+
+    /// `out[lo..hi] += c·v` for the column's values `v` there.
+    pub(crate) fn add_scaled_to(&self, lo: usize, hi: usize, c: f64, out: &mut [f64]) {
+        match self.one_slice(lo, hi) {
+            Some(x) => crate::trig::add_scaled(&mut out[lo..hi], c, x),
+            None => self.for_pieces(lo, hi, |s, x| {
+                crate::trig::add_scaled(&mut out[s..s + x.len()], c, x);
+            }),
+        }
+    }
+
+    /// Every value, zeros included, in order.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &f64> + '_ {
+        static ZERO: f64 = 0.0;
+        let blocks: &[(usize, Vec<f64>)] = match &self.values {
+            Values::Blocks(blocks) => blocks,
+            _ => &[],
+        };
+        let whole = match &self.values {
+            Values::Blocks(_) => &[][..],
+            _ => &self.whole.get_or_init(|| self.to_vec())[..],
+        };
+        let ends = std::iter::once(0).chain(blocks.iter().map(|(s, v)| s + v.len()));
+        let last = blocks.last().map_or(0, |(s, v)| s + v.len());
+        let rest = if whole.is_empty() { self.len - last } else { 0 };
+        whole.iter().chain(
+            blocks
+                .iter()
+                .zip(ends)
+                .flat_map(|((s, v), prev)| std::iter::repeat_n(&ZERO, s - prev).chain(v.iter()))
+                .chain(std::iter::repeat_n(&ZERO, rest)),
+        )
+    }
+
+    /// The values over `lo..hi`, zeros included.
+    fn range_to_vec(&self, lo: usize, hi: usize) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.range_into(lo, hi, &mut out);
+        out
+    }
+
+    /// The values at every sample of `lo..hi` as `out`, for reading within
+    /// the support only: a made column's are made there whatever they are
+    /// (zeros of either sign outside its support).
+    fn values_into(&self, lo: usize, hi: usize, out: &mut Vec<f64>) {
+        out.clear();
+        match &self.values {
+            Values::Made { p, x } => fill(*p, x, lo, hi, out),
+            _ => {
+                out.resize(hi - lo, 0.0);
+                self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
+            }
+        }
+    }
+
+    /// [`Stored::range_to_vec`] into `out`, its allocation reused.
+    fn range_into(&self, lo: usize, hi: usize, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(hi - lo, 0.0);
+        self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
+    }
+
+    /// The whole column.
+    fn to_vec(&self) -> Vec<f64> {
+        self.range_to_vec(0, self.len)
+    }
+
+    /// How many values are kept (not counting those of a patched column's
+    /// step).
+    #[cfg(test)]
+    fn kept(&self) -> usize {
+        match &self.values {
+            Values::Blocks(blocks) => blocks.iter().map(|b| b.1.len()).sum(),
+            Values::Ones(..) | Values::Made { .. } => 0,
+            Values::Patched { val, .. } => val.len(),
+        }
+    }
+}
+
+/// A run's values of a column kept over its run (as the cyclic columns
+/// are), for the reported values.
+impl std::ops::Index<std::ops::Range<usize>> for Stored {
+    type Output = [f64];
+    fn index(&self, r: std::ops::Range<usize>) -> &[f64] {
+        self.slice(r.start, r.end)
     }
 }
 
@@ -130,62 +639,122 @@ pub(crate) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
     }
 }
 
-/// The samples' coordinates as separate arrays, for [`geometry_column`].
+/// The samples' coordinates as arrays, from which the geometry-only columns
+/// and the plain backlash steps are made ([`fill`]): cos θ, sin θ and the
+/// time, and the direction by runs of consecutive samples.
 #[derive(Debug, Default)]
 struct Coordinates {
     cos: Vec<f64>,
     sin: Vec<f64>,
-    d: Vec<f64>,
     t_min: Vec<f64>,
+    /// Consecutive samples `lo..hi` of one direction `d`.
+    runs: Vec<(usize, usize, f64)>,
 }
 
 impl Coordinates {
     fn of(samples: &[Sample]) -> Coordinates {
+        let mut runs = Vec::new();
+        let mut lo = 0;
+        for run in samples.chunk_by(|a, b| a.d.to_bits() == b.d.to_bits()) {
+            runs.push((lo, lo + run.len(), run[0].d));
+            lo += run.len();
+        }
         Coordinates {
             cos: samples.iter().map(|s| s.cos).collect(),
             sin: samples.iter().map(|s| s.sin).collect(),
-            d: samples.iter().map(|s| s.d).collect(),
             t_min: samples.iter().map(|s| s.t_min).collect(),
+            runs,
         }
+    }
+
+    fn len(&self) -> usize {
+        self.cos.len()
     }
 }
 
-/// The column of a geometry-only parameter from the coordinates as
-/// arrays: [`basis`]'s formula, operation for operation (the same bits,
-/// tested), in loops over plain arrays that the compiler vectorises where
-/// the samples' records defeat it. `None` for the shaped parameters.
+/// Whether column `p` is made from the coordinates alone ([`fill`]; for a
+/// backlash, its plain step).
+fn is_made(p: Param) -> bool {
+    !matches!(p, Param::Spike { .. } | Param::Cyclic { .. })
+}
+
+/// The values of geometry-only column `p` (for a backlash, its plain step,
+/// no take-up zone) at the samples `lo..hi`, appended to `out`: [`basis`]'s
+/// formula, operation for operation (the same bits, tested), in loops over
+/// plain arrays compiled inside pulp's dispatch, which the compiler
+/// vectorises where the samples' records defeat it. Zero for the spikes
+/// and cyclic errors, which are not made so.
+fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Vec<f64>) {
+    struct Op<'a>(Param, &'a [f64], &'a [f64], &'a [f64], f64, &'a mut Vec<f64>);
+    impl pulp::WithSimd for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            use crate::model::sign;
+            let Op(p, c, s, t, d, out) = self;
+            // Each kind its own loop.
+            macro_rules! each {
+                (|$c:ident, $s:ident, $t:ident| $e:expr) => {
+                    out.extend(c.iter().zip(s).map(|(&$c, &$s)| $e))
+                };
+            }
+            let run = |dir: i8| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
+            match p {
+                Param::Radius { d: dir } => out.resize(out.len() + c.len(), run(dir)),
+                Param::CentreA { d: dir } => each!(|c, _s, _t| c * run(dir)),
+                Param::CentreB { d: dir } => each!(|_c, s, _t| s * run(dir)),
+                Param::Cos2 => each!(|c, _s, _t| 2.0 * c * c - 1.0),
+                Param::Sin2 => each!(|c, s, _t| 2.0 * s * c),
+                Param::DirSin2 => each!(|c, s, _t| d * (2.0 * s * c)),
+                Param::StraightA => each!(|_c, s, _t| -(s * (3.0 - 4.0 * s * s)) / 4.0),
+                Param::StraightB => each!(|c, _s, _t| c * (4.0 * c * c - 3.0) / 4.0),
+                Param::Sin4 => each!(|c, s, _t| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
+                Param::LateralPlay { axis: 0 } => each!(|c, _s, _t| 0.5 * d * c.abs()),
+                Param::LateralPlay { .. } => each!(|_c, s, _t| 0.5 * d * s.abs()),
+                Param::Drift => out.extend_from_slice(t),
+                Param::Backlash { axis, end } => {
+                    // The axis's own projection and the other's, whose sign
+                    // the step takes.
+                    let half = if axis == 0 { 0.5 } else { -0.5 };
+                    let step = |own: f64, other: f64| {
+                        let side = if own != 0.0 && (own > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+                        half * d * sign(other) * own * side
+                    };
+                    if axis == 0 {
+                        each!(|c, s, _t| step(c, s));
+                    } else {
+                        each!(|c, s, _t| step(s, c));
+                    }
+                }
+                Param::Spike { .. } | Param::Cyclic { .. } => out.resize(out.len() + c.len(), 0.0),
+            }
+        }
+    }
+    let first = x.runs.partition_point(|&(_, e, _)| e <= lo);
+    for &(a, e, d) in x.runs[first..].iter().take_while(|(a, _, _)| *a < hi) {
+        let (a, e) = (a.max(lo), e.min(hi));
+        let (c, s, t) = (&x.cos[a..e], &x.sin[a..e], &x.t_min[a..e]);
+        pulp::Arch::new().dispatch(Op(p, c, s, t, d, out));
+    }
+}
+
+/// The whole column of a geometry-only parameter ([`fill`]); `None` for
+/// the shaped parameters.
 fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
-    use crate::trig::map3;
-    let run = |dir: i8, d: f64| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
-    let (c, s, d) = (&x.cos[..], &x.sin[..], &x.d[..]);
-    Some(match p {
-        Param::Radius { d: dir } => map3(d, d, d, |d, _, _| run(dir, d)),
-        Param::CentreA { d: dir } => map3(c, d, d, |c, d, _| c * run(dir, d)),
-        Param::CentreB { d: dir } => map3(s, d, d, |s, d, _| s * run(dir, d)),
-        Param::Cos2 => map3(c, c, c, |c, _, _| 2.0 * c * c - 1.0),
-        Param::Sin2 => map3(s, c, c, |s, c, _| 2.0 * s * c),
-        Param::DirSin2 => map3(s, c, d, |s, c, d| d * (2.0 * s * c)),
-        Param::StraightA => map3(s, s, s, |s, _, _| -(s * (3.0 - 4.0 * s * s)) / 4.0),
-        Param::StraightB => map3(c, c, c, |c, _, _| c * (4.0 * c * c - 3.0) / 4.0),
-        Param::Sin4 => map3(s, c, c, |s, c, _| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
-        Param::LateralPlay { axis: 0 } => map3(c, d, d, |c, d, _| 0.5 * d * c.abs()),
-        Param::LateralPlay { .. } => map3(s, d, d, |s, d, _| 0.5 * d * s.abs()),
-        Param::Drift => x.t_min.clone(),
-        Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. } => return None,
-    })
+    if !is_made(p) || matches!(p, Param::Backlash { .. }) {
+        return None;
+    }
+    let mut v = Vec::with_capacity(x.len());
+    fill(p, x, 0, x.len(), &mut v);
+    Some(v)
 }
 
 /// The backlash column of (`axis`, `end`) as a plain step (no take-up
-/// zone) from the coordinates as arrays: [`basis`] with no lost motion,
-/// operation for operation (tested).
+/// zone) ([`fill`]).
 fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
-    use crate::model::sign;
-    // The axis's own projection and the other's, whose sign the step takes.
-    let (own, other, half) = if axis == 0 { (&x.cos, &x.sin, 0.5) } else { (&x.sin, &x.cos, -0.5) };
-    crate::trig::map3(own, other, &x.d, |p, q, d| {
-        let side = if p != 0.0 && (p > 0.0) == (end > 0) { 1.0 } else { 0.0 };
-        half * d * sign(q) * p * side
-    })
+    let mut v = Vec::with_capacity(x.len());
+    fill(Param::Backlash { axis, end }, x, 0, x.len(), &mut v);
+    v
 }
 
 /// Design columns kept across the solves of one analysis: a column is
@@ -195,23 +764,26 @@ fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
 /// step (no take-up zone) only within the take-up of its lost motion, so
 /// both are evaluated at the samples within reach of their reversal alone.
 #[derive(Debug, Default)]
-pub(crate) struct Columns {
+pub(crate) struct Columns<'y> {
     cols: Vec<(Param, [f64; 3], Col)>,
     next_id: u64,
     /// Products of the cached columns, by their ids.
-    products: Products,
+    products: Products<'y>,
     /// Each backlash column as a plain step.
     steps: Vec<(Param, Col)>,
-    /// Each reversal's travel φ past it at every sample ([`spike_phi`]).
-    travel: Vec<((u8, i8), Vec<f64>)>,
-    /// The samples within a reach of each reversal ([`Columns::within`]).
-    near: Vec<((u8, i8), f64, Vec<usize>)>,
-    /// The samples' coordinates as arrays, for the plain steps (the
-    /// base's, or made on first use).
-    coords: Option<std::sync::Arc<Coordinates>>,
+    /// The plain steps the base made, shared.
+    base_steps: Vec<((u8, i8), Arc<Stored>)>,
+    /// The samples near each reversal with their travel φ past it
+    /// ([`spike_phi`]), in order, and the reach they were kept for
+    /// ([`Columns::near`]).
+    near: Vec<NearList>,
+    /// The least reach (rad) a list of samples near a reversal is kept
+    /// for: the spike search's, so that one scan of the samples serves the
+    /// take-up zones, the search and the spike columns.
+    keep_reach: f64,
 }
 
-impl Columns {
+impl<'y> Columns<'y> {
     /// The shape constants a column depends on. Only the cyclic columns
     /// see the servo lag ([`basis`]): a new lag leaves the reversal
     /// columns and their products as they were.
@@ -233,65 +805,115 @@ impl Columns {
     }
 
     /// The samples whose travel past reversal (axis, end) is below `reach`
-    /// rad, in order: filtered from the list kept for that reversal where it
-    /// reaches as far (else one made twice as wide), so that a column near
-    /// its reversal does not scan every sample.
+    /// rad, in order.
     fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
-        let t = self.travel_at(axis, end, samples);
-        let travel = &self.travel[t].1;
-        let kept = self.near.iter().position(|(k, r, _)| *k == (axis, end) && *r >= reach);
+        let (idx, phi) = self.near(axis, end, samples, reach);
+        idx.iter().zip(phi).filter(|(_, p)| **p < reach).map(|(i, _)| *i).collect()
+    }
+
+    /// The samples near reversal (axis, end), in order, with their travel
+    /// past it: at least those below `reach` rad. Kept from the list made
+    /// for that reversal where it reaches as far, else made once more from
+    /// every sample (twice as wide as asked, or [`Columns::keep_reach`]):
+    /// only these samples' travel is kept, not every sample's.
+    fn near(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> (&[usize], &[f64]) {
+        // The shortest list kept that reaches as far.
+        let kept = (self.near.iter().enumerate())
+            .filter(|(_, l)| l.at == (axis, end) && l.reach >= reach)
+            .min_by(|a, b| a.1.reach.total_cmp(&b.1.reach))
+            .map(|(at, l)| (at, l.reach));
         let at = match kept {
-            Some(at) => at,
+            // Far wider than asked (a take-up zone from the spike search's
+            // list): a short list is drawn from it once, so that the
+            // refinements that ask again read a few samples, not all near.
+            Some((at, wide)) if wide > 4.0 * reach && reach > 0.0 => {
+                let list = &self.near[at];
+                let (idx, phi): (Vec<usize>, Vec<f64>) =
+                    list.idx.iter().zip(&list.phi).filter(|(_, p)| **p < 2.0 * reach).unzip();
+                self.near.push(NearList { at: (axis, end), reach: 2.0 * reach, idx, phi });
+                self.near.len() - 1
+            }
+            Some((at, _)) => at,
             None => {
                 // Kept a little wider than asked: the refinements ask again
                 // with a lost motion a little larger.
-                let wide = 2.0 * reach;
-                let idx: Vec<usize> = (0..travel.len()).filter(|&i| travel[i] < wide).collect();
-                self.near.retain(|(k, _, _)| *k != (axis, end));
-                self.near.push(((axis, end), wide, idx));
+                let wide = (2.0 * reach).max(self.keep_reach);
+                let (mut idx, mut phi) = (Vec::new(), Vec::new());
+                // The travel a piece at a time (a loop the compiler
+                // vectorises), then the samples within reach.
+                let mut travel = Vec::with_capacity(samples.len().min(MADE_PIECE));
+                for (k, piece) in samples.chunks(MADE_PIECE).enumerate() {
+                    travel.clear();
+                    travel.extend(piece.iter().map(|s| spike_phi(axis, end, s)));
+                    for (j, &p) in travel.iter().enumerate() {
+                        if p < wide {
+                            idx.push(k * MADE_PIECE + j);
+                            phi.push(p);
+                        }
+                    }
+                }
+                // (Pushed one by one: their spare capacity is let go.)
+                idx.shrink_to_fit();
+                phi.shrink_to_fit();
+                self.near.retain(|l| l.at != (axis, end));
+                self.near.push(NearList { at: (axis, end), reach: wide, idx, phi });
                 self.near.len() - 1
             }
         };
-        self.near[at].2.iter().copied().filter(|&i| travel[i] < reach).collect()
+        (&self.near[at].idx, &self.near[at].phi)
     }
 
-    /// The travel past reversal (axis, end) at every sample.
-    fn travel(&mut self, axis: u8, end: i8, samples: &[Sample]) -> &[f64] {
-        let at = self.travel_at(axis, end, samples);
-        &self.travel[at].1
-    }
-
-    /// Where [`Columns::travel`] keeps that of (axis, end), computed on the
-    /// first call.
-    fn travel_at(&mut self, axis: u8, end: i8, samples: &[Sample]) -> usize {
-        match self.travel.iter().position(|(k, _)| *k == (axis, end)) {
-            Some(at) => at,
-            None => {
-                let phi = samples.iter().map(|s| spike_phi(axis, end, s)).collect();
-                self.travel.push(((axis, end), phi));
-                self.travel.len() - 1
-            }
+    /// [`Columns::near`] of each reversal of `at` (none where `None`),
+    /// borrowed together.
+    fn near_lists(
+        &mut self,
+        at: &[Option<(u8, i8)>],
+        samples: &[Sample],
+        reach: f64,
+    ) -> Vec<Option<(&[usize], &[f64])>> {
+        for &(axis, end) in at.iter().flatten() {
+            self.near(axis, end, samples, reach);
         }
+        let lists = &self.near;
+        at.iter()
+            .map(|k| {
+                let l = lists.iter().find(|l| Some(l.at) == *k && l.reach >= reach)?;
+                Some((&l.idx[..], &l.phi[..]))
+            })
+            .collect()
+    }
+
+    /// Keeps every list of samples near a reversal out to `reach` rad at
+    /// least (with a column's margin), so that the spike search (which
+    /// reaches that far) and the columns after it do not scan the samples
+    /// again.
+    pub(crate) fn keep_near(&mut self, reach: f64) {
+        // A little more than the margin: the widest decay's own reach,
+        // made from its width by another rounding, may lie an ulp beyond.
+        self.keep_reach = self.keep_reach.max(reach_margin(reach) * (1.0 + 1e-6));
     }
 
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
     /// differ from a column known beforehand (the same values as
     /// [`column`], tested).
     fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Col {
-        // Reach past the reversal in radians, with a margin: basis decides
-        // at every sample within it.
-        let margin = |r: f64| r * (1.0 + 1e-9) + 1e-12;
+        let margin = reach_margin;
         match p {
             Param::Backlash { axis, end } => {
                 let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
                     Some(at) => self.steps[at].1.clone(),
                     None => {
-                        let coords = self
-                            .coords
-                            .get_or_insert_with(|| std::sync::Arc::new(Coordinates::of(samples)));
-                        let v = step_column(axis, end, coords);
-                        let step = self.wrap(v, None);
+                        let v = match self.base_steps.iter().find(|(k, _)| *k == (axis, end)) {
+                            Some((_, v)) => v.clone(),
+                            None => Arc::new(Stored::from_vec(step_column(
+                                axis,
+                                end,
+                                &Coordinates::of(samples),
+                            ))),
+                        };
+                        self.next_id += 1;
+                        let step = Col { id: self.next_id, v, patch: None };
                         self.steps.push((p, step.clone()));
                         step
                     }
@@ -304,14 +926,18 @@ impl Columns {
                 // step's changed by as much.
                 let radius_um = shape.radius_mm * 1000.0;
                 let reach = margin(std::f64::consts::PI * (b / (2.0 * radius_um)).sqrt());
-                let mut col = step.v.to_vec();
-                let mut delta = Vec::new();
-                for i in self.within(axis, end, samples, reach) {
-                    col[i] = basis(p, &samples[i], shape);
-                    if col[i].to_bits() != step[i].to_bits() {
-                        delta.push((i, col[i] - step[i]));
-                    }
-                }
+                let changed: Vec<(usize, f64)> = self
+                    .within(axis, end, samples, reach)
+                    .into_iter()
+                    .map(|i| (i, basis(p, &samples[i], shape)))
+                    .collect();
+                let delta: Vec<(usize, f64)> = changed
+                    .iter()
+                    .map(|&(i, v)| (i, v, step.get(i)))
+                    .filter(|(_, v, s)| v.to_bits() != s.to_bits())
+                    .map(|(i, v, s)| (i, v - s))
+                    .collect();
+                let col = Stored::patched(&step.v, &changed);
                 self.wrap(col, Some(Patch { of: step, delta }))
             }
             Param::Spike { axis, end } => {
@@ -322,23 +948,23 @@ impl Columns {
                     SpikeShape::Stick { breakaway_deg } => breakaway_deg.to_radians(),
                 };
                 let reach = margin(reach);
-                let mut col = vec![0.0; samples.len()];
-                let mut nonzero = Vec::new();
+                let (mut idx, mut val) = (Vec::new(), Vec::new());
                 for i in self.within(axis, end, samples, reach) {
-                    col[i] = basis(p, &samples[i], shape);
-                    if col[i] != 0.0 {
-                        nonzero.push(i);
+                    let v = basis(p, &samples[i], shape);
+                    if v != 0.0 {
+                        idx.push(i);
+                        val.push(v);
                     }
                 }
-                self.wrap_sparse(col, &nonzero)
+                self.wrap(Stored::from_nonzero(samples.len(), &idx, &val), None)
             }
-            _ => self.wrap(column(p, samples, shape), None),
+            _ => self.wrap(Stored::from_vec(column(p, samples, shape)), None),
         }
     }
 
-    /// A cache for the solves on `base`, sharing its samples' coordinates.
-    pub(crate) fn for_base(base: &Base) -> Columns {
-        Columns { coords: Some(base.coords.clone()), ..Columns::default() }
+    /// A cache for the solves on `base`, sharing its plain steps.
+    pub(crate) fn for_base(base: &Base) -> Columns<'y> {
+        Columns { base_steps: base.steps.clone(), ..Columns::default() }
     }
 
     /// The columns of `params` under `shape`.
@@ -356,7 +982,7 @@ impl Columns {
                 }
                 if let Param::Cyclic { axis, d, cos } = p {
                     // Both parts at once; the other is asked for next.
-                    let (sc, cc) = cyclic_columns(axis, d, samples, shape);
+                    let (sc, cc) = cyclic_pair(axis, d, samples, shape);
                     let other = Param::Cyclic { axis, d, cos: !cos };
                     self.cols.retain(|(q, _, _)| *q != p && *q != other);
                     let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
@@ -374,45 +1000,98 @@ impl Columns {
             .collect()
     }
 
-    /// [`Columns::wrap`] for a column whose nonzero samples are known, in
-    /// order: its support from them (the same as [`support`]'s).
-    fn wrap_sparse(&mut self, v: Vec<f64>, nonzero: &[usize]) -> Col {
+    /// A new column with a new id.
+    fn wrap(&mut self, v: Stored, patch: Option<Patch>) -> Col {
         self.next_id += 1;
-        let sup = std::sync::Arc::new(support_of(nonzero));
-        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch: None }
-    }
-
-    /// A new column with its support and a new id.
-    fn wrap(&mut self, v: Vec<f64>, patch: Option<Patch>) -> Col {
-        self.next_id += 1;
-        let sup = std::sync::Arc::new(support(&v));
-        let patch = patch.map(std::sync::Arc::new);
-        Col { id: self.next_id, v: std::sync::Arc::new(v), sup, patch }
+        Col { id: self.next_id, v: Arc::new(v), patch: patch.map(Arc::new) }
     }
 }
 
-/// A shaped design column, shared rather than copied, with where it is not
-/// zero and an id its products are cached under (a new id for every new
-/// shape constant).
+/// The samples near a reversal ([`Columns::near`]).
+#[derive(Debug)]
+struct NearList {
+    /// The reversal (axis, end).
+    at: (u8, i8),
+    /// Every sample whose travel past it is below this (rad) is listed.
+    reach: f64,
+    idx: Vec<usize>,
+    /// The travel past the reversal at each ([`spike_phi`]).
+    phi: Vec<f64>,
+}
+
+/// A column's reach past its reversal in radians, with a margin: basis
+/// decides at every sample within it.
+fn reach_margin(r: f64) -> f64 {
+    r * (1.0 + 1e-9) + 1e-12
+}
+
+/// The sine and cosine columns of one axis's cyclic error on run `d`
+/// ([`cyclic_columns`]'s values), kept over the run's samples alone and
+/// computed a piece of the run at a time, so that the trigonometry's
+/// scratch stays small beside the columns.
+fn cyclic_pair(axis: u8, d: i8, samples: &[Sample], shape: &Shape) -> (Stored, Stored) {
+    const PIECE: usize = 1 << 14;
+    let n = samples.len();
+    let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
+    let lo = samples.iter().position(on_run).unwrap_or(n);
+    let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
+    let (sc, cc) = if hi - lo <= PIECE {
+        cyclic_columns(axis, d, &samples[lo..hi], shape)
+    } else {
+        let (mut sc, mut cc) = (Vec::with_capacity(hi - lo), Vec::with_capacity(hi - lo));
+        for a in (lo..hi).step_by(PIECE) {
+            let (s, c) = cyclic_columns(axis, d, &samples[a..(a + PIECE).min(hi)], shape);
+            sc.extend_from_slice(&s);
+            cc.extend_from_slice(&c);
+        }
+        (sc, cc)
+    };
+    (Stored::from_window(n, lo, sc), Stored::from_window(n, lo, cc))
+}
+
+/// A shaped design column, shared rather than copied, with an id its
+/// products are cached under (a new id for every new shape constant).
 #[derive(Clone, Debug)]
 pub(crate) struct Col {
     id: u64,
-    v: std::sync::Arc<Vec<f64>>,
-    sup: std::sync::Arc<Vec<(usize, usize)>>,
+    v: Arc<Stored>,
     /// The column it differs from at a few samples, when it does.
-    patch: Option<std::sync::Arc<Patch>>,
+    patch: Option<Arc<Patch>>,
 }
 
 /// A column as another changed at a few samples: `v = of + Σ δᵢ·eᵢ`.
 #[derive(Debug)]
 pub(crate) struct Patch {
     of: Col,
+    /// The changes, at ascending samples.
     delta: Vec<(usize, f64)>,
 }
 
+impl Patch {
+    /// `Σ δᵢ·xᵢ` over the changes in order, the column's values read in
+    /// one walk.
+    fn delta_with(&self, x: &Stored) -> f64 {
+        let Values::Blocks(blocks) = &x.values else {
+            return self.delta.iter().map(|&(i, d)| d * x.get(i)).sum::<f64>();
+        };
+        // The block holding each sample, found by walking on from the last.
+        let mut b = 0;
+        let value = |i: usize, b: &mut usize| {
+            while *b < blocks.len() && blocks[*b].0 + blocks[*b].1.len() <= i {
+                *b += 1;
+            }
+            match blocks.get(*b) {
+                Some((s, v)) if *s <= i => v[i - s],
+                _ => 0.0,
+            }
+        };
+        self.delta.iter().map(|&(i, d)| d * value(i, &mut b)).sum::<f64>()
+    }
+}
+
 impl std::ops::Deref for Col {
-    type Target = [f64];
-    fn deref(&self) -> &[f64] {
+    type Target = Stored;
+    fn deref(&self) -> &Stored {
         &self.v
     }
 }
@@ -420,12 +1099,14 @@ impl std::ops::Deref for Col {
 /// Products of shaped columns with the base's and with each other, kept
 /// across the solves of one analysis: most solves change a few columns.
 #[derive(Debug, Default)]
-struct Products {
+struct Products<'y> {
     with_base: IdMap<u64, Vec<f64>>,
     pairs: IdMap<(u64, u64), f64>,
     /// The data the products below are with (every solve of an analysis
-    /// fits the same; another clears them).
-    y: Vec<f64>,
+    /// fits the same; another clears them), borrowed rather than copied:
+    /// while it is borrowed it cannot change, so the same slice is the
+    /// same data.
+    y: Option<&'y [f64]>,
     base_y: Vec<f64>,
     with_y: IdMap<u64, f64>,
 }
@@ -453,12 +1134,25 @@ impl std::hash::Hasher for IdHasher {
     }
 }
 
-impl Products {
+impl<'y> Products<'y> {
     /// `xᵀy` for every base column, then for each of `ecols`.
-    fn with_data(&mut self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
-        if self.y != y {
-            self.y = y.to_vec();
-            self.base_y = base.cols.iter().map(|c| dot(c, y)).collect();
+    fn with_data(&mut self, base: &Base, ecols: &[Col], y: &'y [f64]) -> Vec<f64> {
+        if !self.y.is_some_and(|old| std::ptr::eq(old, y) || old == y) {
+            self.y = Some(y);
+            self.base_y = if base.made {
+                let mut dots: Vec<_> =
+                    base.cols.iter().map(|_| crate::trig::Dot::new(y.len())).collect();
+                base.by_pieces(0, y.len(), |a, b, vals| {
+                    for ((dot, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
+                        for (s, e) in within(c.sup(), a, b) {
+                            dot.feed(s, &v[s - a..e - a], &y[s..e]);
+                        }
+                    }
+                });
+                dots.into_iter().map(crate::trig::Dot::finish).collect()
+            } else {
+                base.cols.iter().map(|c| c.dot_full(y)).collect()
+            };
             self.with_y.clear();
         }
         let mut out = self.base_y.clone();
@@ -476,7 +1170,7 @@ impl Products {
             Some(p) => {
                 self.col_data(&p.of, y) + p.delta.iter().map(|&(i, d)| d * y[i]).sum::<f64>()
             }
-            None => c.sup.iter().map(|&(lo, hi)| dot(&c[lo..hi], &y[lo..hi])).sum(),
+            None => c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &y[lo..hi])).sum(),
         };
         self.with_y.insert(c.id, v);
         v
@@ -491,16 +1185,12 @@ impl Products {
             Some(p) => {
                 let mut v = self.with_base(base, &p.of);
                 for (o, x) in v.iter_mut().zip(&base.cols) {
-                    *o += p.delta.iter().map(|&(i, d)| d * x[i]).sum::<f64>();
+                    *o += p.delta_with(x);
                 }
                 v
             }
-            None => base
-                .cols
-                .iter()
-                .zip(&base.support)
-                .map(|(x, sx)| dot_on(c, &c.sup, x, sx))
-                .collect(),
+            None if base.made => base.products_by_pieces(c),
+            None => base.cols.iter().map(|x| dot_on(c, x)).collect(),
         };
         self.with_base.insert(c.id, v.clone());
         v
@@ -513,13 +1203,9 @@ impl Products {
             return *v;
         }
         let v = match (&a.patch, &b.patch) {
-            (Some(p), _) => {
-                self.pair(&p.of, b) + p.delta.iter().map(|&(i, d)| d * b[i]).sum::<f64>()
-            }
-            (None, Some(p)) => {
-                self.pair(a, &p.of) + p.delta.iter().map(|&(i, d)| d * a[i]).sum::<f64>()
-            }
-            (None, None) => dot_on(a, &a.sup, b, &b.sup),
+            (Some(p), _) => self.pair(&p.of, b) + p.delta_with(b),
+            (None, Some(p)) => self.pair(a, &p.of) + p.delta_with(a),
+            (None, None) => dot_on(a, b),
         };
         self.pairs.insert(key, v);
         v
@@ -535,15 +1221,19 @@ impl Products {
 pub(crate) struct Base {
     params: Vec<Param>,
     dropped: Vec<Param>,
-    cols: Vec<std::sync::Arc<Vec<f64>>>,
+    cols: Vec<Arc<Stored>>,
     norms: Vec<f64>,
     /// `XᵀX` of the unscaled columns, row-major, for the normal-equation
     /// path of the intermediate solves ([`Normal`]).
     gram: Vec<f64>,
-    /// Where each column is not zero ([`support`]).
-    support: Vec<Vec<(usize, usize)>>,
-    /// The samples' coordinates as arrays, shared with the column cache.
-    coords: std::sync::Arc<Coordinates>,
+    /// The plain backlash step (no take-up zone) of each reversal, made
+    /// here from the coordinates as arrays and shared with the column
+    /// cache, which keeps no coordinates of its own.
+    steps: Vec<((u8, i8), Arc<Stored>)>,
+    /// Whether the columns are made where read ([`MADE_ABOVE`]): then the
+    /// passes over them make every column a piece of samples at a time
+    /// ([`Base::by_pieces`]), reading the coordinates once for all.
+    made: bool,
 }
 
 impl Base {
@@ -651,12 +1341,30 @@ fn support_of(nonzero: &[usize]) -> Vec<(usize, usize)> {
 }
 
 /// `aᵀb` over the overlap of their supports.
-fn dot_on(a: &[f64], sa: &[(usize, usize)], b: &[f64], sb: &[(usize, usize)]) -> f64 {
+fn dot_on(a: &Stored, b: &Stored) -> f64 {
+    let (sa, sb) = (a.sup(), b.sup());
     let (mut i, mut j, mut sum) = (0, 0, 0.0);
     while i < sa.len() && j < sb.len() {
         let (lo, hi) = (sa[i].0.max(sb[j].0), sa[i].1.min(sb[j].1));
         if lo < hi {
-            sum += dot(&a[lo..hi], &b[lo..hi]);
+            sum += match (a.one_slice(lo, hi), b.one_slice(lo, hi)) {
+                (Some(x), Some(y)) => dot(x, y),
+                (_, Some(y)) => a.dot_with(lo, hi, y),
+                (Some(x), None) => b.dot_with(lo, hi, x),
+                (None, None) => {
+                    // Both made or patched: a piece of each at a time (the
+                    // zeros fed add nothing).
+                    let mut acc = crate::trig::Dot::new(hi - lo);
+                    let (mut xa, mut xb) = (Vec::new(), Vec::new());
+                    for s in (lo..hi).step_by(MADE_PIECE) {
+                        let e = (s + MADE_PIECE).min(hi);
+                        a.range_into(s, e, &mut xa);
+                        b.range_into(s, e, &mut xb);
+                        acc.feed(s - lo, &xa, &xb);
+                    }
+                    acc.finish()
+                }
+            };
         }
         if sa[i].1 <= sb[j].1 {
             i += 1;
@@ -737,11 +1445,11 @@ struct Normal {
 impl Normal {
     /// `Err(j)` names the first near-dependent column (base columns first).
     /// The extra columns' products come from (and go to) `products`.
-    fn new(
+    fn new<'y>(
         base: &Base,
         ecols: &[Col],
-        products: &mut Products,
-        y: &[f64],
+        products: &mut Products<'y>,
+        y: &'y [f64],
         tol: f64,
     ) -> Result<Normal, usize> {
         let (k0, m) = (base.cols.len(), ecols.len());
@@ -787,20 +1495,67 @@ impl Normal {
     /// coefficients to the accuracy of a QR solve when κ²·ε is small.
     fn refine(&mut self, base: &Base, ecols: &[Col], r: &mut [f64]) {
         let k0 = base.cols.len();
-        let col = |j: usize| if j < k0 { &base.cols[j][..] } else { &ecols[j - k0][..] };
-        let sup = |j: usize| if j < k0 { &base.support[j][..] } else { &ecols[j - k0].sup[..] };
-        let mut delta: Vec<f64> = (0..self.k)
-            .map(|j| sup(j).iter().map(|&(lo, hi)| dot(&col(j)[lo..hi], &r[lo..hi])).sum::<f64>())
-            .zip(&self.scale)
-            .map(|(v, s)| v * s)
-            .collect();
+        let col = |j: usize| if j < k0 { &*base.cols[j] } else { &*ecols[j - k0].v };
+        let range_dots = |c: &Stored, r: &[f64]| -> f64 {
+            c.sup().iter().map(|&(lo, hi)| c.dot_with(lo, hi, &r[lo..hi])).sum::<f64>()
+        };
+        let mut delta: Vec<f64> = if base.made {
+            // The base's products over each range of its supports, fed a
+            // piece at a time, summed as above.
+            let mut dots: Vec<Vec<crate::trig::Dot>> = base
+                .cols
+                .iter()
+                .map(|c| c.sup().iter().map(|&(lo, hi)| crate::trig::Dot::new(hi - lo)).collect())
+                .collect();
+            base.by_pieces(0, r.len(), |a, b, vals| {
+                for ((dots, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
+                    let first = c.sup().partition_point(|&(_, e)| e <= a);
+                    for (&(lo, hi), dot) in c.sup()[first..].iter().zip(&mut dots[first..]) {
+                        if lo >= b {
+                            break;
+                        }
+                        let (s, e) = (lo.max(a), hi.min(b));
+                        dot.feed(s - lo, &v[s - a..e - a], &r[s..e]);
+                    }
+                }
+            });
+            let base_part =
+                dots.into_iter().map(|d| d.into_iter().map(|d| d.finish()).sum::<f64>());
+            base_part.chain(ecols.iter().map(|c| range_dots(c, r))).collect()
+        } else {
+            (0..self.k).map(|j| range_dots(col(j), r)).collect()
+        };
+        for (d, s) in delta.iter_mut().zip(&self.scale) {
+            *d *= s;
+        }
         forward(&self.l, self.k, &mut delta);
         backward(&self.l, self.k, &mut delta);
-        for (j, (d, s)) in delta.iter().zip(&self.scale).enumerate() {
-            let c = d * s;
-            self.coef[j] += c;
-            for &(lo, hi) in sup(j) {
-                crate::trig::sub_scaled(&mut r[lo..hi], c, &col(j)[lo..hi]);
+        let step: Vec<f64> = delta.iter().zip(&self.scale).map(|(d, s)| d * s).collect();
+        for (c, s) in self.coef.iter_mut().zip(&step) {
+            *c += s;
+        }
+        self.subtract(base, ecols, &step, r);
+    }
+
+    /// `r −= Σ c_j·col_j` over the columns in order (the base's first),
+    /// each over its support: the base's a piece at a time where they are
+    /// made (every sample still sees the columns in the same order).
+    fn subtract(&self, base: &Base, ecols: &[Col], coef: &[f64], r: &mut [f64]) {
+        let k0 = base.cols.len();
+        if base.made {
+            base.by_pieces(0, r.len(), |a, b, vals| {
+                for ((c, col), v) in coef.iter().zip(&base.cols).zip(vals) {
+                    for (s, e) in within(col.sup(), a, b) {
+                        crate::trig::sub_scaled(&mut r[s..e], *c, &v[s - a..e - a]);
+                    }
+                }
+            });
+        }
+        let from = if base.made { k0 } else { 0 };
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
+        for (c, col) in coef.iter().zip(cols).skip(from) {
+            for &(lo, hi) in col.sup() {
+                col.sub_scaled_from(lo, hi, *c, r);
             }
         }
     }
@@ -808,49 +1563,151 @@ impl Normal {
     /// `y` less the fitted columns.
     fn residual(&self, base: &Base, ecols: &[Col], y: &[f64]) -> Vec<f64> {
         let mut r = y.to_vec();
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
-        let sups = base.support.iter().map(|s| &s[..]).chain(ecols.iter().map(|c| &c.sup[..]));
-        for ((c, col), sup) in self.coef.iter().zip(cols).zip(sups) {
-            for &(lo, hi) in sup {
-                crate::trig::sub_scaled(&mut r[lo..hi], *c, &col[lo..hi]);
-            }
-        }
+        self.subtract(base, ecols, &self.coef, &mut r);
         r
     }
 }
 
-fn unit_norm(cols: &[Vec<f64>]) -> (Mat<f64>, Vec<f64>) {
-    let n = cols.first().map_or(0, Vec::len);
-    let norms: Vec<f64> = cols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
-    (Mat::from_fn(n, cols.len(), |i, j| cols[j][i] / norms[j]), norms)
+fn unit_norm(cols: &[Stored]) -> (Mat<f64>, Vec<f64>) {
+    let n = cols.first().map_or(0, |c| c.len);
+    let norms: Vec<f64> = cols.iter().map(|c| c.dot_self().sqrt().max(f64::MIN_POSITIVE)).collect();
+    let mut a = Mat::<f64>::zeros(n, cols.len());
+    for (j, (col, nrm)) in cols.iter().zip(&norms).enumerate() {
+        for (dst, v) in a.col_mut(j).iter_mut().zip(col.to_vec()) {
+            *dst = v / nrm;
+        }
+    }
+    (a, norms)
+}
+
+/// Above this many samples (both runs) the geometry-only columns and the
+/// plain steps are not kept but made again from the samples' coordinates
+/// wherever they are read ([`Values::Made`]): 24 bytes per sample instead
+/// of about a hundred. Below it they are kept (a few megabytes at most),
+/// since reading them is cheaper than making them again.
+const MADE_ABOVE: usize = 1 << 16;
+
+#[cfg(test)]
+thread_local! {
+    /// [`MADE_ABOVE`] for the tests that make every column so.
+    static MADE_ABOVE_IN_TESTS: std::cell::Cell<Option<usize>> = const { std::cell::Cell::new(None) };
 }
 
 impl Base {
+    /// For each piece `a..b` of `lo..hi` in order (at most [`MADE_PIECE`]
+    /// long), every column's values at its samples, to `f`; only those
+    /// within a column's support are to be read.
+    fn by_pieces(&self, lo: usize, hi: usize, mut f: impl FnMut(usize, usize, &[Vec<f64>])) {
+        let len = hi.saturating_sub(lo).min(MADE_PIECE);
+        let mut bufs: Vec<Vec<f64>> = self.cols.iter().map(|_| Vec::with_capacity(len)).collect();
+        for a in (lo..hi).step_by(MADE_PIECE) {
+            let b = (a + MADE_PIECE).min(hi);
+            for (buf, c) in bufs.iter_mut().zip(&self.cols) {
+                c.values_into(a, b, buf);
+            }
+            f(a, b, &bufs);
+        }
+    }
+
+    /// `cᵀx` ([`dot_on`]) for every column x, the columns made a piece at
+    /// a time over c's support.
+    fn products_by_pieces(&self, c: &Stored) -> Vec<f64> {
+        // Each column's overlaps with c's support in dot_on's order, with
+        // the product over each.
+        let mut dots: Vec<Overlaps> = self
+            .cols
+            .iter()
+            .map(|x| {
+                let mut overlaps = Vec::new();
+                for &(lo, hi) in c.sup() {
+                    for (s, e) in within(x.sup(), lo, hi) {
+                        overlaps.push((s, e, crate::trig::Dot::new(e - s)));
+                    }
+                }
+                overlaps
+            })
+            .collect();
+        let mut cv = Vec::new();
+        for &(lo, hi) in c.sup() {
+            self.by_pieces(lo, hi, |a, b, vals| {
+                c.values_into(a, b, &mut cv);
+                for (overlaps, v) in dots.iter_mut().zip(vals) {
+                    let first = overlaps.partition_point(|o| o.1 <= a);
+                    for (s, e, dot) in overlaps[first..].iter_mut().take_while(|o| o.0 < b) {
+                        let (p, q) = ((*s).max(a), (*e).min(b));
+                        dot.feed(p - *s, &cv[p - a..q - a], &v[p - a..q - a]);
+                    }
+                }
+            });
+        }
+        dots.into_iter()
+            .map(|overlaps| overlaps.into_iter().fold(0.0, |sum, (_, _, dot)| sum + dot.finish()))
+            .collect()
+    }
+
     /// Factors the columns of `params`, dropping those that are dependent.
     pub(crate) fn new(
         params: &[Param],
         samples: &[Sample],
         shape: &Shape,
     ) -> Result<Base, FitError> {
+        #[cfg(test)]
+        let limit = MADE_ABOVE_IN_TESTS.get().unwrap_or(MADE_ABOVE);
+        #[cfg(not(test))]
+        let limit = MADE_ABOVE;
+        Base::made_above(params, samples, shape, limit)
+    }
+
+    /// [`Base::new`], its columns made where read when there are more than
+    /// `limit` samples.
+    fn made_above(
+        params: &[Param],
+        samples: &[Sample],
+        shape: &Shape,
+        limit: usize,
+    ) -> Result<Base, FitError> {
         let mut params = params.to_vec();
-        let coords = std::sync::Arc::new(Coordinates::of(samples));
-        let mut cols: Vec<Vec<f64>> = params
+        let made = samples.len() > limit;
+        // Kept by the columns made from them; else needed only here, each
+        // column kept over its support as soon as it is made.
+        let coords = Arc::new(Coordinates::of(samples));
+        let mut cols: Vec<Stored> = params
             .iter()
-            .map(|&p| geometry_column(p, &coords).unwrap_or_else(|| column(p, samples, shape)))
+            .map(|&p| match geometry_column(p, &coords) {
+                Some(_) if made => Stored::made(p, &coords),
+                Some(v) => Stored::from_vec(v),
+                None => Stored::from_vec(column(p, samples, shape)),
+            })
             .collect();
+        let steps = (0..2u8)
+            .flat_map(|axis| [1i8, -1].map(|end| (axis, end)))
+            .map(|(axis, end)| {
+                let step = if made {
+                    Stored::made(Param::Backlash { axis, end }, &coords)
+                } else {
+                    Stored::from_vec(step_column(axis, end, &coords))
+                };
+                ((axis, end), Arc::new(step))
+            })
+            .collect();
+        drop(coords);
         let mut dropped = Vec::new();
         loop {
             let k = params.len();
             // Products over the overlaps of the columns' supports (a run's
             // own columns are zero on the other run).
-            let support: Vec<Vec<(usize, usize)>> = cols.iter().map(|c| support(c)).collect();
-            let mut gram = vec![0.0; k * k];
-            for i in 0..k {
-                for j in 0..=i {
-                    gram[i * k + j] = dot_on(&cols[i], &support[i], &cols[j], &support[j]);
-                    gram[j * k + i] = gram[i * k + j];
+            let gram = if made {
+                gram_by_blocks(&cols)
+            } else {
+                let mut gram = vec![0.0; k * k];
+                for i in 0..k {
+                    for j in 0..=i {
+                        gram[i * k + j] = dot_on(&cols[i], &cols[j]);
+                        gram[j * k + i] = gram[i * k + j];
+                    }
                 }
-            }
+                gram
+            };
             let norms: Vec<f64> =
                 (0..k).map(|j| gram[j * k + j].sqrt().max(f64::MIN_POSITIVE)).collect();
             // Cholesky of the unit-scaled Gram matrix proves independence
@@ -869,10 +1726,68 @@ impl Base {
                     continue;
                 }
             }
-            let cols = cols.into_iter().map(std::sync::Arc::new).collect();
-            return Ok(Base { params, dropped, cols, norms, gram, support, coords });
+            let cols = cols.into_iter().map(Arc::new).collect();
+            return Ok(Base { params, dropped, cols, norms, gram, steps, made });
         }
     }
+}
+
+/// The overlaps of two supports (`lo..hi`, in order), each with the
+/// product of two columns over it, fed a piece at a time.
+type Overlaps = Vec<(usize, usize, crate::trig::Dot)>;
+
+/// The Gram matrix of `cols` (row-major), [`dot_on`]'s products to the bit,
+/// with the columns made a block of samples at a time: a scratch of a block
+/// per column, not the whole columns, and each product fed a block at a
+/// time ([`crate::trig::Dot`]; the values fed outside a column's support
+/// are zeros, which add nothing).
+fn gram_by_blocks(cols: &[Stored]) -> Vec<f64> {
+    const BLOCK: usize = 1 << 14;
+    let (k, n) = (cols.len(), cols.first().map_or(0, |c| c.len));
+    // Each pair's overlaps of supports, as dot_on takes them, with the
+    // product over each.
+    let mut pairs: Vec<(usize, usize, Overlaps)> = Vec::new();
+    for i in 0..k {
+        for j in 0..=i {
+            let (sa, sb) = (cols[i].sup(), cols[j].sup());
+            let (mut a, mut b, mut overlaps) = (0, 0, Vec::new());
+            while a < sa.len() && b < sb.len() {
+                let (lo, hi) = (sa[a].0.max(sb[b].0), sa[a].1.min(sb[b].1));
+                if lo < hi {
+                    overlaps.push((lo, hi, crate::trig::Dot::new(hi - lo)));
+                }
+                if sa[a].1 <= sb[b].1 {
+                    a += 1;
+                } else {
+                    b += 1;
+                }
+            }
+            pairs.push((i, j, overlaps));
+        }
+    }
+    let mut bufs: Vec<Vec<f64>> = cols.iter().map(|_| Vec::with_capacity(BLOCK)).collect();
+    for a in (0..n).step_by(BLOCK) {
+        let b = (a + BLOCK).min(n);
+        for (buf, c) in bufs.iter_mut().zip(cols) {
+            c.values_into(a, b, buf);
+        }
+        for (i, j, overlaps) in &mut pairs {
+            for (lo, hi, dot) in overlaps.iter_mut() {
+                let (s, e) = ((*lo).max(a), (*hi).min(b));
+                if s < e {
+                    let (x, y) = (&bufs[*i], &bufs[*j]);
+                    dot.feed(s - *lo, &x[s - a..e - a], &y[s - a..e - a]);
+                }
+            }
+        }
+    }
+    let mut gram = vec![0.0; k * k];
+    for (i, j, overlaps) in pairs {
+        let sum = overlaps.into_iter().fold(0.0, |sum, (_, _, dot)| sum + dot.finish());
+        gram[i * k + j] = sum;
+        gram[j * k + i] = sum;
+    }
+    gram
 }
 
 /// Least squares of `y` on the base and the `extra` columns, by the
@@ -883,13 +1798,13 @@ impl Base {
 /// explicit residual (κ²·ε ≤ 2·10⁻⁸, so the refined coefficients are those
 /// of a QR solve to the printed digit). Otherwise by Householder QR
 /// ([`solve_qr`]), which decides what is dependent and drops it.
-pub(crate) fn solve_with(
+pub(crate) fn solve_with<'y>(
     base: &Base,
     extra: &[Param],
     samples: &[Sample],
-    y: &[f64],
+    y: &'y [f64],
     shape: &Shape,
-    cache: &mut Columns,
+    cache: &mut Columns<'y>,
     stats: Stats,
 ) -> Result<Solution, FitError> {
     let n = samples.len();
@@ -988,12 +1903,12 @@ fn solve_qr(
         // The base's columns were kept independent by its own QR; a shaped
         // column is dependent when its pivot vanishes.
         let enorms: Vec<f64> =
-            ecols.iter().map(|c| dot(c, c).sqrt().max(f64::MIN_POSITIVE)).collect();
+            ecols.iter().map(|c| c.dot_self().sqrt().max(f64::MIN_POSITIVE)).collect();
         let norms: Vec<f64> = base.norms.iter().chain(&enorms).copied().collect();
         let mut a = Mat::<f64>::zeros(n, k + 1);
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (j, (col, nrm)) in cols.zip(&norms).enumerate() {
-            for (dst, v) in a.col_mut(j).iter_mut().zip(col) {
+            for (dst, v) in a.col_mut(j).iter_mut().zip(col.to_vec()) {
                 *dst = v / nrm;
             }
         }
@@ -1015,10 +1930,14 @@ fn solve_qr(
         }
         let coef: Vec<f64> = x.iter().zip(&norms).map(|(c, nrm)| c / nrm).collect();
         let mut residual = y.to_vec();
-        let cols = base.cols.iter().map(|c| &c[..]).chain(ecols.iter().map(|c| &c[..]));
+        let cols = base.cols.iter().map(|c| &**c).chain(ecols.iter().map(|c| &*c.v));
         for (c, col) in coef.iter().zip(cols) {
-            for (ri, v) in residual.iter_mut().zip(col) {
-                *ri -= c * v;
+            for &(lo, hi) in col.sup() {
+                col.for_pieces(lo, hi, |s, x| {
+                    for (ri, v) in residual[s..s + x.len()].iter_mut().zip(x) {
+                        *ri -= c * v;
+                    }
+                });
             }
         }
         let rss: f64 = dot(&residual, &residual);
@@ -1199,13 +2118,13 @@ pub(crate) struct Fixed<'a> {
 
 impl<'a> Fixed<'a> {
     /// The base and the `fixed` shaped columns under `shape`.
-    pub(crate) fn new(
+    pub(crate) fn new<'y>(
         base: &'a Base,
         fixed: &[Param],
         samples: &[Sample],
-        y: &[f64],
+        y: &'y [f64],
         shape: &Shape,
-        cache: &mut Columns,
+        cache: &mut Columns<'y>,
     ) -> Fixed<'a> {
         let k0 = base.cols.len();
         let mut ecols = cache.get(fixed, samples, shape);
@@ -1249,9 +2168,22 @@ impl<'a> Fixed<'a> {
             let (lo, hi) = (col.idx[start], col.idx[t - 1] + 1);
             let v = &col.val[start..t];
             b += dot(&self.residual[lo..hi], v);
-            for (j, c) in w.iter_mut().enumerate() {
-                let f = if j < k0 { &self.base.cols[j][..] } else { &self.ecols[j - k0][..] };
-                *c += dot(&f[lo..hi], v) * self.scale[j];
+            if self.base.made {
+                // The base's columns made a piece at a time over the run.
+                let mut dots: Vec<_> = (0..k0).map(|_| crate::trig::Dot::new(hi - lo)).collect();
+                self.base.by_pieces(lo, hi, |a, e, vals| {
+                    for (dot, x) in dots.iter_mut().zip(vals) {
+                        dot.feed(a - lo, &x[..e - a], &v[a - lo..e - lo]);
+                    }
+                });
+                for ((c, dot), s) in w.iter_mut().zip(dots).zip(&self.scale) {
+                    *c += dot.finish() * s;
+                }
+            }
+            let from = if self.base.made { k0 } else { 0 };
+            for (j, c) in w.iter_mut().enumerate().skip(from) {
+                let f = if j < k0 { &*self.base.cols[j] } else { &*self.ecols[j - k0].v };
+                *c += f.dot_with(lo, hi, v) * self.scale[j];
             }
         }
         forward(&self.l, k, &mut w);
@@ -1265,16 +2197,40 @@ impl<'a> Fixed<'a> {
     /// products of a few samples each ([`Fixed::prepare_rows`]).
     fn rows(&self, idx: &[usize]) -> Vec<f64> {
         // The columns resolved once, not per value.
-        let cols: Vec<&[f64]> = (self.base.cols.iter().map(|c| &c[..]))
-            .chain(self.ecols.iter().map(|c| &c[..]))
+        let cols: Vec<&Stored> = (self.base.cols.iter().map(|c| &**c))
+            .chain(self.ecols.iter().map(|c| &*c.v))
             .take(self.k)
             .collect();
-        let mut rows = vec![0.0; idx.len() * (self.k + 1)];
-        for (row, &i) in rows.chunks_exact_mut(self.k + 1).zip(idx) {
-            for ((r, f), s) in row.iter_mut().zip(&cols).zip(&self.scale) {
-                *r = f[i] * s;
+        let w = self.k + 1;
+        let mut rows = vec![0.0; idx.len() * w];
+        // By runs of consecutive samples: each column's values there as one
+        // slice where it keeps them so (else gathered), then row by row.
+        let mut gathered: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
+        let mut t = 0;
+        while t < idx.len() {
+            let mut e = t + 1;
+            while e < idx.len() && idx[e] == idx[e - 1] + 1 {
+                e += 1;
             }
-            row[self.k] = self.residual[i];
+            let (lo, hi) = (idx[t], idx[e - 1] + 1);
+            let vals: Vec<&[f64]> = cols
+                .iter()
+                .zip(&mut gathered)
+                .map(|(f, g)| match f.one_slice(lo, hi) {
+                    Some(v) => v,
+                    None => {
+                        f.range_into(lo, hi, g);
+                        &g[..]
+                    }
+                })
+                .collect();
+            for (k, row) in rows[t * w..e * w].chunks_exact_mut(w).enumerate() {
+                for ((r, v), sc) in row.iter_mut().zip(&vals).zip(&self.scale) {
+                    *r = v[k] * sc;
+                }
+                row[self.k] = self.residual[lo + k];
+            }
+            t = e;
         }
         rows
     }
@@ -1410,54 +2366,49 @@ impl Sparse {
 }
 
 /// The samples near one reversal that a spike column can reach: their
-/// indices and their travel φ past it, computed once per search so that a
-/// candidate shape costs one evaluation per sample it reaches.
+/// indices and their travel φ past it, so that a candidate shape costs one
+/// evaluation per sample it reaches. The decays' are the column cache's own
+/// lists, borrowed ([`Columns::near_lists`]); the sticks' a few of them.
 #[derive(Debug)]
-struct Near {
+struct Near<'c> {
     axis: usize,
-    idx: Vec<usize>,
-    phi: Vec<f64>,
+    /// The samples, ascending, with their travel; only those whose travel
+    /// is below `reach` are these.
+    idx: Cow<'c, [usize]>,
+    phi: Cow<'c, [f64]>,
+    reach: f64,
     /// cos φ, for the stick shapes (empty where only decays are tried).
     cos_phi: Vec<f64>,
     b_um: f64,
 }
 
-impl Near {
-    /// From the travel past the reversal at every sample, which the
-    /// column cache keeps ([`Columns`]).
+impl<'c> Near<'c> {
+    /// From the samples near the reversal of `param` and their travel past
+    /// it (`near`: at least those below `reach_rad`).
     fn new(
         param: Param,
-        cache: &mut Columns,
-        samples: &[Sample],
+        near: Option<(&'c [usize], &'c [f64])>,
         shape: &Shape,
         reach_rad: f64,
-    ) -> Near {
-        let Param::Spike { axis, end } = param else {
-            return Near {
-                axis: 0,
-                idx: Vec::new(),
-                phi: Vec::new(),
-                cos_phi: Vec::new(),
-                b_um: 0.0,
-            };
+    ) -> Near<'c> {
+        let (Param::Spike { axis, end }, Some((idx, phi))) = (param, near) else {
+            let (idx, phi) = (Cow::Borrowed(&[][..]), Cow::Borrowed(&[][..]));
+            return Near { axis: 0, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
         };
-        let (idx, phi) = cache
-            .travel(axis, end, samples)
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| **p < reach_rad)
-            .unzip();
         let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
-        Near { axis: axis as usize, idx, phi, cos_phi: Vec::new(), b_um }
+        let (idx, phi) = (Cow::Borrowed(idx), Cow::Borrowed(phi));
+        Near { axis: axis as usize, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
     }
 
     /// The samples of these within `reach_rad` of the reversal, with their
     /// cos φ for the stick shapes.
-    fn within(&self, reach_rad: f64) -> Near {
+    fn within(&self, reach_rad: f64) -> Near<'static> {
+        let reach = reach_rad.min(self.reach);
         let (idx, phi): (Vec<usize>, Vec<f64>) =
-            self.idx.iter().zip(&self.phi).filter(|(_, p)| **p < reach_rad).unzip();
+            self.idx.iter().zip(&self.phi[..]).filter(|(_, p)| **p < reach).unzip();
         let cos_phi = phi.iter().map(|p| p.cos()).collect();
-        Near { axis: self.axis, idx, phi, cos_phi, b_um: self.b_um }
+        let (idx, phi) = (Cow::Owned(idx), Cow::Owned(phi));
+        Near { axis: self.axis, idx, phi, reach, cos_phi, b_um: self.b_um }
     }
 
     /// The column of this spike under `spike`, its zeros left out, with
@@ -1467,7 +2418,10 @@ impl Near {
         let mut out = Sparse { idx: Vec::with_capacity(n), val: Vec::with_capacity(n) };
         let mut at = Vec::with_capacity(n);
         let on = spike.on(radius_um, self.b_um);
-        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi).enumerate() {
+        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
+            if p >= self.reach {
+                continue;
+            }
             let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.idx.push(i);
@@ -1489,7 +2443,7 @@ impl Near {
 /// less than none.
 pub(crate) fn scan_lag(
     dirs: &[i8],
-    unlagged: &[Unlagged; 2],
+    unlagged: &Unlagged<'_>,
     y: &[f64],
     radius_mm: f64,
     pitches: [Option<f64>; 2],
@@ -1499,9 +2453,9 @@ pub(crate) fn scan_lag(
     let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
         let lag = crate::model::Lag::new(lag_deg * k);
         let mut out = (0.0, 0.0, 0.0);
-        for (un, p) in unlagged.iter().zip(pitches) {
+        for (axis, p) in (0..2u8).zip(pitches) {
             let Some(p) = p else { continue };
-            let scan = CyclicScan::at_lag(un, y, radius_mm, lag);
+            let scan = CyclicScan::at_lag(unlagged, axis, y, radius_mm, lag, true);
             let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
             // Derivatives by the lag in degrees.
             out = (out.0 + r, out.1 + g * k, out.2 + h * k * k);
@@ -1527,56 +2481,84 @@ pub(crate) fn scan_lag(
 /// The inputs of one axis's cyclic 2×2 problems for one lag laid out flat, so a
 /// pitch search reads 16 bytes per sample per candidate instead of the whole
 /// sample: each sample's projection on the axis (at the lagged angle) and
-/// its deviation, in runs of one direction.
+/// its deviation, in blocks of consecutive samples of one direction.
 pub(crate) struct CyclicScan<'a> {
-    /// Borrowed from the [`Unlagged`] projections at no lag.
-    proj: std::borrow::Cow<'a, [f64]>,
-    /// The projections' derivative by the lag, for the lag's Newton steps.
-    dproj: std::borrow::Cow<'a, [f64]>,
+    /// Per block: its samples `lo..hi`, its direction, the projections
+    /// (borrowed from [`Unlagged`] at no lag) and their derivative by the
+    /// lag for the lag's Newton steps (empty where not asked for).
+    blocks: Vec<Block<'a>>,
     y: &'a [f64],
-    /// Index ranges of consecutive samples of one run, with its direction.
-    runs: std::borrow::Cow<'a, [(usize, usize, i8)]>,
     radius_mm: f64,
 }
 
-/// One axis's projections at no lag, from which those at any lag follow by
+/// Consecutive samples `lo..hi` of one direction `d` with two arrays over
+/// them: cos θ and sin θ in [`Unlagged`], the projections and their
+/// derivative by the lag in [`CyclicScan`].
+struct Block<'a> {
+    lo: usize,
+    hi: usize,
+    d: i8,
+    first: Cow<'a, [f64]>,
+    second: Cow<'a, [f64]>,
+}
+
+/// The samples' cos θ and sin θ, in blocks of consecutive samples of one
+/// direction, from which either axis's projections at any lag follow by
 /// angle addition without reading the samples again: at lag φ the
 /// projection is `u·cos φ + v·sin φ` and its derivative by φ is
 /// `v·cos φ − u·sin φ` (for A `u = cos θ`, `v = d·sin θ`; for B
 /// `u = sin θ`, `v = −d·cos θ`), the same bits as [`Lag::turn`] since
-/// d = ±1 only changes signs.
-pub(crate) struct Unlagged {
-    u: Vec<f64>,
-    v: Vec<f64>,
-    /// Index ranges of consecutive samples of one run, with its direction.
-    runs: Vec<(usize, usize, i8)>,
+/// d = ±1 only changes signs. A block that is one run borrows the run's
+/// own cos θ and sin θ.
+pub(crate) struct Unlagged<'a> {
+    /// Per block: its samples `lo..hi`, its direction, cos θ and sin θ.
+    blocks: Vec<Block<'a>>,
 }
 
-impl Unlagged {
-    /// The projections and their derivatives at `lag`.
-    fn turned(&self, lag: crate::model::Lag) -> (Vec<f64>, Vec<f64>) {
-        let (c, s) = lag.cos_sin();
-        let proj = self.u.iter().zip(&self.v).map(|(u, v)| u * c + v * s).collect();
-        let dproj = self.u.iter().zip(&self.v).map(|(u, v)| v * c - u * s).collect();
-        (proj, dproj)
+use std::borrow::Cow;
+
+impl<'a> Unlagged<'a> {
+    /// From the runs in the order the design lays out their samples: runs
+    /// of one direction in a row make one block (copied together).
+    pub(crate) fn of_runs(runs: &'a [RunPoints]) -> Unlagged<'a> {
+        let mut blocks = Vec::new();
+        let mut lo = 0;
+        for group in runs.chunk_by(|a, b| (a.direction.sign() < 0.0) == (b.direction.sign() < 0.0))
+        {
+            let d = if group[0].direction.sign() < 0.0 { -1 } else { 1 };
+            let n: usize = group.iter().map(|r| r.theta.len()).sum();
+            let (cos, sin) = match group {
+                [r] => {
+                    (Cow::Borrowed(&r.cos[..r.theta.len()]), Cow::Borrowed(&r.sin[..r.theta.len()]))
+                }
+                _ => (
+                    Cow::Owned(
+                        group.iter().flat_map(|r| &r.cos[..r.theta.len()]).copied().collect(),
+                    ),
+                    Cow::Owned(
+                        group.iter().flat_map(|r| &r.sin[..r.theta.len()]).copied().collect(),
+                    ),
+                ),
+            };
+            blocks.push(Block { lo, hi: lo + n, d, first: cos, second: sin });
+            lo += n;
+        }
+        Unlagged { blocks }
     }
 
-    pub(crate) fn new(axis: u8, samples: &[Sample]) -> Unlagged {
-        let (u, v) = if axis == 0 {
-            (samples.iter().map(|s| s.cos).collect(), samples.iter().map(|s| s.d * s.sin).collect())
-        } else {
-            (
-                samples.iter().map(|s| s.sin).collect(),
-                samples.iter().map(|s| -(s.d * s.cos)).collect(),
-            )
-        };
-        let mut runs: Vec<(usize, usize, i8)> = Vec::new();
+    /// From the samples, copying their cos θ and sin θ.
+    #[cfg(test)]
+    pub(crate) fn of_samples(samples: &[Sample]) -> Unlagged<'static> {
+        let mut blocks = Vec::new();
         let mut lo = 0;
         for run in samples.chunk_by(|a, b| (a.d < 0.0) == (b.d < 0.0)) {
-            runs.push((lo, lo + run.len(), if run[0].d < 0.0 { -1 } else { 1 }));
+            let d = if run[0].d < 0.0 { -1 } else { 1 };
+            let cos = Cow::Owned(run.iter().map(|s| s.cos).collect());
+            let sin = Cow::Owned(run.iter().map(|s| s.sin).collect());
+            blocks.push(Block { lo, hi: lo + run.len(), d, first: cos, second: sin });
             lo += run.len();
         }
-        Unlagged { u, v, runs }
+        Unlagged { blocks }
     }
 }
 
@@ -1589,43 +2571,64 @@ impl<'a> CyclicScan<'a> {
         radius_mm: f64,
         lag: crate::model::Lag,
     ) -> CyclicScan<'a> {
-        use std::borrow::Cow;
-        let un = Unlagged::new(axis, samples);
-        let (proj, dproj) = if lag.rad == 0.0 { (un.u, un.v) } else { un.turned(lag) };
-        CyclicScan {
-            proj: Cow::Owned(proj),
-            dproj: Cow::Owned(dproj),
-            y,
-            runs: Cow::Owned(un.runs),
-            radius_mm,
-        }
+        let un = Unlagged::of_samples(samples);
+        let scan = CyclicScan::at_lag(&un, axis, y, radius_mm, lag, true);
+        let own = |c: Cow<'_, [f64]>| -> Cow<'a, [f64]> { Cow::Owned(c.into_owned()) };
+        let blocks = scan.blocks.into_iter().map(|b| Block {
+            first: own(b.first),
+            second: own(b.second),
+            ..b
+        });
+        CyclicScan { blocks: blocks.collect(), y, radius_mm }
     }
 
-    /// The scan at `lag` from the projections at none (borrowed at none).
+    /// The scan of `axis` at `lag` from the cos θ and sin θ at none (the
+    /// projections borrowed at none), with the projections' derivative by
+    /// the lag where `by_lag`.
     pub(crate) fn at_lag(
-        un: &'a Unlagged,
+        un: &'a Unlagged<'_>,
+        axis: u8,
         y: &'a [f64],
         radius_mm: f64,
         lag: crate::model::Lag,
+        by_lag: bool,
     ) -> CyclicScan<'a> {
-        use std::borrow::Cow;
-        let (proj, dproj) = if lag.rad == 0.0 {
-            (Cow::Borrowed(&un.u[..]), Cow::Borrowed(&un.v[..]))
-        } else {
-            let (p, d) = un.turned(lag);
-            (Cow::Owned(p), Cow::Owned(d))
-        };
-        CyclicScan { proj, dproj, y, runs: Cow::Borrowed(&un.runs[..]), radius_mm }
+        let (c, s) = lag.cos_sin();
+        let blocks = un
+            .blocks
+            .iter()
+            .map(|b| {
+                let (cos, sin) = (&b.first[..], &b.second[..]);
+                let (u, w) = if axis == 0 { (cos, sin) } else { (sin, cos) };
+                // v = d·sin θ for A, −(d·cos θ) for B: a product by ±1,
+                // exact either way, so (−d)·cos θ has the same bits.
+                let dv = if axis == 0 { f64::from(b.d) } else { -f64::from(b.d) };
+                let v = |w: f64| dv * w;
+                let (proj, dproj): (Cow<'a, [f64]>, Cow<'a, [f64]>) = if lag.rad == 0.0 {
+                    let dproj = if by_lag { w.iter().map(|&w| v(w)).collect() } else { Vec::new() };
+                    (Cow::Borrowed(u), Cow::Owned(dproj))
+                } else {
+                    let proj = u.iter().zip(w).map(|(&u, &w)| u * c + v(w) * s).collect();
+                    let dproj = if by_lag {
+                        u.iter().zip(w).map(|(&u, &w)| v(w) * c - u * s).collect()
+                    } else {
+                        Vec::new()
+                    };
+                    (Cow::Owned(proj), Cow::Owned(dproj))
+                };
+                Block { lo: b.lo, hi: b.hi, d: b.d, first: proj, second: dproj }
+            })
+            .collect();
+        CyclicScan { blocks, y, radius_mm }
     }
 
     /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
     fn sums<const M: u8>(&self, omega: f64) -> [[f64; 16]; 2] {
         let mut sums = [[0.0f64; 16]; 2];
-        for &(lo, hi, d) in self.runs.iter() {
-            let dproj = if M == by::PROJ { &self.dproj[lo..hi] } else { &[][..] };
-            let got =
-                crate::trig::cyclic_sums::<M>(&self.proj[lo..hi], dproj, &self.y[lo..hi], omega);
-            for (acc, v) in sums[usize::from(d < 0)].iter_mut().zip(got) {
+        for b in &self.blocks {
+            let dproj = if M == by::PROJ { &b.second[..] } else { &[][..] };
+            let got = crate::trig::cyclic_sums::<M>(&b.first, dproj, &self.y[b.lo..b.hi], omega);
+            for (acc, v) in sums[usize::from(b.d < 0)].iter_mut().zip(got) {
                 *acc += v;
             }
         }
@@ -1739,7 +2742,7 @@ impl<'a> CyclicScan<'a> {
 /// exact residual, and the better kept: the spectrum only starts the search.
 pub(crate) fn scan_pitch(
     axis: u8,
-    unlagged: &Unlagged,
+    unlagged: &Unlagged<'_>,
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1782,7 +2785,7 @@ pub(crate) fn scan_pitch(
 /// The spectrum and refinement of [`scan_pitch`], with its FFT and buffers.
 #[allow(clippy::type_complexity)] // the FFT with its two buffers
 fn pitch_spectrum(
-    (axis, unlagged): (u8, &Unlagged),
+    (axis, unlagged): (u8, &Unlagged<'_>),
     dirs: &[i8],
     samples: &[Sample],
     y: &[f64],
@@ -1848,7 +2851,7 @@ fn pitch_spectrum(
     {
         peaks.truncate(1);
     }
-    let scan = CyclicScan::at_lag(unlagged, y, r, shape.lag);
+    let scan = CyclicScan::at_lag(unlagged, axis, y, r, shape.lag, false);
     let starts: Vec<_> = peaks
         .into_iter()
         .map(|k| {
@@ -1895,6 +2898,17 @@ fn pitch_spectrum(
     best.map(|(p, _)| p.clamp(lo, hi))
 }
 
+/// How far past its reversal (rad) any candidate of the spike search
+/// reaches: DECAY_REACH widths or the widest breakaway bracket.
+pub(crate) fn spike_reach(widths_deg: &[f64], breakaways_deg: &[f64]) -> f64 {
+    let reach_deg = widths_deg
+        .iter()
+        .map(|w| crate::model::DECAY_REACH * w)
+        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
+        .fold(0.0, f64::max);
+    reach_deg.to_radians().min(std::f64::consts::TAU)
+}
+
 /// Chooses the spike shapes by the residual the whole model leaves: one
 /// decay for both axes from `widths_deg`, then for each axis with spikes in
 /// turn the best of that and a stick breaking away at each of
@@ -1902,15 +2916,15 @@ fn pitch_spectrum(
 /// is scored by a Gram update of its own spike columns against the rest,
 /// factored once ([`Fixed`]).
 #[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
-pub(crate) fn scan_spike_shape(
+pub(crate) fn scan_spike_shape<'y>(
     base: &Base,
     extra: &[Param],
     samples: &[Sample],
-    y: &[f64],
+    y: &'y [f64],
     shape: &Shape,
     widths_deg: &[f64],
     breakaways_deg: &[f64],
-    cache: &mut Columns,
+    cache: &mut Columns<'y>,
 ) -> Result<[SpikeShape; 2], FitError> {
     let spikes_of = |axis: Option<u8>| -> Vec<Param> {
         extra
@@ -1924,52 +2938,75 @@ pub(crate) fn scan_spike_shape(
     };
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
-    // Every candidate reaches at most DECAY_REACH widths or the widest
-    // breakaway bracket past its reversal.
-    let reach_deg = widths_deg
+    let reach = spike_reach(widths_deg, breakaways_deg);
+    let at: Vec<Option<(u8, i8)>> = all
         .iter()
-        .map(|w| crate::model::DECAY_REACH * w)
-        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
-        .fold(0.0, f64::max);
-    let reach = reach_deg.to_radians().min(std::f64::consts::TAU);
-    let near: Vec<Near> = all.iter().map(|&p| Near::new(p, cache, samples, shape, reach)).collect();
+        .map(|p| match *p {
+            Param::Spike { axis, end } => Some((axis, end)),
+            _ => None,
+        })
+        .collect();
+    let lists = cache.near_lists(&at, samples, reach);
+    let near: Vec<Near> =
+        all.iter().zip(lists).map(|(&p, l)| Near::new(p, l, shape, reach)).collect();
     // A stick reaches only its widest breakaway bracket.
     let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
     let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
     // A stick column spans a few samples per run: its products come from
-    // rows of the fixed model at the samples it can reach.
-    let stick_rows: Vec<Vec<f64>> = near_stick.iter().map(|n| fixed.rows(&n.idx)).collect();
+    // rows of the fixed model at the samples it can reach, made for the
+    // reversals of the axes `axes` while their sticks are tried (every
+    // reversal's at once would hold the fixed model's k values per sample
+    // near all four).
+    let rows_of = |axes: &dyn Fn(usize) -> bool| -> Vec<Option<Vec<f64>>> {
+        near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
+    };
     let radius_um = shape.radius_mm * 1000.0;
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
-    let cols = |spike: [SpikeShape; 2], axes: &dyn Fn(usize) -> bool| -> Vec<Option<Prepared>> {
+    let cols = |spike: [SpikeShape; 2],
+                axes: &dyn Fn(usize) -> bool,
+                rows: &[Option<Vec<f64>>]|
+     -> Vec<Option<Prepared>> {
         near.iter()
-            .zip(near_stick.iter().zip(&stick_rows))
-            .map(|(n, (ns, rows))| {
+            .zip(&near_stick)
+            .enumerate()
+            .map(|(r, (n, ns))| {
                 if !axes(n.axis) {
                     return None;
                 }
                 // A shape that reaches too few samples would fit their
                 // noise: such a candidate leaves its spike out.
-                if matches!(spike[n.axis], SpikeShape::Stick { .. }) {
-                    let (col, at) = ns.column(spike[n.axis], radius_um);
-                    (col.support() >= crate::identify::MIN_SUPPORT)
-                        .then(|| fixed.prepare_rows(col, rows, &at))
-                } else {
-                    let col = n.column(spike[n.axis], radius_um).0;
-                    (col.support() >= crate::identify::MIN_SUPPORT).then(|| fixed.prepare(col))
+                let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
+                match (spike[n.axis], rows.get(r).and_then(Option::as_deref)) {
+                    (SpikeShape::Stick { .. }, Some(rows)) => {
+                        let (col, at) = ns.column(spike[n.axis], radius_um);
+                        enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
+                    }
+                    // (Rows are made for every stick tried.)
+                    (SpikeShape::Stick { .. }, None) => {
+                        let col = ns.column(spike[n.axis], radius_um).0;
+                        enough(&col).then(|| fixed.prepare(col))
+                    }
+                    (SpikeShape::Decay { .. }, _) => {
+                        let col = n.column(spike[n.axis], radius_um).0;
+                        enough(&col).then(|| fixed.prepare(col))
+                    }
                 }
             })
             .collect()
     };
+    let is_stick = |s: SpikeShape| matches!(s, SpikeShape::Stick { .. });
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = fixed.rss_with(&cols(c, &|_| true).iter().flatten().collect::<Vec<_>>());
+        let r = fixed.rss_with(&cols(c, &|_| true, &[]).iter().flatten().collect::<Vec<_>>());
         if r < best.1 {
             best = (c, r);
         }
     }
+    // The rows of the axis last searched, for the next one's view of its
+    // sticks.
+    let mut last: Option<(usize, Vec<Option<Vec<f64>>>)> = None;
     for axis in 0..2usize {
         let mine = spikes_of(Some(axis as u8));
         if mine.is_empty() {
@@ -1983,9 +3020,13 @@ pub(crate) fn scan_spike_shape(
             c[axis] = SpikeShape::Stick { breakaway_deg: b };
             c
         };
-        let theirs = cols(start, &|a| a != axis);
+        let theirs = match last.take() {
+            Some((a, rows)) if a != axis => cols(start, &|a| a != axis, &rows),
+            _ => cols(start, &|a| a != axis, &rows_of(&|a| a != axis && is_stick(start[a]))),
+        };
+        let rows = rows_of(&|a| a == axis);
         let rss = |b: f64| {
-            let mine = cols(at(b), &|a| a == axis);
+            let mine = cols(at(b), &|a| a == axis, &rows);
             let both: Vec<&Prepared> =
                 theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
             fixed.rss_with(&both)
@@ -2010,6 +3051,7 @@ pub(crate) fn scan_spike_shape(
                 best = (at(b_best), r);
             }
         }
+        last = Some((axis, rows));
     }
     Ok(best.0)
 }
@@ -2082,21 +3124,50 @@ mod tests {
         // and the derivative by the lag is the turned angle's.
         let samples = full_circle(500);
         let y = vec![0.0; samples.len()];
+        // The same from the runs' own cos θ and sin θ, borrowed.
+        let runs: Vec<RunPoints> = samples
+            .chunk_by(|a, b| (a.d > 0.0) == (b.d > 0.0))
+            .map(|run| RunPoints {
+                direction: if run[0].d > 0.0 {
+                    ballbar_data::Direction::Ccw
+                } else {
+                    ballbar_data::Direction::Cw
+                },
+                theta: run.iter().map(|s| s.theta).collect(),
+                cos: run.iter().map(|s| s.cos).collect(),
+                sin: run.iter().map(|s| s.sin).collect(),
+                dev_um: vec![0.0; run.len()],
+                rate_hz: None,
+            })
+            .collect();
+        let flat = |scan: &CyclicScan<'_>, dp: bool| -> Vec<f64> {
+            scan.blocks
+                .iter()
+                .flat_map(|b| if dp { b.second.to_vec() } else { b.first.to_vec() })
+                .collect()
+        };
+        let (un, of_runs) = (Unlagged::of_samples(&samples), Unlagged::of_runs(&runs));
+        assert!(of_runs.blocks.iter().all(|b| matches!(b.first, Cow::Borrowed(_))));
         for axis in 0..2u8 {
-            let un = Unlagged::new(axis, &samples);
             for rad in [0.0, 0.013, -0.4, 1.1] {
                 let lag = Lag::new(rad);
-                let scan = CyclicScan::at_lag(&un, &y, 100.0, lag);
+                let scan = CyclicScan::at_lag(&un, axis, &y, 100.0, lag, true);
+                let (proj, dproj) = (flat(&scan, false), flat(&scan, true));
                 for (i, smp) in samples.iter().enumerate() {
                     let (c, s) = lag.turn(smp);
                     let (p, dp) = if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) };
-                    assert_eq!(scan.proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
-                    assert_eq!(
-                        scan.dproj[i].to_bits(),
-                        dp.to_bits(),
-                        "axis {axis}, lag {rad}, {i}"
-                    );
+                    assert_eq!(proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
+                    assert_eq!(dproj[i].to_bits(), dp.to_bits(), "axis {axis}, lag {rad}, {i}");
                 }
+                let borrowed = CyclicScan::at_lag(&of_runs, axis, &y, 100.0, lag, true);
+                let same = |a: Vec<f64>, b: Vec<f64>| {
+                    a.len() == b.len() && a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits())
+                };
+                assert!(same(flat(&borrowed, false), proj) && same(flat(&borrowed, true), dproj));
+                // Without the derivative, the same projections and none of it.
+                let plain = CyclicScan::at_lag(&un, axis, &y, 100.0, lag, false);
+                assert!(same(flat(&plain, false), flat(&scan, false)));
+                assert!(plain.blocks.iter().all(|b| b.second.is_empty()));
             }
         }
     }
@@ -2131,7 +3202,7 @@ mod tests {
                 backlash_um: [[0.0; 2]; 2],
             };
             let dirs = [1i8, -1];
-            let un = Unlagged::new(0, &samples);
+            let un = Unlagged::of_samples(&samples);
             let found = scan_pitch(0, &un, &dirs, &samples, &y, &shape, scan_range).unwrap();
             let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
             let best = [4.1, 6.3]
@@ -2153,16 +3224,34 @@ mod tests {
 
     #[test]
     fn cached_columns_are_the_basis_at_every_sample() {
-        // Backlash with and without take-up, decay and stick spikes, on
-        // both runs of a full circle: the cache's columns, evaluated only
-        // within reach of their reversal, equal the basis everywhere.
+        // Backlash with and without take-up, decay and stick spikes, cyclic
+        // errors with a lag, on both runs of a full circle: the cache's
+        // columns, evaluated only within reach of their reversal and kept
+        // only where they can be non-zero, equal the basis everywhere (the
+        // zeros outside their support are not kept, nor their sign, which
+        // no product or update reads), with the steps made by the cache
+        // itself or taken from the base.
         let n = 700;
         let samples = full_circle(n);
-        let mut cache = Columns::default();
+        let geometry = [Param::Radius { d: 1 }, Param::Radius { d: -1 }, Param::Sin2];
+        let base_shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            lag: Lag::new(0.0),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[0.0; 2]; 2],
+        };
+        let base = Base::new(&geometry, &samples, &base_shape).unwrap();
+        let mut caches = [Columns::default(), Columns::for_base(&base)];
+        caches[1].keep_near(0.3);
         let params: Vec<Param> = (0..2u8)
             .flat_map(|axis| {
                 [1i8, -1].into_iter().flat_map(move |end| {
-                    [Param::Backlash { axis, end }, Param::Spike { axis, end }]
+                    [
+                        Param::Backlash { axis, end },
+                        Param::Spike { axis, end },
+                        Param::Cyclic { axis, d: end, cos: end > 0 },
+                    ]
                 })
             })
             .collect();
@@ -2175,15 +3264,180 @@ mod tests {
             let shape = Shape {
                 radius_mm: 100.0,
                 spike: [spike; 2],
-                lag: Lag::new(0.0),
+                lag: Lag::new(if b > 10.0 { 0.003 } else { 0.0 }),
                 pitch_mm: [5.0, 7.0],
                 backlash_um: [[b, 0.5 * b], [2.0 * b, b]],
             };
-            let got = cache.get(&params, &samples, &shape);
-            for (p, col) in params.iter().zip(&got) {
-                let want = column(*p, &samples, &shape);
-                assert!(col.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{p:?}");
-                assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
+            for cache in &mut caches {
+                let got = cache.get(&params, &samples, &shape);
+                for (p, col) in params.iter().zip(&got) {
+                    let want = column(*p, &samples, &shape);
+                    let inside = |i: usize| col.sup().iter().any(|&(lo, hi)| lo <= i && i < hi);
+                    assert_eq!(col.iter().count(), want.len(), "{p:?}");
+                    assert!(
+                        col.iter().zip(&want).enumerate().all(|(i, (a, b))| {
+                            a.to_bits() == b.to_bits() || (!inside(i) && *a == 0.0 && *b == 0.0)
+                        }),
+                        "{p:?}"
+                    );
+                    assert_eq!(col.sup(), &support(&want)[..], "{p:?}");
+                    assert!(col.iter().any(|v| *v != 0.0), "{p:?} is not all zero");
+                    // Kept over half the samples at most (a step's half
+                    // circle, a cyclic error's run), a spike over far fewer.
+                    let kept = col.kept();
+                    let most = if matches!(p, Param::Spike { .. }) { n / 4 } else { n + 32 };
+                    assert!(kept <= most, "{p:?} keeps {kept} of {}", 2 * n);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn columns_made_where_read_give_the_analysis_of_kept_ones() {
+        // Every simulated scenario (servo drives with spikes and lag, the
+        // partial arc, cyclic errors on both axes): the whole analysis with
+        // every geometry-only column and plain step made again from the
+        // coordinates where it is read, as a large test's are, equals the
+        // analysis with them kept, to the bit (their Debug forms).
+        let config = crate::config::AnalysisConfig::default();
+        for scenario in ballbar_sim::scenarios() {
+            let test = ballbar_sim::simulate(&scenario.machine, &scenario.test).unwrap();
+            let kept = crate::analysis::analyse(&test, &config).unwrap();
+            MADE_ABOVE_IN_TESTS.set(Some(0));
+            let made = crate::analysis::analyse(&test, &config);
+            MADE_ABOVE_IN_TESTS.set(None);
+            assert_eq!(format!("{:?}", made.unwrap()), format!("{kept:?}"), "{}", scenario.name);
+        }
+    }
+
+    #[test]
+    fn made_columns_give_the_products_and_solves_of_kept_ones() {
+        // The base's Gram matrix, the solves and the fixed model's products
+        // from columns made where read equal those from columns kept.
+        let n = 900;
+        let samples = full_circle(n);
+        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let shape = Shape {
+            radius_mm: 100.0,
+            spike: [SpikeShape::Stick { breakaway_deg: 2.0 }; 2],
+            lag: Lag::new(0.002),
+            pitch_mm: [5.0, 7.0],
+            backlash_um: [[2.0, 1.0], [0.5, 0.0]],
+        };
+        let shaped = |p: &Param| {
+            matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
+        };
+        let geometry: Vec<Param> = r.params.iter().copied().filter(|p| !shaped(p)).collect();
+        let extra: Vec<Param> = r.params.iter().copied().filter(shaped).collect();
+        let y: Vec<f64> = samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| 3.0 * s.h()[1] - 1.5 * s.cos + ((i * 7919) % 13) as f64 * 0.01)
+            .collect();
+        let bases = [
+            Base::made_above(&geometry, &samples, &shape, usize::MAX).unwrap(),
+            Base::made_above(&geometry, &samples, &shape, 0).unwrap(),
+        ];
+        assert!(bases[1].cols.iter().all(|c| matches!(c.values, Values::Made { .. })));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&bases[0].gram), bits(&bases[1].gram));
+        let got: Vec<_> = bases
+            .iter()
+            .map(|base| {
+                let mut cache = Columns::for_base(base);
+                let fast = solve_with(base, &extra, &samples, &y, &shape, &mut cache, Stats::Fast)
+                    .unwrap();
+                let full = solve_with(base, &extra, &samples, &y, &shape, &mut cache, Stats::Full)
+                    .unwrap();
+                let spikes: Vec<Param> =
+                    extra.iter().copied().filter(|p| matches!(p, Param::Spike { .. })).collect();
+                let others: Vec<Param> =
+                    extra.iter().copied().filter(|p| !spikes.contains(p)).collect();
+                let fixed = Fixed::new(base, &others, &samples, &y, &shape, &mut cache);
+                let idx: Vec<usize> = (0..2 * n).step_by(37).collect();
+                let col = Sparse { val: idx.iter().map(|&i| (i % 5) as f64 - 2.0).collect(), idx };
+                let w = fixed.prepare(col).w;
+                (
+                    fast.coef,
+                    full.coef,
+                    full.residual,
+                    full.std_err,
+                    fixed.rss,
+                    w,
+                    fixed.rows(&[3, 4, 700]),
+                )
+            })
+            .collect();
+        let (a, b) = (&got[0], &got[1]);
+        assert_eq!(bits(&a.0), bits(&b.0));
+        assert_eq!(bits(&a.1), bits(&b.1));
+        assert_eq!(bits(&a.2), bits(&b.2));
+        assert_eq!(bits(&a.3), bits(&b.3));
+        assert_eq!(a.4.to_bits(), b.4.to_bits());
+        assert_eq!(bits(&a.5), bits(&b.5));
+        assert_eq!(bits(&a.6), bits(&b.6));
+    }
+
+    #[test]
+    fn stored_columns_give_the_products_of_the_whole_columns() {
+        // Columns with blocks at every alignment to the sixteen lanes,
+        // against data of every length around them: the dot products of
+        // the stored blocks have the bits of those of the whole columns,
+        // and so do their values over any range.
+        for n in [1usize, 15, 16, 17, 40, 100, 333] {
+            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
+            for (lo, gap, len) in [(0, 0, n), (3, 40, 5), (17, 33, 20), (n / 2, 0, n - n / 2)] {
+                let on = |i: usize| {
+                    (i >= lo && i < lo + len) || (gap > 0 && i >= lo + len + gap && i + 1 < n)
+                };
+                let v: Vec<f64> =
+                    (0..n).map(|i| if on(i) { 1.0 + (i % 7) as f64 } else { 0.0 }).collect();
+                let stored = Stored::from_vec(v.clone());
+                assert_eq!(stored.sup(), &support(&v)[..]);
+                assert_eq!(stored.dot_full(&y).to_bits(), dot(&v, &y).to_bits(), "{n} {lo}");
+                assert_eq!(stored.dot_self().to_bits(), dot(&v, &v).to_bits(), "{n} {lo}");
+                for (a, b) in [(0, n), (lo.min(n), n), (0, n / 3), (n / 3, n / 2 + 1)] {
+                    let got = stored.dot_with(a, b, &y[a..b]);
+                    assert_eq!(got.to_bits(), dot(&v[a..b], &y[a..b]).to_bits(), "{a}..{b}");
+                }
+                assert!(stored.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
+                assert_eq!(stored.to_vec(), v);
+                let nz: Vec<usize> = (0..n).filter(|&i| v[i] != 0.0).collect();
+                let val: Vec<f64> = nz.iter().map(|&i| v[i]).collect();
+                let sparse = Stored::from_nonzero(n, &nz, &val);
+                assert_eq!(sparse.to_vec(), v);
+                assert_eq!(sparse.dot_full(&y).to_bits(), dot(&v, &y).to_bits());
+                // The same column changed at a few samples it keeps (one
+                // to zero), and ones over the first range (kept as none).
+                let of = Arc::new(stored.clone());
+                let changed: Vec<(usize, f64)> =
+                    nz.iter().step_by(3).enumerate().map(|(k, &i)| (i, 0.5 * k as f64)).collect();
+                let mut w = v.clone();
+                for &(i, x) in &changed {
+                    w[i] = x;
+                }
+                let ones: Vec<f64> =
+                    (0..n).map(|i| if i >= lo && i < lo + len { 1.0 } else { 0.0 }).collect();
+                for (col, want) in
+                    [(Stored::patched(&of, &changed), &w), (Stored::from_vec(ones.clone()), &ones)]
+                {
+                    assert_eq!(col.sup(), &support(want)[..]);
+                    assert_eq!(col.to_vec(), *want);
+                    assert!(col.iter().zip(want).all(|(a, b)| a.to_bits() == b.to_bits()));
+                    assert_eq!(col.dot_full(&y).to_bits(), dot(want, &y).to_bits());
+                    assert_eq!(col.dot_self().to_bits(), dot(want, want).to_bits());
+                    for (a, b) in [(0, n), (n / 3, n / 2 + 1)] {
+                        let got = col.dot_with(a, b, &y[a..b]);
+                        assert_eq!(got.to_bits(), dot(&want[a..b], &y[a..b]).to_bits());
+                        let (mut r, mut r0) = (y.clone(), y.clone());
+                        col.sub_scaled_from(a, b, 0.3, &mut r);
+                        crate::trig::sub_scaled(&mut r0[a..b], 0.3, &want[a..b]);
+                        assert!(r.iter().zip(&r0).all(|(x, z)| x.to_bits() == z.to_bits()));
+                    }
+                    let idx: Vec<usize> = (0..n).step_by(2).collect();
+                    col.gather(&idx, |t, x| assert_eq!(x.to_bits(), want[idx[t]].to_bits()));
+                }
+                assert_eq!(Stored::from_vec(ones).kept(), 0);
             }
         }
     }
@@ -2341,7 +3595,8 @@ mod tests {
             (0..500).map(|i| if i > 120 && i < 300 { (i as f64).sin() } else { 0.0 }).collect();
         let (sa, sb) = (support(&a), support(&b));
         let full: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
-        assert!((dot_on(&a, &sa, &b, &sb) - full).abs() < 1e-12 * full.abs().max(1.0));
+        let (ca, cb) = (Stored::from_vec(a.clone()), Stored::from_vec(b.clone()));
+        assert!((dot_on(&ca, &cb) - full).abs() < 1e-12 * full.abs().max(1.0));
         assert!(sa.len() > 1 && sb.len() == 1);
         // The ranges are those of the definition: every nonzero inside one,
         // gaps of fewer than 32 zeros bridged.

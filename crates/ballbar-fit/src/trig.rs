@@ -142,6 +142,96 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     pulp::Arch::new().dispatch(Op(a, b))
 }
 
+/// [`dot`]'s sixteen partial sums and its tail, kept between pieces: the
+/// dot product of two vectors of length `n` that are zero outside the
+/// pieces fed to it (ascending, disjoint), without reading the zeros. Every
+/// value goes to the lane [`dot`] gives its index and the sums are added as
+/// it adds them, so the bits are those of `dot` of the whole vectors
+/// however they are cut into pieces: a zero adds nothing (`fma(±0, y, s)`
+/// is `s` for finite `y`, and no partial sum is −0).
+#[derive(Clone, Debug)]
+pub(crate) struct Dot {
+    n: usize,
+    lanes: [f64; 16],
+    tail: f64,
+}
+
+impl Dot {
+    /// The product of vectors of length `n`, nothing fed yet.
+    pub(crate) fn new(n: usize) -> Dot {
+        Dot { n, lanes: [0.0; 16], tail: 0.0 }
+    }
+
+    /// Feeds both vectors' values from index `start` (after every piece fed
+    /// before).
+    pub(crate) fn feed(&mut self, start: usize, a: &[f64], b: &[f64]) {
+        struct Op<'a>(&'a mut Dot, usize, &'a [f64], &'a [f64]);
+        impl pulp::WithSimd for Op<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, simd: S) {
+                let Op(dot, start, a, b) = self;
+                dot.feed_in(simd, start, a, b);
+            }
+        }
+        pulp::Arch::new().dispatch(Op(self, start, a, b));
+    }
+
+    /// [`Dot::feed`] inside a dispatch.
+    #[inline(always)]
+    fn feed_in<S: pulp::Simd>(&mut self, simd: S, start: usize, a: &[f64], b: &[f64]) {
+        let full = self.n / 16 * 16;
+        let regs = 16 / S::F64_LANES;
+        let end = (start + a.len().min(b.len())).min(self.n);
+        let at = |i: usize| (a[i - start], b[i - start]);
+        let lanes = &mut self.lanes;
+        // Up to the lanes' end: one by one to a multiple of 16, then
+        // sixteen at a time in vectors, then one by one.
+        let lane_end = end.min(full);
+        let mut i = start;
+        while i < lane_end && !i.is_multiple_of(16) {
+            let (x, y) = at(i);
+            lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+            i += 1;
+        }
+        let body = i + lane_end.saturating_sub(i) / 16 * 16;
+        if body > i {
+            let mut acc = [simd.splat_f64s(0.0); 16];
+            let regs_of: &mut [f64] = pulp::bytemuck::cast_slice_mut(&mut acc[..regs]);
+            regs_of.copy_from_slice(&lanes[..]);
+            let (ah, _) = S::as_simd_f64s(&a[i - start..body - start]);
+            let (bh, _) = S::as_simd_f64s(&b[i - start..body - start]);
+            for (ca, cb) in ah.chunks_exact(regs).zip(bh.chunks_exact(regs)) {
+                for r in 0..regs {
+                    acc[r] = simd.mul_add_f64s(ca[r], cb[r], acc[r]);
+                }
+            }
+            lanes.copy_from_slice(pulp::bytemuck::cast_slice(&acc[..regs]));
+            i = body;
+        }
+        while i < lane_end {
+            let (x, y) = at(i);
+            lanes[i % 16] = x.mul_add(y, lanes[i % 16]);
+            i += 1;
+        }
+        for i in start.max(full)..end {
+            let (x, y) = at(i);
+            self.tail = x.mul_add(y, self.tail);
+        }
+    }
+
+    /// The product: the sixteen sums added pairwise, the tail last.
+    pub(crate) fn finish(self) -> f64 {
+        let mut lanes = self.lanes;
+        for w in [8, 4, 2, 1] {
+            for i in 0..w {
+                lanes[i] += lanes[i + w];
+            }
+        }
+        lanes[0] + self.tail
+    }
+}
+
 /// `r −= c·x` elementwise over the shorter length, on pulp's lanes: the
 /// same bits as the scalar loop, as [`add_scaled`] of `−c` (`a − b` is
 /// `a + (−b)` exactly, and `(−c)·x` is `−(c·x)`).
@@ -532,6 +622,47 @@ mod tests {
             assert!(
                 r.iter().zip(&a).zip(&b).all(|((r, x), y)| r.to_bits() == (y - 0.3 * x).to_bits())
             );
+        }
+    }
+
+    #[test]
+    fn dot_fed_in_pieces_is_dot_of_the_whole_vectors() {
+        // Pieces at every alignment to the sixteen lanes, in the lanes and
+        // in the tail, one value to a hundred long, against dot of the
+        // vectors with their zeros.
+        for n in [1usize, 15, 16, 17, 33, 64, 100, 1507] {
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
+            for (start, len, gap) in
+                [(0, n, 0), (3, 5, 20), (15, 18, 1), (16, 48, 7), (n - 1, 1, 0)]
+            {
+                let mut a = vec![0.0; n];
+                let mut pieces = Vec::new();
+                let mut s = start;
+                while s < n {
+                    let e = (s + len).min(n);
+                    for (i, x) in a.iter_mut().enumerate().take(e).skip(s) {
+                        *x = ((i * 37) % 11) as f64 * 0.37 - 1.1;
+                    }
+                    pieces.push((s, e));
+                    s = e + gap.max(1);
+                }
+                let mut acc = Dot::new(n);
+                for &(s, e) in &pieces {
+                    acc.feed(s, &a[s..e], &b[s..e]);
+                }
+                let got = acc.finish();
+                assert_eq!(got.to_bits(), dot(&a, &b).to_bits(), "n {n}, {start} {len} {gap}");
+                // The same pieces cut again at every 7th sample.
+                let mut acc = Dot::new(n);
+                for &(s, e) in &pieces {
+                    for c in (s..e).step_by(7) {
+                        let ce = (c + 7).min(e);
+                        acc.feed(c, &a[c..ce], &b[c..ce]);
+                    }
+                }
+                assert_eq!(acc.finish().to_bits(), dot(&a, &b).to_bits(), "n {n}, cut by 7");
+            }
+            assert_eq!(Dot::new(n).finish().to_bits(), dot(&b, &vec![0.0; n]).to_bits());
         }
     }
 
