@@ -124,8 +124,9 @@ pub(crate) struct Stored {
     /// Where the column is not zero ([`support`]).
     sup: Vec<(usize, usize)>,
     values: Values,
-    /// The whole column, made only where it is read as one
-    /// ([`Stored::iter`] of a column not kept in blocks).
+    /// The whole column, made only where it is read as one: by
+    /// [`Stored::iter`] of a column not kept in blocks, or over a range
+    /// not kept as one slice ([`Stored::slice`]).
     whole: std::sync::OnceLock<Vec<f64>>,
 }
 
@@ -381,12 +382,14 @@ impl Stored {
         }
     }
 
-    /// The values over `lo..hi`, which must lie within one slice the
-    /// column keeps (a run of a cyclic column).
+    /// The values over `lo..hi`: a slice the column keeps where the range
+    /// lies within one (a run of a cyclic column does), else the whole
+    /// column's, made once and kept with it (its memory spent only by
+    /// such a reader).
     pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
         match self.one_slice(lo, hi) {
             Some(v) => v,
-            None => panic!("samples {lo}..{hi} are not kept as one slice of the column"),
+            None => &self.whole.get_or_init(|| self.to_vec())[lo..hi],
         }
     }
 
@@ -570,8 +573,7 @@ impl Stored {
     }
 }
 
-/// A run's values of a column kept over its run (as the cyclic columns
-/// are), for the reported values.
+/// The values over a range ([`Stored::slice`]), for the reported values.
 impl std::ops::Index<std::ops::Range<usize>> for Stored {
     type Output = [f64];
     fn index(&self, r: std::ops::Range<usize>) -> &[f64] {
@@ -3321,6 +3323,10 @@ mod tests {
                 }
                 assert!(stored.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
                 assert_eq!(stored.to_vec(), v);
+                // Any range reads as a slice, within one block or not.
+                for (a, b) in [(0, n), (n / 3, n / 2 + 1), (lo.min(n), n)] {
+                    assert_eq!(&stored[a..b], &v[a..b]);
+                }
                 let nz: Vec<usize> = (0..n).filter(|&i| v[i] != 0.0).collect();
                 let val: Vec<f64> = nz.iter().map(|&i| v[i]).collect();
                 let sparse = Stored::from_nonzero(n, &nz, &val);
