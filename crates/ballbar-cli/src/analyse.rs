@@ -129,7 +129,27 @@ pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, F
             a.file.display()
         )));
     }
-    let mut fit = serde_json::to_value(&a.analysis.fit).map_err(input)?;
+    // Without traces the per-sample arrays are never serialised (a copy of
+    // the report without them, not a JSON value of them to drop).
+    let f = &a.analysis.fit;
+    let without;
+    let fit = if traces {
+        f
+    } else {
+        without = ballbar_fit::FitReport {
+            parameters: f.parameters.clone(),
+            terms: f.terms.clone(),
+            errors: f.errors.clone(),
+            residual_rms_um: f.residual_rms_um,
+            condition_number: f.condition_number,
+            spike_shape: f.spike_shape,
+            lag_deg: f.lag_deg,
+            samples: f.samples,
+            model_trace: Vec::new(),
+        };
+        &without
+    };
+    let mut fit = serde_json::to_value(fit).map_err(input)?;
     if let (false, Some(o)) = (traces, fit.as_object_mut()) {
         o.remove("model_trace");
     }
