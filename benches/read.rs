@@ -10,11 +10,8 @@ use ballbar::data::{Direction, Format, Plane, Run, Test, TestPlane, b5r, csv, js
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 fn input() -> (String, Vec<u8>) {
-    if let Some(dir) = std::env::var_os("BALLBAR_SHARED_DATA") {
-        let p = std::path::Path::new(&dir).join("renishaw/XY 360deg 100mm 20091029-150241.b5r");
-        if let Ok(bytes) = std::fs::read(&p) {
-            return ("real file".into(), bytes);
-        }
+    if let Some(bytes) = ballbar_testdata::RealFile::Xy360.bytes() {
+        return ("real file".into(), bytes);
     }
     let mut t = Test::new(100.0, 1000.0, Plane::new(TestPlane::Xy));
     t.start_angle_deg = 45.0;

@@ -8,8 +8,7 @@ mod support;
 use support::{ballbar, fails_with, fixture, stdout_of};
 
 fn real_file() -> Option<PathBuf> {
-    let d = std::env::var_os("BALLBAR_SHARED_DATA")?;
-    Some(PathBuf::from(d).join("renishaw/XY 360deg 100mm 20091029-150241.b5r"))
+    ballbar_testdata::RealFile::Xy360.path()
 }
 
 fn json_of(cmd: &mut assert_cmd::Command) -> serde_json::Value {
@@ -78,10 +77,7 @@ fn analyse_reports_iso_fit_findings_and_renishaw_names() {
 
 #[test]
 fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
-    let Some(p) = real_file() else {
-        eprintln!("skipped: BALLBAR_SHARED_DATA is unset");
-        return;
-    };
+    let Some(p) = real_file() else { return };
     let j = json_of(ballbar().args(["analyse", "--format", "json"]).arg(&p));
     let cmp = j["vendor_comparison"].as_array().unwrap();
     assert!(cmp.len() > 100, "{} compared", cmp.len());

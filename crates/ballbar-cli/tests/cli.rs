@@ -31,11 +31,7 @@ fn info_on_fixtures_and_bad_input() {
 
 #[test]
 fn info_on_the_real_file() {
-    let Some(d) = std::env::var_os("BALLBAR_SHARED_DATA") else {
-        eprintln!("skipped: BALLBAR_SHARED_DATA is unset");
-        return;
-    };
-    let p = PathBuf::from(d).join("renishaw/XY 360deg 100mm 20091029-150241.b5r");
+    let Some(p) = ballbar_testdata::RealFile::Xy360.path() else { return };
     let json: serde_json::Value =
         serde_json::from_str(&stdout_of(ballbar().args(["info", "--format", "json"]).arg(p)))
             .unwrap();

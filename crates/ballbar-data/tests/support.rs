@@ -2,26 +2,19 @@
 
 use std::path::PathBuf;
 
+use ballbar_testdata::RealFile;
+
 use ballbar_data::{
     Ballbar, Direction, Feature, Plane, Run, Software, Test, TestPlane, Unit, VendorAnalysis,
 };
 
-pub const REAL_FILE: &str = "renishaw/XY 360deg 100mm 20091029-150241.b5r";
-
-/// The real file, when `BALLBAR_SHARED_DATA` is set; a skip note otherwise.
-/// When the variable is set, a missing file is a failure.
+/// The real XY file, when `BALLBAR_SHARED_DATA` is set (`ballbar-testdata`).
 pub fn real_file() -> Option<PathBuf> {
-    let Some(dir) = std::env::var_os("BALLBAR_SHARED_DATA") else {
-        eprintln!("skipped: BALLBAR_SHARED_DATA is unset, so the real Renishaw file is not read");
-        return None;
-    };
-    let p = PathBuf::from(dir).join(REAL_FILE);
-    assert!(p.is_file(), "BALLBAR_SHARED_DATA is set but {} is missing", p.display());
-    Some(p)
+    RealFile::Xy360.path()
 }
 
 pub fn real_bytes() -> Option<Vec<u8>> {
-    real_file().map(|p| std::fs::read(p).expect("the real file is readable"))
+    RealFile::Xy360.bytes()
 }
 
 /// A small but complete test: two runs with overshoot, vendor results.

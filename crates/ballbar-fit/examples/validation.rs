@@ -50,8 +50,7 @@ fn target(feature: &str) -> Option<f64> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = std::env::var_os("BALLBAR_SHARED_DATA").ok_or("set BALLBAR_SHARED_DATA")?;
-    let p = std::path::Path::new(&dir).join("renishaw/XY 360deg 100mm 20091029-150241.b5r");
+    let p = ballbar_testdata::RealFile::Xy360.path().ok_or("set BALLBAR_SHARED_DATA")?;
     let t = ballbar_data::b5r::from_path(&p)?;
     let a = analyse(&t, &AnalysisConfig::default())?;
     let cmp = vendor_comparison(&t, &renishaw_features(&t, &a));

@@ -7,11 +7,7 @@ use ballbar_fit::{
 };
 
 fn real() -> Option<ballbar_data::Test> {
-    let Some(dir) = std::env::var_os("BALLBAR_SHARED_DATA") else {
-        eprintln!("skipped: BALLBAR_SHARED_DATA is unset, so the real Renishaw file is not read");
-        return None;
-    };
-    let p = std::path::Path::new(&dir).join("renishaw/XY 360deg 100mm 20091029-150241.b5r");
+    let p = ballbar_testdata::RealFile::Xy360.path()?;
     Some(ballbar_data::b5r::from_path(&p).expect("the real file reads"))
 }
 
