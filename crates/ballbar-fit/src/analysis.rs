@@ -316,7 +316,7 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         }
         let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
         let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
-        crate::trig::sin_cos_slice(&theta, &mut sin, &mut cos);
+        crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
         out.push(RunPoints {
             direction: run.direction(),
             theta,
@@ -715,7 +715,7 @@ fn fit_planned(
                 if on.is_empty() {
                     return 0.0;
                 }
-                let (mut lo, mut hi) = crate::trig::min_max(&v[on.clone()]);
+                let (mut lo, mut hi) = crate::kernels::min_max(&v[on.clone()]);
                 if on != *r {
                     (lo, hi) = (lo.min(0.0), hi.max(0.0));
                 }
@@ -764,7 +764,7 @@ fn fit_planned(
             for ((g, cs), sn) in w.iter_mut().zip(&run.cos).zip(&run.sin) {
                 *g = *g - c[0] - c[1] * cs - c[2] * sn;
             }
-            let (lo, hi) = crate::trig::min_max(&w);
+            let (lo, hi) = crate::kernels::min_max(&w);
             (w, hi - lo)
         })
         .collect();
@@ -780,8 +780,13 @@ fn fit_planned(
                 }
                 let at = on.start - r.start..on.end - r.start;
                 let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                let (lo, hi) =
-                    crate::trig::recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
+                let (lo, hi) = crate::kernels::recentred_min_max(
+                    &own[k].0,
+                    &v[r.clone()],
+                    &run.cos,
+                    &run.sin,
+                    c,
+                );
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -930,7 +935,7 @@ fn error_values(
         let on = ranges.get(k)?.clone();
         let contrib: Vec<f64> =
             cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
-        let (lo, hi) = crate::trig::min_max(&contrib);
+        let (lo, hi) = crate::kernels::min_max(&contrib);
         Some(CyclicValues {
             amplitude_um: s.hypot(c),
             phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),

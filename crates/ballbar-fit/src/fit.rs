@@ -36,8 +36,8 @@ use faer::Mat;
 
 use crate::error::FitError;
 use crate::iso::RunPoints;
+use crate::kernels::by;
 use crate::model::{Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi};
-use crate::trig::by;
 
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -296,7 +296,7 @@ impl Stored {
         let mut peak = 0.0f64;
         for &(lo, hi) in self.sup() {
             self.for_pieces(lo, hi, |_, v| {
-                let (a, b) = crate::trig::min_max(v);
+                let (a, b) = crate::kernels::min_max(v);
                 peak = peak.max(a.abs()).max(b.abs());
             });
         }
@@ -494,7 +494,7 @@ impl Stored {
         if let Some(x) = self.one_slice(lo, hi) {
             return dot(x, v);
         }
-        let mut acc = crate::trig::Dot::new(hi - lo);
+        let mut acc = crate::kernels::Dot::new(hi - lo);
         self.for_pieces(lo, hi, |s, x| acc.feed(s - lo, x, &v[s - lo..s - lo + x.len()]));
         acc.finish()
     }
@@ -506,7 +506,7 @@ impl Stored {
 
     /// `dot` of the whole column with itself, the same bits.
     fn dot_self(&self) -> f64 {
-        let mut acc = crate::trig::Dot::new(self.len);
+        let mut acc = crate::kernels::Dot::new(self.len);
         self.for_pieces(0, self.len, |s, x| acc.feed(s, x, x));
         acc.finish()
     }
@@ -515,9 +515,9 @@ impl Stored {
     /// the same bits: elementwise).
     fn sub_scaled_from(&self, lo: usize, hi: usize, c: f64, r: &mut [f64]) {
         match self.one_slice(lo, hi) {
-            Some(x) => crate::trig::sub_scaled(&mut r[lo..hi], c, x),
+            Some(x) => crate::kernels::sub_scaled(&mut r[lo..hi], c, x),
             None => self.for_pieces(lo, hi, |s, x| {
-                crate::trig::sub_scaled(&mut r[s..s + x.len()], c, x);
+                crate::kernels::sub_scaled(&mut r[s..s + x.len()], c, x);
             }),
         }
     }
@@ -525,9 +525,9 @@ impl Stored {
     /// `out[lo..hi] += c·v` for the column's values `v` there.
     pub(crate) fn add_scaled_to(&self, lo: usize, hi: usize, c: f64, out: &mut [f64]) {
         match self.one_slice(lo, hi) {
-            Some(x) => crate::trig::add_scaled(&mut out[lo..hi], c, x),
+            Some(x) => crate::kernels::add_scaled(&mut out[lo..hi], c, x),
             None => self.for_pieces(lo, hi, |s, x| {
-                crate::trig::add_scaled(&mut out[s..s + x.len()], c, x);
+                crate::kernels::add_scaled(&mut out[s..s + x.len()], c, x);
             }),
         }
     }
@@ -1143,7 +1143,7 @@ impl<'y> Products<'y> {
             self.y = Some(y);
             self.base_y = if base.made {
                 let mut dots: Vec<_> =
-                    base.cols.iter().map(|_| crate::trig::Dot::new(y.len())).collect();
+                    base.cols.iter().map(|_| crate::kernels::Dot::new(y.len())).collect();
                 base.by_pieces(0, y.len(), |a, b, vals| {
                     for ((dot, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
                         for (s, e) in within(c.sup(), a, b) {
@@ -1151,7 +1151,7 @@ impl<'y> Products<'y> {
                         }
                     }
                 });
-                dots.into_iter().map(crate::trig::Dot::finish).collect()
+                dots.into_iter().map(crate::kernels::Dot::finish).collect()
             } else {
                 base.cols.iter().map(|c| c.dot_full(y)).collect()
             };
@@ -1250,20 +1250,7 @@ impl Base {
     }
 }
 
-/// `Σ aᵢ` in four partial sums, several times faster than one running sum.
-pub(crate) fn sum(a: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let ca = a.chunks_exact(4);
-    let tail: f64 = ca.remainder().iter().sum();
-    for x in ca {
-        for t in 0..4 {
-            acc[t] += x[t];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-pub(crate) use crate::trig::dot;
+pub(crate) use crate::kernels::{dot, sum};
 
 /// The index ranges where a column is not zero (gaps of fewer than 32 zeros
 /// bridged): a cyclic column lives on one run, a backlash column on half the
@@ -1356,7 +1343,7 @@ fn dot_on(a: &Stored, b: &Stored) -> f64 {
                 (None, None) => {
                     // Both made or patched: a piece of each at a time (the
                     // zeros fed add nothing).
-                    let mut acc = crate::trig::Dot::new(hi - lo);
+                    let mut acc = crate::kernels::Dot::new(hi - lo);
                     let (mut xa, mut xb) = (Vec::new(), Vec::new());
                     for s in (lo..hi).step_by(MADE_PIECE) {
                         let e = (s + MADE_PIECE).min(hi);
@@ -1504,10 +1491,12 @@ impl Normal {
         let mut delta: Vec<f64> = if base.made {
             // The base's products over each range of its supports, fed a
             // piece at a time, summed as above.
-            let mut dots: Vec<Vec<crate::trig::Dot>> = base
+            let mut dots: Vec<Vec<crate::kernels::Dot>> = base
                 .cols
                 .iter()
-                .map(|c| c.sup().iter().map(|&(lo, hi)| crate::trig::Dot::new(hi - lo)).collect())
+                .map(|c| {
+                    c.sup().iter().map(|&(lo, hi)| crate::kernels::Dot::new(hi - lo)).collect()
+                })
                 .collect();
             base.by_pieces(0, r.len(), |a, b, vals| {
                 for ((dots, c), v) in dots.iter_mut().zip(&base.cols).zip(vals) {
@@ -1548,7 +1537,7 @@ impl Normal {
             base.by_pieces(0, r.len(), |a, b, vals| {
                 for ((c, col), v) in coef.iter().zip(&base.cols).zip(vals) {
                     for (s, e) in within(col.sup(), a, b) {
-                        crate::trig::sub_scaled(&mut r[s..e], *c, &v[s - a..e - a]);
+                        crate::kernels::sub_scaled(&mut r[s..e], *c, &v[s - a..e - a]);
                     }
                 }
             });
@@ -1623,7 +1612,7 @@ impl Base {
                 let mut overlaps = Vec::new();
                 for &(lo, hi) in c.sup() {
                     for (s, e) in within(x.sup(), lo, hi) {
-                        overlaps.push((s, e, crate::trig::Dot::new(e - s)));
+                        overlaps.push((s, e, crate::kernels::Dot::new(e - s)));
                     }
                 }
                 overlaps
@@ -1736,12 +1725,12 @@ impl Base {
 
 /// The overlaps of two supports (`lo..hi`, in order), each with the
 /// product of two columns over it, fed a piece at a time.
-type Overlaps = Vec<(usize, usize, crate::trig::Dot)>;
+type Overlaps = Vec<(usize, usize, crate::kernels::Dot)>;
 
 /// The Gram matrix of `cols` (row-major), [`dot_on`]'s products to the bit,
 /// with the columns made a block of samples at a time: a scratch of a block
 /// per column, not the whole columns, and each product fed a block at a
-/// time ([`crate::trig::Dot`]; the values fed outside a column's support
+/// time ([`crate::kernels::Dot`]; the values fed outside a column's support
 /// are zeros, which add nothing).
 fn gram_by_blocks(cols: &[Stored]) -> Vec<f64> {
     const BLOCK: usize = 1 << 14;
@@ -1756,7 +1745,7 @@ fn gram_by_blocks(cols: &[Stored]) -> Vec<f64> {
             while a < sa.len() && b < sb.len() {
                 let (lo, hi) = (sa[a].0.max(sb[b].0), sa[a].1.min(sb[b].1));
                 if lo < hi {
-                    overlaps.push((lo, hi, crate::trig::Dot::new(hi - lo)));
+                    overlaps.push((lo, hi, crate::kernels::Dot::new(hi - lo)));
                 }
                 if sa[a].1 <= sb[b].1 {
                     a += 1;
@@ -2172,7 +2161,7 @@ impl<'a> Fixed<'a> {
             b += dot(&self.residual[lo..hi], v);
             if self.base.made {
                 // The base's columns made a piece at a time over the run.
-                let mut dots: Vec<_> = (0..k0).map(|_| crate::trig::Dot::new(hi - lo)).collect();
+                let mut dots: Vec<_> = (0..k0).map(|_| crate::kernels::Dot::new(hi - lo)).collect();
                 self.base.by_pieces(lo, hi, |a, e, vals| {
                     for (dot, x) in dots.iter_mut().zip(vals) {
                         dot.feed(a - lo, &x[..e - a], &v[a - lo..e - lo]);
@@ -2624,12 +2613,12 @@ impl<'a> CyclicScan<'a> {
         CyclicScan { blocks, y, radius_mm }
     }
 
-    /// The sums of [`crate::trig::cyclic_sums`] per direction (CCW, CW).
+    /// The sums of [`crate::kernels::cyclic_sums`] per direction (CCW, CW).
     fn sums<const M: u8>(&self, omega: f64) -> [[f64; 16]; 2] {
         let mut sums = [[0.0f64; 16]; 2];
         for b in &self.blocks {
             let dproj = if M == by::PROJ { &b.second[..] } else { &[][..] };
-            let got = crate::trig::cyclic_sums::<M>(&b.first, dproj, &self.y[b.lo..b.hi], omega);
+            let got = crate::kernels::cyclic_sums::<M>(&b.first, dproj, &self.y[b.lo..b.hi], omega);
             for (acc, v) in sums[usize::from(b.d < 0)].iter_mut().zip(got) {
                 *acc += v;
             }
@@ -3437,7 +3426,7 @@ mod tests {
                         assert_eq!(got.to_bits(), dot(&want[a..b], &y[a..b]).to_bits());
                         let (mut r, mut r0) = (y.clone(), y.clone());
                         col.sub_scaled_from(a, b, 0.3, &mut r);
-                        crate::trig::sub_scaled(&mut r0[a..b], 0.3, &want[a..b]);
+                        crate::kernels::sub_scaled(&mut r0[a..b], 0.3, &want[a..b]);
                         assert!(r.iter().zip(&r0).all(|(x, z)| x.to_bits() == z.to_bits()));
                     }
                     let idx: Vec<usize> = (0..n).step_by(2).collect();

@@ -195,7 +195,7 @@ pub(crate) fn support(column: &[f64]) -> usize {
 /// [`support`], counted only up to `enough` (a column of a whole circle is
 /// not counted to its end).
 pub(crate) fn support_up_to(column: &[f64], enough: usize) -> usize {
-    let (lo, hi) = crate::trig::min_max(column);
+    let (lo, hi) = crate::kernels::min_max(column);
     let peak = lo.abs().max(hi.abs());
     if peak.is_nan() || peak <= 0.0 {
         return 0;

@@ -33,7 +33,7 @@ pub(crate) struct RunPoints {
     pub direction: Direction,
     /// θ, rad.
     pub theta: Vec<f64>,
-    /// cos θ and sin θ ([`crate::trig::sin_cos`]'s bits).
+    /// cos θ and sin θ ([`crate::kernels::sin_cos`]'s bits).
     pub cos: Vec<f64>,
     /// See `cos`.
     pub sin: Vec<f64>,
@@ -72,7 +72,7 @@ impl Fitted {
         let Fitted { l_um, a, b, r } = *self;
         // Elementwise in pulp's lanes (square roots correctly rounded, no
         // multiply-add formed: the bits of the plain loop).
-        crate::trig::map3(&run.cos, &run.sin, &run.dev_um, |c, s, d| {
+        crate::kernels::map3(&run.cos, &run.sin, &run.dev_um, |c, s, d| {
             let (x, y) = ((l_um + d) * c - a, (l_um + d) * s - b);
             (x * x + y * y).sqrt() - (l_um + r)
         })

@@ -28,10 +28,10 @@ mod error;
 mod fit;
 mod identify;
 mod iso;
+mod kernels;
 mod model;
 mod renishaw;
 mod search;
-mod trig;
 
 pub use analysis::{
     Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,

@@ -230,7 +230,7 @@ pub(crate) struct Sample {
 impl Sample {
     #[cfg(test)]
     pub(crate) fn new(theta: f64, d: f64, t_min: f64) -> Sample {
-        Sample::with_sin_cos(theta, crate::trig::sin_cos(theta), d, t_min)
+        Sample::with_sin_cos(theta, crate::kernels::sin_cos(theta), d, t_min)
     }
 
     /// The same from `(sin θ, cos θ)` already known.
@@ -518,7 +518,7 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
                 (s.sin, shape.radius_mm * s.sin)
             };
             let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis as usize];
-            let (sin, cos_) = crate::trig::sin_cos(arg);
+            let (sin, cos_) = crate::kernels::sin_cos(arg);
             proj * if cos { cos_ } else { sin }
         }
         Param::Drift => s.t_min,
@@ -552,7 +552,7 @@ pub(crate) fn cyclic_columns(
         })
         .unzip();
     let (mut sv, mut cv) = (vec![0.0; arg.len()], vec![0.0; arg.len()]);
-    crate::trig::sin_cos_slice(&arg, &mut sv, &mut cv);
+    crate::kernels::sin_cos_slice(&arg, &mut sv, &mut cv);
     for (j, s) in run.iter().enumerate() {
         if on_run(s) {
             sin_col[lo + j] = proj[j] * sv[j];
