@@ -7,12 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{
-    Base, Columns, Solution, Stats, dot, scan_lag, scan_pitch, scan_spike_shape, solve_with, sum,
-};
+use crate::fit::{Base, Columns, Solution, Stats, dot, solve_with, sum};
 use crate::identify;
 use crate::iso::{IsoEvaluation, RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
+use crate::search::{scan_lag, scan_pitch, scan_spike_shape};
 
 /// A fitted parameter with its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -552,7 +551,7 @@ fn fit_planned(
     if params.iter().any(is_spike) {
         // The samples near each reversal are kept as far as the spike
         // search reaches, found once for the take-up zones as well.
-        cache.keep_near(crate::fit::spike_reach(
+        cache.keep_near(crate::search::spike_reach(
             &config.spike_widths_deg,
             &config.spike_breakaways_deg,
         ));
@@ -572,7 +571,7 @@ fn fit_planned(
     let mut pitches: [Option<f64>; 2] = [None, None];
     // The runs' cos θ and sin θ (borrowed), from which the pitch and lag
     // searches make each axis's projections.
-    let unlagged = params.iter().any(is_cyc).then(|| crate::fit::Unlagged::of_runs(runs));
+    let unlagged = params.iter().any(is_cyc).then(|| crate::search::Unlagged::of_runs(runs));
     for axis in (0..2u8).filter(|_| unlagged.is_some()) {
         if let Some(un) = &unlagged
             && params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis))

@@ -1,6 +1,24 @@
-//! One-dimensional minimisation shared by the searches of the analysis:
-//! golden section where only values are known, Newton's method where the
-//! first two derivatives come with them.
+//! The searches of the few shape constants that keep the rest of the model
+//! linear, and the one-dimensional minimisation they share (with the ISO
+//! evaluation's minimum zone): golden section where only values are known,
+//! Newton's method where the first two derivatives come with them.
+//!
+//! - [`pitch`]: each axis's cyclic pitch, from the FFT spectrum of the
+//!   residual over axis position, refined by Newton's method;
+//! - [`lag`]: the servo lag of the cyclic terms, by Newton's method;
+//! - [`spike`]: the spike shape on a grid, by the residual it leaves;
+//! - [`cyclic`]: the cyclic terms' 2×2 problems the pitch and lag searches
+//!   score candidates by.
+
+mod cyclic;
+mod lag;
+mod pitch;
+mod spike;
+
+pub(crate) use cyclic::Unlagged;
+pub(crate) use lag::scan_lag;
+pub(crate) use pitch::scan_pitch;
+pub(crate) use spike::{scan_spike_shape, spike_reach};
 
 /// Golden-section search for the minimum of a unimodal `f` on `[lo, hi]`;
 /// returns the best point and its value after `iterations` shrinks of the

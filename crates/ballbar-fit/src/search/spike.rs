@@ -1,0 +1,235 @@
+//! The spike shape: a decay for both axes, then for each axis a stick if
+//! one leaves less, each candidate scored by a Gram update of its own few
+//! nonzero rows against the rest of the model held fixed ([`Fixed`]).
+
+use std::borrow::Cow;
+
+use super::golden_min;
+use crate::error::FitError;
+use crate::fit::{Base, Columns, Fixed, Prepared, Sparse};
+use crate::model::{DECAY_REACH, Param, Sample, Shape, SpikeShape};
+
+/// The samples near one reversal that a spike column can reach: their
+/// indices and their travel φ past it, so that a candidate shape costs one
+/// evaluation per sample it reaches. The decays' are the column cache's own
+/// lists, borrowed ([`Columns::near_lists`]); the sticks' a few of them.
+#[derive(Debug)]
+struct Near<'c> {
+    axis: usize,
+    /// The samples, ascending, with their travel; only those whose travel
+    /// is below `reach` are these.
+    idx: Cow<'c, [usize]>,
+    phi: Cow<'c, [f64]>,
+    reach: f64,
+    /// cos φ, for the stick shapes (empty where only decays are tried).
+    cos_phi: Vec<f64>,
+    b_um: f64,
+}
+
+impl<'c> Near<'c> {
+    /// From the samples near the reversal of `param` and their travel past
+    /// it (`near`: at least those below `reach_rad`).
+    fn new(
+        param: Param,
+        near: Option<(&'c [usize], &'c [f64])>,
+        shape: &Shape,
+        reach_rad: f64,
+    ) -> Near<'c> {
+        let (Param::Spike { axis, end }, Some((idx, phi))) = (param, near) else {
+            let (idx, phi) = (Cow::Borrowed(&[][..]), Cow::Borrowed(&[][..]));
+            return Near { axis: 0, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
+        };
+        let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+        let (idx, phi) = (Cow::Borrowed(idx), Cow::Borrowed(phi));
+        Near { axis: axis as usize, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
+    }
+
+    /// The samples of these within `reach_rad` of the reversal, with their
+    /// cos φ for the stick shapes.
+    fn within(&self, reach_rad: f64) -> Near<'static> {
+        let reach = reach_rad.min(self.reach);
+        let (idx, phi): (Vec<usize>, Vec<f64>) =
+            self.idx.iter().zip(&self.phi[..]).filter(|(_, p)| **p < reach).unzip();
+        let cos_phi = phi.iter().map(|p| p.cos()).collect();
+        let (idx, phi) = (Cow::Owned(idx), Cow::Owned(phi));
+        Near { axis: self.axis, idx, phi, reach, cos_phi, b_um: self.b_um }
+    }
+
+    /// The column of this spike under `spike`, its zeros left out, with
+    /// the place in these samples of each value it keeps.
+    fn column(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
+        let n = self.idx.len();
+        let mut out = Sparse::with_capacity(n);
+        let mut at = Vec::with_capacity(n);
+        let on = spike.on(radius_um, self.b_um);
+        for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
+            if p >= self.reach {
+                continue;
+            }
+            let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
+            if v != 0.0 {
+                out.push(i, v);
+                at.push(t);
+            }
+        }
+        (out, at)
+    }
+}
+
+/// How far past its reversal (rad) any candidate of the spike search
+/// reaches: DECAY_REACH widths or the widest breakaway bracket.
+pub(crate) fn spike_reach(widths_deg: &[f64], breakaways_deg: &[f64]) -> f64 {
+    let reach_deg = widths_deg
+        .iter()
+        .map(|w| DECAY_REACH * w)
+        .chain(breakaways_deg.iter().map(|b| 1.5 * b))
+        .fold(0.0, f64::max);
+    reach_deg.to_radians().min(std::f64::consts::TAU)
+}
+
+/// Chooses the spike shapes by the residual the whole model leaves: one
+/// decay for both axes from `widths_deg`, then for each axis with spikes in
+/// turn the best of that and a stick breaking away at each of
+/// `breakaways_deg`, refined between the grid's neighbours. Every candidate
+/// is scored by a Gram update of its own spike columns against the rest,
+/// factored once ([`Fixed`]).
+#[allow(clippy::too_many_arguments)] // the solve's inputs plus the two grids
+pub(crate) fn scan_spike_shape<'y>(
+    base: &Base,
+    extra: &[Param],
+    samples: &[Sample],
+    y: &'y [f64],
+    shape: &Shape,
+    widths_deg: &[f64],
+    breakaways_deg: &[f64],
+    cache: &mut Columns<'y>,
+) -> Result<[SpikeShape; 2], FitError> {
+    let spikes_of = |axis: Option<u8>| -> Vec<Param> {
+        extra
+            .iter()
+            .copied()
+            .filter(|p| matches!(p, Param::Spike { axis: a, .. } if axis.is_none_or(|x| x == *a)))
+            .collect()
+    };
+    let others = |varying: &[Param]| -> Vec<Param> {
+        extra.iter().copied().filter(|p| !varying.contains(p)).collect()
+    };
+    let all = spikes_of(None);
+    let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
+    let reach = spike_reach(widths_deg, breakaways_deg);
+    let at: Vec<Option<(u8, i8)>> = all
+        .iter()
+        .map(|p| match *p {
+            Param::Spike { axis, end } => Some((axis, end)),
+            _ => None,
+        })
+        .collect();
+    let lists = cache.near_lists(&at, samples, reach);
+    let near: Vec<Near> =
+        all.iter().zip(lists).map(|(&p, l)| Near::new(p, l, shape, reach)).collect();
+    // A stick reaches only its widest breakaway bracket.
+    let stick_reach = breakaways_deg.iter().map(|b| 1.5 * b).fold(0.0, f64::max).to_radians();
+    let near_stick: Vec<Near> = near.iter().map(|n| n.within(stick_reach)).collect();
+    // A stick column spans a few samples per run: its products come from
+    // rows of the fixed model at the samples it can reach, made for the
+    // reversals of the axes `axes` while their sticks are tried (every
+    // reversal's at once would hold the fixed model's k values per sample
+    // near all four).
+    let rows_of = |axes: &dyn Fn(usize) -> bool| -> Vec<Option<Vec<f64>>> {
+        near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
+    };
+    let radius_um = shape.radius_mm * 1000.0;
+    // The columns of the spikes on `axes` under `spike`, by reversal, with
+    // their products against the fixed model.
+    let cols = |spike: [SpikeShape; 2],
+                axes: &dyn Fn(usize) -> bool,
+                rows: &[Option<Vec<f64>>]|
+     -> Vec<Option<Prepared>> {
+        near.iter()
+            .zip(&near_stick)
+            .enumerate()
+            .map(|(r, (n, ns))| {
+                if !axes(n.axis) {
+                    return None;
+                }
+                // A shape that reaches too few samples would fit their
+                // noise: such a candidate leaves its spike out.
+                let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
+                match (spike[n.axis], rows.get(r).and_then(Option::as_deref)) {
+                    (SpikeShape::Stick { .. }, Some(rows)) => {
+                        let (col, at) = ns.column(spike[n.axis], radius_um);
+                        enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
+                    }
+                    // (Rows are made for every stick tried.)
+                    (SpikeShape::Stick { .. }, None) => {
+                        let col = ns.column(spike[n.axis], radius_um).0;
+                        enough(&col).then(|| fixed.prepare(col))
+                    }
+                    (SpikeShape::Decay { .. }, _) => {
+                        let col = n.column(spike[n.axis], radius_um).0;
+                        enough(&col).then(|| fixed.prepare(col))
+                    }
+                }
+            })
+            .collect()
+    };
+    let is_stick = |s: SpikeShape| matches!(s, SpikeShape::Stick { .. });
+    let mut best = (shape.spike, f64::MAX);
+    for &w in widths_deg {
+        let c = [SpikeShape::Decay { width_deg: w }; 2];
+        let r = fixed.rss_with(&cols(c, &|_| true, &[]).iter().flatten().collect::<Vec<_>>());
+        if r < best.1 {
+            best = (c, r);
+        }
+    }
+    // The rows of the axis last searched, for the next one's view of its
+    // sticks.
+    let mut last: Option<(usize, Vec<Option<Vec<f64>>>)> = None;
+    for axis in 0..2usize {
+        let mine = spikes_of(Some(axis as u8));
+        if mine.is_empty() {
+            continue;
+        }
+        // The other axis's spikes keep their current best shape; both go in
+        // as candidate columns, so one factorisation serves every search.
+        let start = best.0;
+        let at = |b: f64| {
+            let mut c = start;
+            c[axis] = SpikeShape::Stick { breakaway_deg: b };
+            c
+        };
+        let theirs = match last.take() {
+            Some((a, rows)) if a != axis => cols(start, &|a| a != axis, &rows),
+            _ => cols(start, &|a| a != axis, &rows_of(&|a| a != axis && is_stick(start[a]))),
+        };
+        let rows = rows_of(&|a| a == axis);
+        let rss = |b: f64| {
+            let mine = cols(at(b), &|a| a == axis, &rows);
+            let both: Vec<&Prepared> =
+                theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
+            fixed.rss_with(&both)
+        };
+        let mut grid_best = None;
+        for (k, &b) in breakaways_deg.iter().enumerate() {
+            let r = rss(b);
+            if r < best.1 {
+                best = (at(b), r);
+                grid_best = Some(k);
+            }
+        }
+        // The breakaway between the grid's neighbours, by golden section:
+        // a slow drive's stick ends at a sample the grid rarely hits, and a
+        // breakaway one sample early leaves most of the spike unfitted.
+        if let Some(k) = grid_best {
+            let b = breakaways_deg[k];
+            let lo = if k > 0 { breakaways_deg[k - 1] } else { 0.5 * b };
+            let hi = breakaways_deg.get(k + 1).copied().unwrap_or(1.5 * b);
+            let (b_best, r) = golden_min(&rss, lo, hi, 7);
+            if r < best.1 {
+                best = (at(b_best), r);
+            }
+        }
+        last = Some((axis, rows));
+    }
+    Ok(best.0)
+}
