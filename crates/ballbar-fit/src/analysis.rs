@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::fit::{Base, Columns, Solution, Stats, dot, solve_with, sum};
 use crate::identify;
 use crate::iso::{IsoEvaluation, RunPoints, evaluate};
+use crate::kernels::{dot, sum};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
 use crate::search::{scan_lag, scan_pitch, scan_spike_shape};
+use crate::solve::{Base, Columns, Solution, Stats, solve_with};
 
 /// A fitted parameter with its standard error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -25,13 +25,13 @@
 mod analysis;
 mod config;
 mod error;
-mod fit;
 mod identify;
 mod iso;
 mod kernels;
 mod model;
 mod renishaw;
 mod search;
+mod solve;
 
 pub use analysis::{
     Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,

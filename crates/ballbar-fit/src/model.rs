@@ -466,7 +466,7 @@ pub(crate) fn wrap(x: f64, period: f64) -> f64 {
 }
 
 /// The basis function of a parameter at a sample. Always inlined, so that
-/// a loop over the samples for one constant kind ([`crate::fit`]'s
+/// a loop over the samples for one constant kind ([`crate::solve`]'s
 /// `column`) resolves the match once, not per sample (a call per sample
 /// costs four times the evaluation).
 #[inline(always)]

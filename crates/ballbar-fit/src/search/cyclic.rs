@@ -259,7 +259,7 @@ impl<'a> CyclicScan<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::full_circle;
+    use crate::solve::full_circle;
 
     #[test]
     fn the_pitch_residual_has_the_derivatives_newton_uses() {

@@ -177,8 +177,8 @@ fn pitch_spectrum(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fit::full_circle;
     use crate::model::{Lag, SpikeShape};
+    use crate::solve::full_circle;
 
     #[test]
     fn the_pitch_scan_keeps_the_better_of_two_rival_peaks() {

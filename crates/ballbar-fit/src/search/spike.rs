@@ -6,8 +6,8 @@ use std::borrow::Cow;
 
 use super::golden_min;
 use crate::error::FitError;
-use crate::fit::{Base, Columns, Fixed, Prepared, Sparse};
 use crate::model::{DECAY_REACH, Param, Sample, Shape, SpikeShape};
+use crate::solve::{Base, Columns, Fixed, Prepared, Sparse};
 
 /// The samples near one reversal that a spike column can reach: their
 /// indices and their travel φ past it, so that a candidate shape costs one
