@@ -79,7 +79,7 @@ pub(super) fn core(x: f64) -> (f64, f64) {
     (f64::from_bits(sin ^ flip), f64::from_bits(cos ^ flip))
 }
 
-/// [`core`] on a vector of lanes, operation for operation, so every lane
+/// [`core`](fn@core) on a vector of lanes, operation for operation, so every lane
 /// gets the same bits as the scalar form.
 #[inline(always)]
 pub(super) fn core_simd<S: pulp::Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {

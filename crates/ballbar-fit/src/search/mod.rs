@@ -57,7 +57,7 @@ pub(crate) fn golden_min(
 /// errors are of the order of the step squared. `None` where `f` is not
 /// convex or a step leaves the bracket (the caller then brackets by golden
 /// section). `at_x` is `f(x)` where the caller has it already.
-pub(crate) fn newton_min(
+fn newton_min(
     f: &dyn Fn(f64) -> (f64, f64, f64),
     mut x: f64,
     mut at_x: Option<(f64, f64, f64)>,

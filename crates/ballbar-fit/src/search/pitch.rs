@@ -12,10 +12,11 @@ use crate::model::{Sample, Shape};
 /// weights `y·proj` over x. They are binned on a uniform grid of x with at
 /// least 8 bins to a period of the shortest pitch (256 bins over the
 /// diameter at least, a power of two), zero-padded four times, and
-/// transformed with one FFT per pair of runs: the padded bins are
-/// 8R/k apart in pitch whatever the bin count. The two strongest peaks of the summed
-/// power within the pitch range are then refined by Newton's method on the
-/// exact residual, and the better kept: the spectrum only starts the search.
+/// transformed with one FFT per pair of runs: the padded bins are 8R/k
+/// apart in pitch whatever the bin count. The two strongest peaks of the
+/// summed power within the pitch range are then refined by Newton's method
+/// on the exact residual, and the better kept: the spectrum only starts the
+/// search.
 pub(crate) fn scan_pitch(
     axis: u8,
     unlagged: &Unlagged<'_>,

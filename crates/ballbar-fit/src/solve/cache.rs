@@ -154,7 +154,7 @@ impl<'y> Columns<'y> {
 
     /// Column `p` under `shape`, evaluating [`basis`] only where it can
     /// differ from a column known beforehand (the same values as
-    /// [`column`], tested).
+    /// [`column`](fn@column), tested).
     fn compute(&mut self, p: Param, samples: &[Sample], shape: &Shape) -> Col {
         let margin = reach_margin;
         match p {

@@ -19,7 +19,7 @@ pub(super) fn condition_of(r: faer::MatRef<'_, f64>) -> Result<f64, FitError> {
 /// `G = XᵀX` (`k × k`, row-major): `√(λmax/λmin)`. nalgebra reduces G to
 /// a tridiagonal T by Householder reflections; only T's two extreme
 /// eigenvalues are needed, found by bisection on Sturm counts
-/// ([`extreme_eigenvalues`]) in a tenth of the time of all of them. The
+/// ([`extreme_eigenvalues`]) without the iterations that find all. The
 /// eigenvalues carry an absolute error of about ε·λmax, so κ is good to
 /// κ²·ε relative: used only where κ ≤ 10⁴.
 pub(super) fn condition_of_gram(g: &[f64], k: usize) -> Result<f64, FitError> {

@@ -1,5 +1,5 @@
 //! The design's columns from the samples: any column by [`basis`] at
-//! each sample ([`column`]), and the geometry-only columns and the plain
+//! each sample ([`column`](fn@column)), and the geometry-only columns and the plain
 //! backlash steps from the samples' coordinates as arrays
 //! ([`Coordinates`], [`fill`]), bit for bit the basis (tested), in loops
 //! the compiler vectorises.

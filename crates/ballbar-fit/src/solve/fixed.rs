@@ -5,7 +5,7 @@
 
 use super::base::Base;
 use super::cache::{Col, Columns};
-use super::linear::{Dependent, Normal, cholesky, forward};
+use super::linear::{Dependent, Normal, cholesky, forward, forward_kept};
 use super::stored::Stored;
 use crate::kernels::{Dot, Kernel, dispatch, dot};
 use crate::model::{Param, Sample, Shape};
@@ -198,7 +198,7 @@ impl<'a> Fixed<'a> {
         // (Skipping never fails.)
         let Ok(l) = cholesky(&g, m, 1e-12, dependent) else { return self.rss };
         let mut z: Vec<f64> = cols.iter().map(|c| c.b).collect();
-        forward(&l, m, &mut z);
+        forward_kept(&l, m, &mut z);
         let explained = z.iter().fold(0.0, |e, z| e + z * z);
         (self.rss - explained).max(0.0)
     }

@@ -25,21 +25,37 @@ pub(super) enum Dependent<'a> {
     /// is the column's own diagonal.
     Fail,
     /// The column is left out and the factorisation goes on without it:
-    /// its row and column of L stay zero, its diagonal too, which marks it
-    /// for [`forward`]. The reference of column `j` is `scale[j]`.
+    /// its column of L stays zero, its diagonal too, which marks it for
+    /// [`forward_kept`]. The reference of column `j` is `scale[j]`.
     Skip { scale: &'a [f64] },
 }
 
 /// The Cholesky factor L of a symmetric positive definite `k × k` matrix
 /// `g` (row-major, lower triangle used; L row-major), its near-dependent
 /// columns treated as `dependent` says. A column left out adds only
-/// products of zeros to the sums of the others, so they have the bits of
-/// the factor of the matrix without it.
+/// products of its zeros to the sums of the others, so theirs have the
+/// bits of the factor of the matrix without it.
 pub(super) fn cholesky(
     g: &[f64],
     k: usize,
     tol: f64,
     dependent: Dependent<'_>,
+) -> Result<Vec<f64>, usize> {
+    // Each policy its own copy of the loops, with its test and reference
+    // resolved at compile time.
+    match dependent {
+        Dependent::Fail => factor(g, k, |j| tol * g[j * k + j], false),
+        Dependent::Skip { scale } => factor(g, k, |j| tol * scale[j], true),
+    }
+}
+
+/// [`cholesky`], a pivot at `limit(j)` or below failing or skipped.
+#[inline(always)]
+fn factor(
+    g: &[f64],
+    k: usize,
+    limit: impl Fn(usize) -> f64,
+    skip: bool,
 ) -> Result<Vec<f64>, usize> {
     let mut l = vec![0.0; k * k];
     for j in 0..k {
@@ -47,15 +63,11 @@ pub(super) fn cholesky(
         for t in 0..j {
             d -= l[j * k + t] * l[j * k + t];
         }
-        let reference = match dependent {
-            Dependent::Fail => g[j * k + j],
-            Dependent::Skip { scale } => scale[j],
-        };
-        if d.is_nan() || d <= tol * reference {
-            match dependent {
-                Dependent::Fail => return Err(j),
-                Dependent::Skip { .. } => continue,
+        if d.is_nan() || d <= limit(j) {
+            if skip {
+                continue;
             }
+            return Err(j);
         }
         let djj = d.sqrt();
         l[j * k + j] = djj;
@@ -70,13 +82,22 @@ pub(super) fn cholesky(
     Ok(l)
 }
 
-/// Solves `L·x = b` in place (L lower triangular, row-major); a column
-/// left out of the factor ([`Dependent::Skip`]) gets `x = 0`, so the
-/// others' values are those of the factor without it.
+/// Solves `L·x = b` in place (L lower triangular, row-major).
 pub(super) fn forward(l: &[f64], k: usize, b: &mut [f64]) {
+    substitute(l, k, b, false);
+}
+
+/// [`forward`] for a factor with columns left out ([`Dependent::Skip`]):
+/// their `x` is zero, so the others' are those of the factor without them.
+pub(super) fn forward_kept(l: &[f64], k: usize, b: &mut [f64]) {
+    substitute(l, k, b, true);
+}
+
+/// [`forward`], the columns with a zero diagonal given `x = 0` where `skip`.
+#[inline(always)]
+fn substitute(l: &[f64], k: usize, b: &mut [f64], skip: bool) {
     for i in 0..k {
-        let d = l[i * k + i];
-        if d == 0.0 {
+        if skip && l[i * k + i] == 0.0 {
             b[i] = 0.0;
             continue;
         }
@@ -84,12 +105,12 @@ pub(super) fn forward(l: &[f64], k: usize, b: &mut [f64]) {
         for t in 0..i {
             v -= l[i * k + t] * b[t];
         }
-        b[i] = v / d;
+        b[i] = v / l[i * k + i];
     }
 }
 
 /// Solves `Lᵀ·x = b` in place.
-pub(super) fn backward(l: &[f64], k: usize, b: &mut [f64]) {
+fn backward(l: &[f64], k: usize, b: &mut [f64]) {
     for i in (0..k).rev() {
         let mut v = b[i];
         for t in i + 1..k {
@@ -248,7 +269,7 @@ impl Normal {
     }
 }
 
-/// The Householder QR path of [`solve_with`]: near-dependent designs, and
+/// The Householder QR path of [`super::solve_with`]: near-dependent designs, and
 /// the reference the normal-equation path is tested against.
 pub(super) fn solve_qr(
     base: &Base,
@@ -365,4 +386,46 @@ pub(super) fn std_errors(
         }
     }
     (std_err, corr, diag)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_skipped_column_leaves_the_factor_of_the_others() {
+        // Four columns, the third the sum of the first two: failing names
+        // it; skipping leaves it out, and the factor and the forward solve
+        // of the others have the bits of those without it.
+        let cols: [[f64; 6]; 4] = [
+            [1.0, 2.0, 0.0, -1.0, 3.0, 1.0],
+            [0.0, 1.0, 4.0, 2.0, -2.0, 1.0],
+            [1.0, 3.0, 4.0, 1.0, 1.0, 2.0],
+            [2.0, -1.0, 1.0, 0.0, 1.0, 5.0],
+        ];
+        let gram = |keep: &[usize]| -> Vec<f64> {
+            let dot = |a: &[f64; 6], b: &[f64; 6]| a.iter().zip(b).map(|(x, y)| x * y).sum();
+            keep.iter().flat_map(|&i| keep.iter().map(move |&j| dot(&cols[i], &cols[j]))).collect()
+        };
+        let g = gram(&[0, 1, 2, 3]);
+        assert_eq!(cholesky(&g, 4, 1e-12, Dependent::Fail), Err(2));
+        let scale: Vec<f64> = (0..4).map(|j| g[j * 4 + j]).collect();
+        let l = cholesky(&g, 4, 1e-12, Dependent::Skip { scale: &scale }).unwrap();
+        let l3 = cholesky(&gram(&[0, 1, 3]), 3, 1e-12, Dependent::Fail).unwrap();
+        let kept = [0, 1, 3];
+        for (a, &i) in kept.iter().enumerate() {
+            for (b, &j) in kept.iter().enumerate() {
+                assert_eq!(l[i * 4 + j].to_bits(), l3[a * 3 + b].to_bits(), "{i}, {j}");
+            }
+        }
+        assert!((0..4).all(|t| l[t * 4 + 2] == 0.0));
+        let mut x = [1.0, -2.0, 3.0, 0.5];
+        forward_kept(&l, 4, &mut x);
+        let mut x3 = [1.0, -2.0, 0.5];
+        forward(&l3, 3, &mut x3);
+        assert_eq!(x[2], 0.0);
+        for (a, &i) in kept.iter().enumerate() {
+            assert_eq!(x[i].to_bits(), x3[a].to_bits(), "{i}");
+        }
+    }
 }

@@ -28,7 +28,7 @@
 //! Columns whose R diagonal vanishes (1e-9 of the unit-norm design's) are
 //! reported as not identifiable and the fit is repeated without them.
 //!
-//! Where things are: [`design`] makes the columns from the samples,
+//! Where things are: [`design`](mod@design) makes the columns from the samples,
 //! [`stored`] keeps a column over its support only, [`cache`] and
 //! [`products`] keep the shaped columns and their products across the
 //! solves of an analysis, [`base`] holds the geometry-only part,

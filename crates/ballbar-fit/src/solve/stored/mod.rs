@@ -1,7 +1,8 @@
 //! A design column kept only where it can be non-zero ([`Stored`]): its
 //! representation and constructors and its products over the support here,
-//! its reads in [`pieces`], the supports in [`support`]. Every product and
-//! update gives the bits of the same operation on the whole column.
+//! its reads in [`pieces`], the supports in [`support`](mod@support). Every
+//! product and update gives the bits of the same operation on the whole
+//! column.
 
 mod pieces;
 mod support;
@@ -22,12 +23,12 @@ use crate::model::Param;
 /// its take-up zone only the samples where it differs from the plain step,
 /// and on a large test a geometry-only column none (it is made again from
 /// the coordinates where it is read). Every product and update runs over
-/// the column's support ([`support`]) and reads the values there, so they
+/// the column's support ([`support`](fn@support)) and reads the values there, so they
 /// are those of the whole column.
 #[derive(Clone, Debug)]
 pub(crate) struct Stored {
     len: usize,
-    /// Where the column is not zero ([`support`]).
+    /// Where the column is not zero ([`support`](fn@support)).
     sup: Vec<(usize, usize)>,
     values: Values,
     /// The whole column, made only where it is read as one: by
@@ -191,7 +192,7 @@ impl Stored {
         v
     }
 
-    /// The ranges where the column is not zero ([`support`]).
+    /// The ranges where the column is not zero ([`support`](fn@support)).
     pub(crate) fn sup(&self) -> &[(usize, usize)] {
         &self.sup
     }

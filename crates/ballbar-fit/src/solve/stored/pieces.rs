@@ -107,7 +107,7 @@ impl Stored {
     /// lies within one (a run of a cyclic column does), else the whole
     /// column's, made once and kept with it (its memory spent only by
     /// such a reader).
-    pub(crate) fn slice(&self, lo: usize, hi: usize) -> &[f64] {
+    fn slice(&self, lo: usize, hi: usize) -> &[f64] {
         match self.one_slice(lo, hi) {
             Some(v) => v,
             None => &self.whole.get_or_init(|| self.to_vec())[lo..hi],
