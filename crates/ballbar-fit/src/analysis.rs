@@ -9,9 +9,9 @@ use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::identify;
 use crate::iso::{IsoEvaluation, RunPoints, evaluate};
-use crate::kernels::{dot, sum};
+use crate::kernels::{dot, min_max, recentred_min_max, sin_cos_slice, sum};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
-use crate::search::{scan_lag, scan_pitch, scan_spike_shape};
+use crate::search::{Unlagged, scan_lag, scan_pitch, scan_spike_shape, spike_reach};
 use crate::solve::{Base, Columns, Solution, Stats, solve_with};
 
 /// A fitted parameter with its standard error.
@@ -316,7 +316,7 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         }
         let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
         let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
-        crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
+        sin_cos_slice(&theta, &mut sin, &mut cos);
         out.push(RunPoints {
             direction: run.direction(),
             theta,
@@ -552,10 +552,7 @@ fn fit_planned(
     if params.iter().any(is_spike) {
         // The samples near each reversal are kept as far as the spike
         // search reaches, found once for the take-up zones as well.
-        cache.keep_near(crate::search::spike_reach(
-            &config.spike_widths_deg,
-            &config.spike_breakaways_deg,
-        ));
+        cache.keep_near(spike_reach(&config.spike_widths_deg, &config.spike_breakaways_deg));
     }
     // (The first solve's coefficients shape the second; its products are
     // kept, so where no take-up is found the second costs the residual.)
@@ -572,7 +569,7 @@ fn fit_planned(
     let mut pitches: [Option<f64>; 2] = [None, None];
     // The runs' cos θ and sin θ (borrowed), from which the pitch and lag
     // searches make each axis's projections.
-    let unlagged = params.iter().any(is_cyc).then(|| crate::search::Unlagged::of_runs(runs));
+    let unlagged = params.iter().any(is_cyc).then(|| Unlagged::of_runs(runs));
     for axis in (0..2u8).filter(|_| unlagged.is_some()) {
         if let Some(un) = &unlagged
             && params.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis))
@@ -715,7 +712,7 @@ fn fit_planned(
                 if on.is_empty() {
                     return 0.0;
                 }
-                let (mut lo, mut hi) = crate::kernels::min_max(&v[on.clone()]);
+                let (mut lo, mut hi) = min_max(&v[on.clone()]);
                 if on != *r {
                     (lo, hi) = (lo.min(0.0), hi.max(0.0));
                 }
@@ -764,7 +761,7 @@ fn fit_planned(
             for ((g, cs), sn) in w.iter_mut().zip(&run.cos).zip(&run.sin) {
                 *g = *g - c[0] - c[1] * cs - c[2] * sn;
             }
-            let (lo, hi) = crate::kernels::min_max(&w);
+            let (lo, hi) = min_max(&w);
             (w, hi - lo)
         })
         .collect();
@@ -780,13 +777,7 @@ fn fit_planned(
                 }
                 let at = on.start - r.start..on.end - r.start;
                 let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                let (lo, hi) = crate::kernels::recentred_min_max(
-                    &own[k].0,
-                    &v[r.clone()],
-                    &run.cos,
-                    &run.sin,
-                    c,
-                );
+                let (lo, hi) = recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
                 hi - lo
             })
             .fold(0.0, f64::max)
@@ -935,7 +926,7 @@ fn error_values(
         let on = ranges.get(k)?.clone();
         let contrib: Vec<f64> =
             cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
-        let (lo, hi) = crate::kernels::min_max(&contrib);
+        let (lo, hi) = min_max(&contrib);
         Some(CyclicValues {
             amplitude_um: s.hypot(c),
             phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),

@@ -418,12 +418,12 @@ mod tests {
                 assert_eq!(l[i * 4 + j].to_bits(), l3[a * 3 + b].to_bits(), "{i}, {j}");
             }
         }
-        assert!((0..4).all(|t| l[t * 4 + 2] == 0.0));
+        assert!((0..4).all(|t| l[t * 4 + 2].to_bits() == 0));
         let mut x = [1.0, -2.0, 3.0, 0.5];
         forward_kept(&l, 4, &mut x);
         let mut x3 = [1.0, -2.0, 0.5];
         forward(&l3, 3, &mut x3);
-        assert_eq!(x[2], 0.0);
+        assert_eq!(x[2].to_bits(), 0);
         for (a, &i) in kept.iter().enumerate() {
             assert_eq!(x[i].to_bits(), x3[a].to_bits(), "{i}");
         }
