@@ -2,8 +2,7 @@
 //! values in Renishaw's conventions, influence and ranking, and the
 //! what-if figures.
 
-use ballbar_data::{Direction, Test};
-use serde::{Deserialize, Serialize};
+use ballbar_data::Test;
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
@@ -11,261 +10,10 @@ use crate::fit::{
     Base, Columns, Solution, Stats, dot, scan_lag, scan_pitch, scan_spike_shape, solve_with, sum,
 };
 use crate::identify;
-use crate::iso::{IsoEvaluation, RunPoints, evaluate};
+use crate::iso::{RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
-
-/// A fitted parameter with its standard error.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FittedParameter {
-    /// Which parameter.
-    pub param: Param,
-    /// Its value (µm, or µm/min for drift).
-    pub value: f64,
-    /// Its standard error, same unit.
-    pub std_err: f64,
-}
-
-/// One term's standing: identifiable or not, its influence, its rank.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TermReport {
-    /// The term.
-    pub term: Term,
-    /// False when the test cannot identify it (then no value is given).
-    pub identifiable: bool,
-    /// Why not, when not.
-    pub reason: Option<String>,
-    /// Influence on circularity: the largest peak-to-valley of the term's own
-    /// contribution within one run, µm (Renishaw's `_IC`).
-    pub influence_um: Option<f64>,
-    /// Share of the summed influence of all ranked terms, % (`_PERC`).
-    pub share_percent: Option<f64>,
-    /// Rank by influence among the ranked terms, 1 = largest (`_RANK`).
-    pub rank: Option<usize>,
-    /// The largest per-run ISO circular deviation of the data with this
-    /// term's contribution removed, µm (what-if).
-    pub circular_deviation_without_um: Option<f64>,
-    /// The largest correlation of the term's coefficients with another
-    /// term's in the final fit (`docs/fit.md`, "Identifiability").
-    pub largest_correlation: Option<Correlation>,
-    /// The largest variance inflation of its coefficients: how many times
-    /// their variance exceeds that of an orthogonal design (1 = none).
-    pub variance_inflation: Option<f64>,
-}
-
-/// A term's largest correlation with another term.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Correlation {
-    /// The other term.
-    pub term: Term,
-    /// The correlation of their coefficients, −1 to 1.
-    pub value: f64,
-}
-
-impl From<identify::Trade> for Correlation {
-    fn from(t: identify::Trade) -> Correlation {
-        Correlation { term: t.with, value: t.corr }
-    }
-}
-
-/// Cyclic error of one axis in one run.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CyclicValues {
-    /// Amplitude of `A·sin(2πx/p + φ)` along the axis, µm.
-    pub amplitude_um: f64,
-    /// Phase φ, degrees in [0, 360), position x from the test centre.
-    pub phase_deg: f64,
-    /// Peak-to-valley of its contribution to the trace in that run, µm
-    /// (Renishaw's `AF_CYCLIC_ERROR_*`).
-    pub peak_to_valley_um: f64,
-}
-
-/// The error values in the units and signs Renishaw writes
-/// (`docs/fit.md` gives each convention with its equation). A value the
-/// test does not identify is absent (`None`, and left out of JSON); its
-/// term's [`TermReport`] says why.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ErrorValues {
-    /// Mean centre along A over the runs, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub centre_offset_a_um: Option<f64>,
-    /// Mean centre along B over the runs, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub centre_offset_b_um: Option<f64>,
-    /// Centre shift CW − CCW along A, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_a_shift_um: Option<f64>,
-    /// Centre shift CW − CCW along B, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_b_shift_um: Option<f64>,
-    /// Radius change CW − CCW, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub radius_change_um: Option<f64>,
-    /// Global scale: the mean radius offset, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub global_scale_um: Option<f64>,
-    /// Scale mismatch `(s_A − s_B)·2R = 4·c2`, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_mismatch_um: Option<f64>,
-    /// Scale error of A, ppm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_error_a_ppm: Option<f64>,
-    /// Scale error of B, ppm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_error_b_ppm: Option<f64>,
-    /// Squareness `−2·s2/R`, µm/m.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub squareness_um_per_m: Option<f64>,
-    /// Straightness of A (Renishaw's sign: −δ), µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub straightness_a_um: Option<f64>,
-    /// Straightness of B, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub straightness_b_um: Option<f64>,
-    /// Servo mismatch `2·m2/F`, ms.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub servo_mismatch_ms: Option<f64>,
-    /// The sin 4θ coefficient, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sin_4_theta_um: Option<f64>,
-    /// Backlash of A at the +A and −A reversals, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_a_pos_um: Option<f64>,
-    /// See `backlash_a_pos_um`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_a_neg_um: Option<f64>,
-    /// Backlash of B at the +B and −B reversals, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_b_pos_um: Option<f64>,
-    /// See `backlash_b_pos_um`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_b_neg_um: Option<f64>,
-    /// Lateral play of A, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lateral_play_a_um: Option<f64>,
-    /// Lateral play of B, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lateral_play_b_um: Option<f64>,
-    /// Reversal spike height at the +A / −A reversal, µm, outward positive.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_a_pos_um: Option<f64>,
-    /// See `reversal_spikes_a_pos_um`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_a_neg_um: Option<f64>,
-    /// Reversal spike height at the +B / −B reversal, µm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_b_pos_um: Option<f64>,
-    /// See `reversal_spikes_b_pos_um`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_b_neg_um: Option<f64>,
-    /// Cyclic pitch of A, mm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_pitch_a_mm: Option<f64>,
-    /// Cyclic pitch of B, mm.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_pitch_b_mm: Option<f64>,
-    /// Cyclic error of A in the CCW (forward) and CW (reverse) runs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_a_fwd: Option<CyclicValues>,
-    /// See `cyclic_a_fwd`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_a_rev: Option<CyclicValues>,
-    /// Cyclic error of B, forward.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_b_fwd: Option<CyclicValues>,
-    /// Cyclic error of B, reverse.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_b_rev: Option<CyclicValues>,
-    /// Drift, µm/min.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drift_um_per_min: Option<f64>,
-}
-
-impl ErrorValues {
-    /// Backlash of A: the mean of its two reversals, µm.
-    pub fn backlash_a_global_um(&self) -> Option<f64> {
-        mean2(self.backlash_a_pos_um, self.backlash_a_neg_um)
-    }
-    /// Backlash of B: the mean of its two reversals, µm.
-    pub fn backlash_b_global_um(&self) -> Option<f64> {
-        mean2(self.backlash_b_pos_um, self.backlash_b_neg_um)
-    }
-    /// Half the difference between A's reversals, µm.
-    pub fn backlash_a_mismatch_um(&self) -> Option<f64> {
-        Some(0.5 * (self.backlash_a_pos_um? - self.backlash_a_neg_um?))
-    }
-    /// Half the difference between B's reversals, µm.
-    pub fn backlash_b_mismatch_um(&self) -> Option<f64> {
-        Some(0.5 * (self.backlash_b_pos_um? - self.backlash_b_neg_um?))
-    }
-}
-
-fn mean2(a: Option<f64>, b: Option<f64>) -> Option<f64> {
-    match (a, b) {
-        (Some(a), Some(b)) => Some(0.5 * (a + b)),
-        (Some(v), None) | (None, Some(v)) => Some(v),
-        (None, None) => None,
-    }
-}
-
-/// The model's fitted trace of one run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ModelTrace {
-    /// The run.
-    pub direction: Direction,
-    /// θ of each sample, degrees (as in the data arc).
-    pub angle_deg: Vec<f64>,
-    /// The model's radial deviation, µm.
-    pub model_um: Vec<f64>,
-    /// The measured radial deviation, µm.
-    pub measured_um: Vec<f64>,
-}
-
-/// The fit of the error model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FitReport {
-    /// Every fitted parameter.
-    pub parameters: Vec<FittedParameter>,
-    /// Every term: identifiable or not, influence, rank, what-if.
-    pub terms: Vec<TermReport>,
-    /// The error values in Renishaw's conventions.
-    pub errors: ErrorValues,
-    /// RMS of the residual, µm.
-    pub residual_rms_um: f64,
-    /// Condition number of the design with unit-norm columns.
-    pub condition_number: f64,
-    /// The spike shape found for each axis (A, B).
-    pub spike_shape: [SpikeShape; 2],
-    /// The servo lag found, as degrees of travel (0 when the search is off
-    /// or finds none).
-    pub lag_deg: f64,
-    /// Samples fitted (both runs).
-    pub samples: usize,
-    /// The fitted trace of each run.
-    pub model_trace: Vec<ModelTrace>,
-}
-
-impl FitReport {
-    /// The report of one term.
-    pub fn term(&self, t: Term) -> Option<&TermReport> {
-        self.terms.iter().find(|r| r.term == t)
-    }
-
-    /// The ranked terms, largest influence first.
-    pub fn ranking(&self) -> Vec<&TermReport> {
-        let mut v: Vec<&TermReport> = self.terms.iter().filter(|t| t.rank.is_some()).collect();
-        v.sort_by_key(|t| t.rank);
-        v
-    }
-}
-
-/// The whole analysis of a test.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Analysis {
-    /// ISO 230-4 and ASME B5.54 evaluation.
-    pub iso230_4: IsoEvaluation,
-    /// The error-term fit.
-    pub fit: FitReport,
-}
+use crate::report::{Analysis, Correlation, FitReport, FittedParameter, ModelTrace, TermReport};
+use crate::values::{error_values, value, withhold_traded_set_up};
 
 /// The most samples a run may have: memory grows linearly, about 200 bytes
 /// a sample, so ten million per run is a few gigabytes.
@@ -350,10 +98,6 @@ fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
         run_of.extend(std::iter::repeat_n(k, n));
     }
     (samples, y, run_of)
-}
-
-fn value(sol: &Solution, p: Param) -> Option<f64> {
-    sol.params.iter().position(|q| *q == p).map(|i| sol.coef[i])
 }
 
 /// A reusable analysis plan: the configuration, the recipe and the
@@ -847,18 +591,7 @@ fn fit_planned(
     }
 
     let mut errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
-    if flagged.iter().any(|(t, _)| *t == Term::Centre) {
-        errors.centre_offset_a_um = None;
-        errors.centre_offset_b_um = None;
-        errors.offset_a_shift_um = None;
-        errors.offset_b_shift_um = None;
-    }
-    if flagged.iter().any(|(t, _)| *t == Term::Radius) {
-        errors.global_scale_um = None;
-        errors.radius_change_um = None;
-        errors.scale_error_a_ppm = None;
-        errors.scale_error_b_ppm = None;
-    }
+    withhold_traded_set_up(&mut errors, &flagged);
     // Only the residual is read from here on: the columns and the what-if's
     // arrays go before the model traces are made.
     (sol.columns, sol.extents) = (Vec::new(), Vec::new());
@@ -897,100 +630,6 @@ fn fit_planned(
             model_trace,
         },
     })
-}
-
-fn error_values(
-    test: &Test,
-    sol: &Solution,
-    runs: &[RunPoints],
-    ranges: &[std::ops::Range<usize>],
-    shape: &Shape,
-    pitches: [Option<f64>; 2],
-) -> ErrorValues {
-    let v = |p| value(sol, p);
-    // The final design's columns (the basis at every sample).
-    let col = |p: Param| sol.params.iter().position(|q| *q == p).map(|j| &sol.columns[j]);
-    let r_mm = test.test_radius_mm;
-    let feed_mm_s = test.programmed_feed_mm_per_min / 60.0;
-    let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<f64> {
-        runs.iter().filter_map(|r| v(f(r.direction.sign() as i8))).collect()
-    };
-    let mean = |xs: Vec<f64>| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    let shift = |f: &dyn Fn(i8) -> Param| Some(v(f(-1))? - v(f(1))?);
-    let global = mean(per_run(&|d| Param::Radius { d }));
-    let mismatch = v(Param::Cos2).map(|c2| 4.0 * c2);
-    let cyclic = |axis: u8, d: i8| -> Option<CyclicValues> {
-        let s = v(Param::Cyclic { axis, d, cos: false })?;
-        let c = v(Param::Cyclic { axis, d, cos: true })?;
-        let k = runs.iter().position(|r| r.direction.sign() as i8 == d)?;
-        let (cs, cc) = (
-            col(Param::Cyclic { axis, d, cos: false })?,
-            col(Param::Cyclic { axis, d, cos: true })?,
-        );
-        let on = ranges.get(k)?.clone();
-        let contrib: Vec<f64> =
-            cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
-        let (lo, hi) = crate::trig::min_max(&contrib);
-        Some(CyclicValues {
-            amplitude_um: s.hypot(c),
-            phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),
-            peak_to_valley_um: hi - lo,
-        })
-    };
-    // A stick's unit is its value at the breakaway, which lies between
-    // samples: its height is the largest value the samples reach.
-    let spike = |axis: u8, end: i8| -> Option<f64> {
-        let p = Param::Spike { axis, end };
-        let h = v(p)?;
-        Some(match shape.spike[axis as usize] {
-            SpikeShape::Decay { .. } => h,
-            SpikeShape::Stick { .. } => h * col(p)?.iter().copied().fold(0.0, f64::max),
-        })
-    };
-    ErrorValues {
-        centre_offset_a_um: Some(mean(per_run(&|d| Param::CentreA { d }))),
-        centre_offset_b_um: Some(mean(per_run(&|d| Param::CentreB { d }))),
-        offset_a_shift_um: shift(&|d| Param::CentreA { d }),
-        offset_b_shift_um: shift(&|d| Param::CentreB { d }),
-        radius_change_um: shift(&|d| Param::Radius { d }),
-        global_scale_um: Some(global),
-        scale_mismatch_um: mismatch,
-        // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
-        scale_error_a_ppm: mismatch.map(|m| (global + m / 4.0) / (r_mm * 1000.0) * 1e6),
-        scale_error_b_ppm: mismatch.map(|m| (global - m / 4.0) / (r_mm * 1000.0) * 1e6),
-        squareness_um_per_m: v(Param::Sin2).map(|s2| -2.0 * s2 / (r_mm / 1000.0)),
-        straightness_a_um: v(Param::StraightA).map(|d| -d),
-        straightness_b_um: v(Param::StraightB).map(|d| -d),
-        servo_mismatch_ms: v(Param::DirSin2)
-            .filter(|_| feed_mm_s > 0.0)
-            .map(|m2| 2.0 * m2 / feed_mm_s),
-        sin_4_theta_um: v(Param::Sin4),
-        backlash_a_pos_um: v(Param::Backlash { axis: 0, end: 1 }),
-        backlash_a_neg_um: v(Param::Backlash { axis: 0, end: -1 }),
-        backlash_b_pos_um: v(Param::Backlash { axis: 1, end: 1 }),
-        backlash_b_neg_um: v(Param::Backlash { axis: 1, end: -1 }),
-        lateral_play_a_um: v(Param::LateralPlay { axis: 0 }),
-        lateral_play_b_um: v(Param::LateralPlay { axis: 1 }),
-        reversal_spikes_a_pos_um: spike(0, 1),
-        reversal_spikes_a_neg_um: spike(0, -1),
-        reversal_spikes_b_pos_um: spike(1, 1),
-        reversal_spikes_b_neg_um: spike(1, -1),
-        cyclic_pitch_a_mm: pitches[0].filter(|_| {
-            v(Param::Cyclic { axis: 0, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 0, d: -1, cos: false }))
-                .is_some()
-        }),
-        cyclic_pitch_b_mm: pitches[1].filter(|_| {
-            v(Param::Cyclic { axis: 1, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 1, d: -1, cos: false }))
-                .is_some()
-        }),
-        cyclic_a_fwd: cyclic(0, 1),
-        cyclic_a_rev: cyclic(0, -1),
-        cyclic_b_fwd: cyclic(1, 1),
-        cyclic_b_rev: cyclic(1, -1),
-        drift_um_per_min: v(Param::Drift),
-    }
 }
 
 /// Inverse of a symmetric 3×3 matrix by cofactors (None when singular).

@@ -30,18 +30,20 @@ mod identify;
 mod iso;
 mod model;
 mod renishaw;
+mod report;
 mod search;
 mod trig;
+mod values;
 
-pub use analysis::{
-    Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,
-    TermReport,
-};
+pub use analysis::AnalysisPlan;
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
 pub use model::{Param, Recipe, SpikeShape, Term};
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
+pub use report::{
+    Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
+};
 
 /// Analyses a test: the ISO evaluation and the error-term fit.
 ///

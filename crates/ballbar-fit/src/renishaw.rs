@@ -4,7 +4,7 @@
 use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{Analysis, CyclicValues};
+use crate::report::{Analysis, CyclicValues};
 
 /// One result under a Renishaw feature name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

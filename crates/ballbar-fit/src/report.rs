@@ -1,0 +1,269 @@
+//! The analysis's public report: owned, serialisable values with units in
+//! their names. Angles, directions and signs follow `docs/conventions.md`
+//! (θ from +A towards +B, d = +1 CCW and −1 CW, a positive radial deviation
+//! outside the nominal circle); the derived values take Renishaw's signs,
+//! each given with its equation in `docs/fit.md` ("Reported values and
+//! Renishaw's conventions").
+
+use ballbar_data::Direction;
+use serde::{Deserialize, Serialize};
+
+use crate::identify;
+use crate::iso::IsoEvaluation;
+use crate::model::{Param, SpikeShape, Term};
+use crate::values::mean2;
+
+/// A fitted parameter with its standard error: one coefficient of the
+/// model's design (`docs/fit.md`, "The error model"), in the model's sign
+/// (not Renishaw's: [`ErrorValues`] carries those).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FittedParameter {
+    /// Which parameter.
+    pub param: Param,
+    /// Its coefficient: µm of radial deviation per unit of its basis
+    /// function, or µm/min for drift.
+    pub value: f64,
+    /// Its standard error, same unit.
+    pub std_err: f64,
+}
+
+/// One term's standing: identifiable or not, its influence, its rank.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TermReport {
+    /// The term.
+    pub term: Term,
+    /// False when the test cannot identify it (then no value is given).
+    pub identifiable: bool,
+    /// Why not, when not.
+    pub reason: Option<String>,
+    /// Influence on circularity: the largest peak-to-valley of the term's own
+    /// contribution within one run, µm (Renishaw's `_IC`).
+    pub influence_um: Option<f64>,
+    /// Share of the summed influence of all ranked terms, % (`_PERC`).
+    pub share_percent: Option<f64>,
+    /// Rank by influence among the ranked terms, 1 = largest (`_RANK`).
+    pub rank: Option<usize>,
+    /// The largest per-run ISO circular deviation of the data with this
+    /// term's contribution removed, µm (what-if).
+    pub circular_deviation_without_um: Option<f64>,
+    /// The largest correlation of the term's coefficients with another
+    /// term's in the final fit (`docs/fit.md`, "Identifiability").
+    pub largest_correlation: Option<Correlation>,
+    /// The largest variance inflation of its coefficients: how many times
+    /// their variance exceeds that of an orthogonal design (1 = none).
+    pub variance_inflation: Option<f64>,
+}
+
+/// A term's largest correlation with another term.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Correlation {
+    /// The other term.
+    pub term: Term,
+    /// The correlation of their coefficients, −1 to 1.
+    pub value: f64,
+}
+
+impl From<identify::Trade> for Correlation {
+    fn from(t: identify::Trade) -> Correlation {
+        Correlation { term: t.with, value: t.corr }
+    }
+}
+
+/// Cyclic error of one axis in one run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CyclicValues {
+    /// Amplitude of `A·sin(2πx/p + φ)` along the axis, µm.
+    pub amplitude_um: f64,
+    /// Phase φ, degrees in [0, 360), position x from the test centre.
+    pub phase_deg: f64,
+    /// Peak-to-valley of its contribution to the trace in that run, µm
+    /// (Renishaw's `AF_CYCLIC_ERROR_*`).
+    pub peak_to_valley_um: f64,
+}
+
+/// The error values in the units and signs Renishaw writes
+/// (`docs/fit.md` gives each convention with its equation). A value the
+/// test does not identify is absent (`None`, and left out of JSON); its
+/// term's [`TermReport`] says why.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorValues {
+    /// Mean centre along A over the runs, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_offset_a_um: Option<f64>,
+    /// Mean centre along B over the runs, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centre_offset_b_um: Option<f64>,
+    /// Centre shift CW − CCW along A, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_a_shift_um: Option<f64>,
+    /// Centre shift CW − CCW along B, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_b_shift_um: Option<f64>,
+    /// Radius change CW − CCW, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_change_um: Option<f64>,
+    /// Global scale: the mean radius offset, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub global_scale_um: Option<f64>,
+    /// Scale mismatch `(s_A − s_B)·2R = 4·c2`, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale_mismatch_um: Option<f64>,
+    /// Scale error of A, `(r₀ + mismatch/4)/R` with r₀ the global scale,
+    /// ppm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale_error_a_ppm: Option<f64>,
+    /// Scale error of B, `(r₀ − mismatch/4)/R`, ppm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale_error_b_ppm: Option<f64>,
+    /// Squareness `−2·s2/R`, µm/m: Renishaw's sign, so positive is an obtuse
+    /// angle between +A and +B (`docs/conventions.md`, "Squareness").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub squareness_um_per_m: Option<f64>,
+    /// Straightness of A, µm: −δ for the bow δ of the model's
+    /// `−(δ/4)·sin 3θ` (Renishaw's sign).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straightness_a_um: Option<f64>,
+    /// Straightness of B, µm: −δ for the bow δ of `(δ/4)·cos 3θ`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straightness_b_um: Option<f64>,
+    /// Servo mismatch `2·m2/F` (F in mm/s), ms: the lag of A less that of
+    /// B (`docs/conventions.md`, "Servo mismatch").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo_mismatch_ms: Option<f64>,
+    /// The sin 4θ coefficient, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sin_4_theta_um: Option<f64>,
+    /// Backlash of A at the +A and −A reversals, µm: the lost motion,
+    /// positive when the trace steps from inside to outside in the
+    /// direction of travel (`docs/conventions.md`, "Backlash sign").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_a_pos_um: Option<f64>,
+    /// See `backlash_a_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_a_neg_um: Option<f64>,
+    /// Backlash of B at the +B and −B reversals, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_b_pos_um: Option<f64>,
+    /// See `backlash_b_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash_b_neg_um: Option<f64>,
+    /// Lateral play of A: the coefficient of `½·d·|cos θ|`, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lateral_play_a_um: Option<f64>,
+    /// Lateral play of B: the coefficient of `½·d·|sin θ|`, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lateral_play_b_um: Option<f64>,
+    /// Reversal spike height at the +A / −A reversal, µm, outward positive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal_spikes_a_pos_um: Option<f64>,
+    /// See `reversal_spikes_a_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal_spikes_a_neg_um: Option<f64>,
+    /// Reversal spike height at the +B / −B reversal, µm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal_spikes_b_pos_um: Option<f64>,
+    /// See `reversal_spikes_b_pos_um`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reversal_spikes_b_neg_um: Option<f64>,
+    /// Cyclic pitch of A found by the pitch search, mm; absent when no
+    /// cyclic error of A is fitted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_pitch_a_mm: Option<f64>,
+    /// Cyclic pitch of B, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_pitch_b_mm: Option<f64>,
+    /// Cyclic error of A in the CCW (forward) and CW (reverse) runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_a_fwd: Option<CyclicValues>,
+    /// See `cyclic_a_fwd`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_a_rev: Option<CyclicValues>,
+    /// Cyclic error of B, forward.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_b_fwd: Option<CyclicValues>,
+    /// Cyclic error of B, reverse.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cyclic_b_rev: Option<CyclicValues>,
+    /// Drift, µm/min, time from each run's middle sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift_um_per_min: Option<f64>,
+}
+
+impl ErrorValues {
+    /// Backlash of A: the mean of its two reversals, µm.
+    pub fn backlash_a_global_um(&self) -> Option<f64> {
+        mean2(self.backlash_a_pos_um, self.backlash_a_neg_um)
+    }
+    /// Backlash of B: the mean of its two reversals, µm.
+    pub fn backlash_b_global_um(&self) -> Option<f64> {
+        mean2(self.backlash_b_pos_um, self.backlash_b_neg_um)
+    }
+    /// Half the difference between A's reversals, µm.
+    pub fn backlash_a_mismatch_um(&self) -> Option<f64> {
+        Some(0.5 * (self.backlash_a_pos_um? - self.backlash_a_neg_um?))
+    }
+    /// Half the difference between B's reversals, µm.
+    pub fn backlash_b_mismatch_um(&self) -> Option<f64> {
+        Some(0.5 * (self.backlash_b_pos_um? - self.backlash_b_neg_um?))
+    }
+}
+
+/// The model's fitted trace of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelTrace {
+    /// The run.
+    pub direction: Direction,
+    /// θ of each sample, degrees (as in the data arc).
+    pub angle_deg: Vec<f64>,
+    /// The model's radial deviation, µm.
+    pub model_um: Vec<f64>,
+    /// The measured radial deviation, µm.
+    pub measured_um: Vec<f64>,
+}
+
+/// The fit of the error model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// Every fitted parameter.
+    pub parameters: Vec<FittedParameter>,
+    /// Every term: identifiable or not, influence, rank, what-if.
+    pub terms: Vec<TermReport>,
+    /// The error values in Renishaw's conventions.
+    pub errors: ErrorValues,
+    /// RMS of the residual, µm.
+    pub residual_rms_um: f64,
+    /// Condition number of the design with unit-norm columns.
+    pub condition_number: f64,
+    /// The spike shape found for each axis (A, B).
+    pub spike_shape: [SpikeShape; 2],
+    /// The servo lag found, as degrees of travel (0 when the search is off
+    /// or finds none).
+    pub lag_deg: f64,
+    /// Samples fitted (both runs).
+    pub samples: usize,
+    /// The fitted trace of each run.
+    pub model_trace: Vec<ModelTrace>,
+}
+
+impl FitReport {
+    /// The report of one term.
+    pub fn term(&self, t: Term) -> Option<&TermReport> {
+        self.terms.iter().find(|r| r.term == t)
+    }
+
+    /// The ranked terms, largest influence first.
+    pub fn ranking(&self) -> Vec<&TermReport> {
+        let mut v: Vec<&TermReport> = self.terms.iter().filter(|t| t.rank.is_some()).collect();
+        v.sort_by_key(|t| t.rank);
+        v
+    }
+}
+
+/// The whole analysis of a test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Analysis {
+    /// ISO 230-4 and ASME B5.54 evaluation.
+    pub iso230_4: IsoEvaluation,
+    /// The error-term fit.
+    pub fit: FitReport,
+}
