@@ -7,12 +7,13 @@ use ballbar_data::Test;
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::fit::{
-    Base, Columns, Solution, Stats, dot, scan_lag, scan_pitch, scan_spike_shape, solve_with, sum,
+    Base, Columns, Solution, Stats, scan_lag, scan_pitch, scan_spike_shape, solve_with,
 };
 use crate::identify;
+use crate::influence::{Inputs, run_ranges, term_reports};
 use crate::iso::{RunPoints, evaluate};
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
-use crate::report::{Analysis, Correlation, FitReport, FittedParameter, ModelTrace, TermReport};
+use crate::report::{Analysis, FitReport, FittedParameter, ModelTrace};
 use crate::values::{error_values, value, withhold_traded_set_up};
 
 /// The most samples a run may have: memory grows linearly, about 200 bytes
@@ -418,184 +419,22 @@ fn fit_planned(
     // The final design's columns are in the solution; nothing else cached
     // is needed.
     drop(cache);
-    let structure =
-        identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
-
-    // Contributions of each term, per sample, from the final design, with
-    // the range of samples outside which they are zero.
-    // `out` is zero on entry; the caller zeroes the range again after use.
-    let contribution = |term: Term, out: &mut [f64]| -> std::ops::Range<usize> {
-        let (mut lo, mut hi) = (samples.len(), 0);
-        for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
-            let e = sol.extents[j].clone();
-            if p.term() == term && !e.is_empty() {
-                (lo, hi) = (lo.min(e.start), hi.max(e.end));
-                let col = &sol.columns[j];
-                for &(a, b) in col.sup() {
-                    col.add_scaled_to(a, b, *c, out);
-                }
-            }
-        }
-        lo.min(hi)..hi
-    };
-    let mut c = vec![0.0; samples.len()];
-    // Each run's samples, consecutive in the design.
-    let ranges: Vec<std::ops::Range<usize>> = (0..runs.len())
-        .map(|k| {
-            let lo = run_of.iter().position(|&r| r == k).unwrap_or(0);
-            lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count()
-        })
-        .collect();
-    let overlap = |r: &std::ops::Range<usize>, e: &std::ops::Range<usize>| {
-        r.start.max(e.start)..r.end.min(e.end)
-    };
-    // The largest peak-to-valley of a contribution within a run (zero
-    // where it is not within the run).
-    let per_run_pv = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
-        ranges
-            .iter()
-            .map(|r| {
-                let on = overlap(r, e);
-                if on.is_empty() {
-                    return 0.0;
-                }
-                let (mut lo, mut hi) = crate::trig::min_max(&v[on.clone()]);
-                if on != *r {
-                    (lo, hi) = (lo.min(0.0), hi.max(0.0));
-                }
-                hi - lo
-            })
-            .fold(0.0, f64::max)
-    };
-    // What-if: each run's residual from its own geometric circle (`geo`,
-    // from the ISO evaluation), less the term's contribution, re-centred by
-    // least squares on [1, cos θ, sin θ]. The large set-up offsets are
-    // already in the geometric circle, so the linear re-centring of the
-    // small change is exact to well below 0.001 µm. The re-centring is
-    // linear: the circle's own part (and with it the what-if of a term
-    // absent from a run) is found once, the term's from its extent alone.
-    // Each run's residual from its own circle, made again here rather than
-    // kept through the fit.
-    let geo: Vec<Vec<f64>> = runs.iter().zip(&own_circles).map(|(r, c)| c.residuals(r)).collect();
-    let grams: Vec<Option<[[f64; 3]; 3]>> = ranges
-        .iter()
-        .map(|r| {
-            let mut m = [[0.0; 3]; 3];
-            for s in &samples[r.clone()] {
-                let b = [1.0, s.cos, s.sin];
-                for p in 0..3 {
-                    for q in 0..3 {
-                        m[p][q] += b[p] * b[q];
-                    }
-                }
-            }
-            invert3(m)
-        })
-        .collect();
-    let recentre = |k: usize, v: &[f64], cos: &[f64], sin: &[f64]| -> [f64; 3] {
-        let rhs = [sum(v), dot(v, cos), dot(v, sin)];
-        grams[k].map_or([0.0; 3], |g| {
-            [0, 1, 2].map(|p| g[p][0] * rhs[0] + g[p][1] * rhs[1] + g[p][2] * rhs[2])
-        })
-    };
-    // Each run's residual re-centred, made in place of the residual.
-    let own: Vec<(Vec<f64>, f64)> = geo
-        .into_iter()
-        .zip(runs)
-        .enumerate()
-        .map(|(k, (mut w, run))| {
-            let c = recentre(k, &w, &run.cos, &run.sin);
-            for ((g, cs), sn) in w.iter_mut().zip(&run.cos).zip(&run.sin) {
-                *g = *g - c[0] - c[1] * cs - c[2] * sn;
-            }
-            let (lo, hi) = crate::trig::min_max(&w);
-            (w, hi - lo)
-        })
-        .collect();
-    let circ_without = |v: &[f64], e: &std::ops::Range<usize>| -> f64 {
-        ranges
-            .iter()
-            .zip(runs)
-            .enumerate()
-            .map(|(k, (r, run))| {
-                let on = overlap(r, e);
-                if on.is_empty() {
-                    return own[k].1;
-                }
-                let at = on.start - r.start..on.end - r.start;
-                let c = recentre(k, &v[on], &run.cos[at.clone()], &run.sin[at]);
-                let (lo, hi) =
-                    crate::trig::recentred_min_max(&own[k].0, &v[r.clone()], &run.cos, &run.sin, c);
-                hi - lo
-            })
-            .fold(0.0, f64::max)
-    };
-    let mut terms: Vec<TermReport> = Vec::new();
-    let not_reported = |term: Term, reason: String| TermReport {
-        term,
-        identifiable: false,
-        reason: Some(reason),
-        influence_um: None,
-        share_percent: None,
-        rank: None,
-        circular_deviation_without_um: None,
-        largest_correlation: structure.trade_of(term).map(Correlation::from),
-        variance_inflation: structure.inflation_of(term),
-    };
-    for term in Term::ALL {
-        if config.exclude.contains(&term) {
-            continue;
-        }
-        let why = not_identifiable.iter().chain(&flagged).find(|(t, _)| *t == term);
-        if let Some((_, why)) = why {
-            terms.push(not_reported(term, why.clone()));
-            continue;
-        }
-        if !sol.params.iter().any(|p| p.term() == term) {
-            let reason = if sol.dropped.iter().any(|p| p.term() == term) {
-                "numerically dependent on other terms in this test".to_string()
-            } else {
-                "not fitted".to_string()
-            };
-            terms.push(not_reported(term, reason));
-            continue;
-        }
-        let e = contribution(term, &mut c);
-        terms.push(TermReport {
-            term,
-            identifiable: true,
-            reason: None,
-            influence_um: Some(per_run_pv(&c, &e)),
-            share_percent: None,
-            rank: None,
-            // What-if only for the machine errors that are ranked.
-            circular_deviation_without_um: term.is_ranked().then(|| circ_without(&c, &e)),
-            largest_correlation: structure.trade_of(term).map(Correlation::from),
-            variance_inflation: structure.inflation_of(term),
-        });
-        c[e].fill(0.0);
-    }
-    // Ranking and shares among the ranked terms.
-    let total: f64 =
-        terms.iter().filter(|t| t.term.is_ranked()).filter_map(|t| t.influence_um).sum();
-    let mut order: Vec<usize> = (0..terms.len())
-        .filter(|&i| terms[i].term.is_ranked() && terms[i].influence_um.is_some())
-        .collect();
-    order.sort_by(|&a, &b| {
-        terms[b].influence_um.unwrap_or(0.0).total_cmp(&terms[a].influence_um.unwrap_or(0.0))
+    let ranges = run_ranges(run_of, runs.len());
+    let terms = term_reports(&Inputs {
+        sol: &sol,
+        runs,
+        own_circles: &own_circles,
+        samples,
+        ranges: &ranges,
+        excluded: &config.exclude,
+        not_identifiable: &not_identifiable,
+        flagged: &flagged,
     });
-    for (rank, &i) in order.iter().enumerate() {
-        terms[i].rank = Some(rank + 1);
-        terms[i].share_percent =
-            (total > 0.0).then(|| 100.0 * terms[i].influence_um.unwrap_or(0.0) / total);
-    }
-
     let mut errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
     withhold_traded_set_up(&mut errors, &flagged);
-    // Only the residual is read from here on: the columns and the what-if's
-    // arrays go before the model traces are made.
+    // Only the residual is read from here on: the columns go before the
+    // model traces are made.
     (sol.columns, sol.extents) = (Vec::new(), Vec::new());
-    drop((c, own));
     let model_trace = runs
         .iter()
         .zip(&ranges)
@@ -630,21 +469,4 @@ fn fit_planned(
             model_trace,
         },
     })
-}
-
-/// Inverse of a symmetric 3×3 matrix by cofactors (None when singular).
-fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c =
-        |r0: usize, r1: usize, c0: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
-    let cof = [
-        [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
-        [-c(0, 2, 1, 2), c(0, 2, 0, 2), -c(0, 2, 0, 1)],
-        [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
-    ];
-    let det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2];
-    if det.abs() < 1e-300 {
-        return None;
-    }
-    // The adjugate is the transpose of the cofactors.
-    Some([0, 1, 2].map(|i| [0, 1, 2].map(|j| cof[j][i] / det)))
 }

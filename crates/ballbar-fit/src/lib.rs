@@ -27,6 +27,7 @@ mod config;
 mod error;
 mod fit;
 mod identify;
+mod influence;
 mod iso;
 mod model;
 mod renishaw;
