@@ -22,7 +22,6 @@
 
 #![deny(missing_docs)]
 
-mod analysis;
 mod config;
 mod error;
 mod fit;
@@ -30,17 +29,22 @@ mod identify;
 mod influence;
 mod iso;
 mod model;
+mod pipeline;
 mod renishaw;
 mod report;
 mod search;
 mod trig;
 mod values;
 
-pub use analysis::AnalysisPlan;
+// `fit`'s tests reach the analysis as `crate::analysis::analyse`.
+#[cfg(test)]
+use pipeline as analysis;
+
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
 pub use model::{Param, Recipe, SpikeShape, Term};
+pub use pipeline::AnalysisPlan;
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
 pub use report::{
     Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
@@ -52,5 +56,5 @@ pub use report::{
 /// [`FitError`] when the test has no data or too few samples, or the
 /// configuration is out of range.
 pub fn analyse(test: &ballbar_data::Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
-    analysis::analyse(test, config)
+    pipeline::analyse(test, config)
 }

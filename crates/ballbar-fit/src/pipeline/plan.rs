@@ -1,0 +1,168 @@
+//! The analysis plan: what one test geometry decides before any reading is
+//! fitted (the recipe, the geometry-only part of the design factored once,
+//! the geometry-only terms that trade), reused across tests of that
+//! geometry.
+
+use ballbar_data::Test;
+
+use super::runs::{MIN_FIT_SAMPLES, run_points, samples_of};
+use super::{fit_planned, is_shaped};
+use crate::config::AnalysisConfig;
+use crate::error::FitError;
+use crate::fit::Base;
+use crate::identify;
+use crate::iso::RunPoints;
+use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
+use crate::report::Analysis;
+
+/// A reusable analysis plan: the configuration, the recipe and the
+/// factored geometry-only part of the design for one test geometry (arc,
+/// runs, sample counts and rates, radius). Tests of the same geometry, as a
+/// batch from one machine usually is, are analysed without refactoring it.
+#[derive(Debug)]
+pub struct AnalysisPlan {
+    pub(super) config: AnalysisConfig,
+    radius_bits: u64,
+    length_bits: u64,
+    feed_bits: u64,
+    pub(super) samples: Vec<Sample>,
+    pub(super) run_of: Vec<usize>,
+    pub(super) dirs: Vec<i8>,
+    /// The parameters the recipe and the geometry leave in, in design
+    /// order.
+    pub(super) params: Vec<Param>,
+    /// Terms the test does not identify, with the reason.
+    pub(super) not_identifiable: Vec<(Term, String)>,
+    /// Set-up terms fitted but not reported (they trade with each other).
+    pub(super) flagged: Vec<(Term, String)>,
+    /// The geometry-only columns, factored.
+    pub(super) base: Base,
+}
+
+impl AnalysisPlan {
+    /// Plans the analysis of tests shaped like `test`.
+    ///
+    /// # Errors
+    /// As [`crate::analyse`].
+    pub fn new(test: &Test, config: &AnalysisConfig) -> Result<AnalysisPlan, FitError> {
+        config.validate()?;
+        AnalysisPlan::of_runs(test, config, &run_points(test)?)
+    }
+
+    /// [`AnalysisPlan::new`] for the test's runs already read.
+    pub(super) fn of_runs(
+        test: &Test,
+        config: &AnalysisConfig,
+        runs: &[RunPoints],
+    ) -> Result<AnalysisPlan, FitError> {
+        let (samples, _, run_of) = samples_of(runs);
+        let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
+        let arc = test.arc();
+        let Recipe { mut params, mut not_identifiable } =
+            recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
+        // Too few samples for anything but the set-up.
+        if let Some(r) = runs.iter().find(|r| r.theta.len() < MIN_FIT_SAMPLES) {
+            let why = format!(
+                "too few samples to fit it: the {} run has {} in its data arc (at least {MIN_FIT_SAMPLES} needed)",
+                r.direction,
+                r.theta.len()
+            );
+            for p in &params {
+                let t = p.term();
+                if !identify::is_setup(t) && !not_identifiable.iter().any(|(u, _)| *u == t) {
+                    not_identifiable.push((t, why.clone()));
+                }
+            }
+            params.retain(|p| identify::is_setup(p.term()));
+        }
+        // The geometry-only terms that trade, decided from their columns.
+        let shape = base_shape(test, config);
+        let mut flagged: Vec<(Term, String)> = Vec::new();
+        let base = loop {
+            let geometry: Vec<Param> = params.iter().copied().filter(|p| !is_shaped(p)).collect();
+            let base = Base::new(&geometry, &samples, &shape)?;
+            let k = base.params().len();
+            let Some((inflation, corr)) = identify::structure_of_gram(base.gram(), k) else {
+                break base;
+            };
+            let s =
+                identify::Structure { params: base.params(), inflation: &inflation, corr: &corr };
+            match settle(&s, &mut flagged) {
+                None => break base,
+                Some((term, reason)) => {
+                    params.retain(|p| p.term() != term);
+                    not_identifiable.push((term, reason));
+                }
+            }
+        };
+        Ok(AnalysisPlan {
+            config: config.clone(),
+            radius_bits: test.test_radius_mm.to_bits(),
+            length_bits: test.nominal_length_mm.to_bits(),
+            feed_bits: test.programmed_feed_mm_per_min.to_bits(),
+            samples,
+            run_of,
+            dirs,
+            params,
+            not_identifiable,
+            flagged,
+            base,
+        })
+    }
+
+    /// Analyses a test of the planned geometry.
+    ///
+    /// # Errors
+    /// [`FitError::PlanMismatch`] for a test of another geometry, else as
+    /// [`crate::analyse`].
+    pub fn analyse(&self, test: &Test) -> Result<Analysis, FitError> {
+        let runs = run_points(test)?;
+        let (samples, y, _) = samples_of(&runs);
+        let same = test.test_radius_mm.to_bits() == self.radius_bits
+            && test.nominal_length_mm.to_bits() == self.length_bits
+            && test.programmed_feed_mm_per_min.to_bits() == self.feed_bits
+            && samples.len() == self.samples.len()
+            && samples.iter().zip(&self.samples).all(|(a, b)| {
+                a.theta.to_bits() == b.theta.to_bits()
+                    && a.t_min.to_bits() == b.t_min.to_bits()
+                    && a.d.to_bits() == b.d.to_bits()
+            });
+        if !same {
+            return Err(FitError::PlanMismatch);
+        }
+        fit_planned(self, test, &runs, &y)
+    }
+}
+
+/// Applies [`identify::judge`] until it asks for a term to be left out
+/// (returned with the reason) or accepts the fit (`None`); set-up terms
+/// found to trade are added to `flagged` on the way.
+pub(super) fn settle(
+    s: &identify::Structure<'_>,
+    flagged: &mut Vec<(Term, String)>,
+) -> Option<(Term, String)> {
+    loop {
+        let terms: Vec<Term> = flagged.iter().map(|(t, _)| *t).collect();
+        match identify::judge(s, &terms) {
+            identify::Verdict::Keep => return None,
+            identify::Verdict::Drop { term, reason } => return Some((term, reason)),
+            identify::Verdict::SetUp { terms, reason } => {
+                flagged.extend(terms.into_iter().map(|t| (t, reason.clone())));
+            }
+        }
+    }
+}
+
+/// The shape constants before any search, which the searches start from:
+/// the first spike width, the shortest pitch, no lost motion and no lag.
+pub(super) fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
+    Shape {
+        radius_mm: test.test_radius_mm,
+        spike: [SpikeShape::Decay {
+            width_deg: config.spike_widths_deg.first().copied().unwrap_or(2.0),
+        }; 2],
+        pitch_mm: [config.pitch_range_mm.0; 2],
+        backlash_um: [[0.0; 2]; 2],
+        lag: Lag::new(0.0),
+    }
+}

@@ -1,0 +1,102 @@
+//! A test's runs as the fit reads them: each run's samples in its data
+//! arc, checked against the limits, with cos θ and sin θ made once, and the
+//! design's samples of all runs in order.
+
+use ballbar_data::Test;
+
+use crate::error::FitError;
+use crate::iso::RunPoints;
+use crate::model::Sample;
+
+/// The most samples a run may have: memory grows linearly, about 200 bytes
+/// a sample, so ten million per run is a few gigabytes.
+pub(crate) const MAX_SAMPLES_PER_RUN: usize = 10_000_000;
+
+/// The fewest samples a run needs for its ISO circle.
+pub(crate) const MIN_CIRCLE_SAMPLES: usize = 5;
+
+/// The least angle a run's samples must span for its ISO circle, degrees.
+pub(crate) const MIN_CIRCLE_SPAN_DEG: f64 = 1.0;
+
+/// The fewest samples per run for the error terms beyond the set-up: fewer
+/// fit the radius and centre only.
+pub(crate) const MIN_FIT_SAMPLES: usize = 16;
+
+/// Each run of the test with samples in its data arc.
+///
+/// # Errors
+/// [`FitError::TooManySamples`], [`FitError::TooFewForCircle`] or
+/// [`FitError::CollapsedArc`] for a run beyond the limits above, and
+/// [`FitError::NoData`] when no run has a sample in the arc.
+pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
+    let arc = test.arc();
+    let mut out = Vec::new();
+    for run in &test.runs {
+        // Before the samples are made, which would cost the memory refused.
+        if run.arc_len() > MAX_SAMPLES_PER_RUN {
+            return Err(FitError::TooManySamples {
+                direction: run.direction(),
+                samples: run.arc_len(),
+                limit: MAX_SAMPLES_PER_RUN,
+            });
+        }
+        let s = run.data_arc(arc);
+        if s.is_empty() {
+            continue;
+        }
+        if s.len() < MIN_CIRCLE_SAMPLES {
+            return Err(FitError::TooFewForCircle {
+                direction: run.direction(),
+                samples: s.len(),
+                needed: MIN_CIRCLE_SAMPLES,
+            });
+        }
+        let (lo, hi) = s
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.angle_deg), hi.max(x.angle_deg)));
+        if (hi - lo).is_nan() || hi - lo < MIN_CIRCLE_SPAN_DEG {
+            return Err(FitError::CollapsedArc {
+                direction: run.direction(),
+                span_deg: (hi - lo).max(0.0),
+                needed_deg: MIN_CIRCLE_SPAN_DEG,
+            });
+        }
+        let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
+        let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
+        crate::trig::sin_cos_slice(&theta, &mut sin, &mut cos);
+        out.push(RunPoints {
+            direction: run.direction(),
+            theta,
+            cos,
+            sin,
+            dev_um: s.iter().map(|x| x.deviation_um).collect(),
+            rate_hz: run.sample_rate_hz(),
+        });
+    }
+    if out.is_empty() {
+        return Err(FitError::NoData);
+    }
+    Ok(out)
+}
+
+/// The design's samples of all runs in order, their readings (µm) and
+/// each sample's run.
+pub(super) fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
+    let total: usize = runs.iter().map(|r| r.theta.len()).sum();
+    let mut samples = Vec::with_capacity(total);
+    let mut y = Vec::with_capacity(total);
+    let mut run_of = Vec::with_capacity(total);
+    for (k, r) in runs.iter().enumerate() {
+        let n = r.theta.len();
+        // Minutes from the run's middle sample: one division per sample.
+        let per = r.rate_hz.filter(|v| *v > 0.0).map_or(n as f64, |hz| hz * 60.0);
+        let mid = 0.5 * (n - 1) as f64;
+        let d = r.direction.sign();
+        samples.extend(r.theta.iter().zip(&r.sin).zip(&r.cos).enumerate().map(
+            |(i, ((&th, &sn), &cs))| Sample::with_sin_cos(th, (sn, cs), d, (i as f64 - mid) / per),
+        ));
+        y.extend_from_slice(&r.dev_um[..n]);
+        run_of.extend(std::iter::repeat_n(k, n));
+    }
+    (samples, y, run_of)
+}
