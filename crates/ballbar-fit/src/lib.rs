@@ -22,26 +22,29 @@
 
 #![deny(missing_docs)]
 
-mod analysis;
 mod config;
 mod error;
 mod identify;
+mod influence;
 mod iso;
 mod kernels;
 mod model;
+mod pipeline;
 mod renishaw;
+mod report;
 mod search;
 mod solve;
+mod values;
 
-pub use analysis::{
-    Analysis, AnalysisPlan, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,
-    TermReport,
-};
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
 pub use model::{Param, Recipe, SpikeShape, Term};
+pub use pipeline::AnalysisPlan;
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
+pub use report::{
+    Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
+};
 
 /// Analyses a test: the ISO evaluation and the error-term fit.
 ///
@@ -49,5 +52,5 @@ pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_
 /// [`FitError`] when the test has no data or too few samples, or the
 /// configuration is out of range.
 pub fn analyse(test: &ballbar_data::Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
-    analysis::analyse(test, config)
+    pipeline::analyse(test, config)
 }

@@ -316,9 +316,9 @@ mod tests {
         let config = crate::config::AnalysisConfig::default();
         for scenario in ballbar_sim::scenarios() {
             let test = ballbar_sim::simulate(&scenario.machine, &scenario.test).unwrap();
-            let kept = crate::analysis::analyse(&test, &config).unwrap();
+            let kept = crate::pipeline::analyse(&test, &config).unwrap();
             MADE_ABOVE_IN_TESTS.set(Some(0));
-            let made = crate::analysis::analyse(&test, &config);
+            let made = crate::pipeline::analyse(&test, &config);
             MADE_ABOVE_IN_TESTS.set(None);
             assert_eq!(format!("{:?}", made.unwrap()), format!("{kept:?}"), "{}", scenario.name);
         }
