@@ -36,6 +36,7 @@ pub mod csv;
 mod error;
 pub mod json;
 mod model;
+mod number;
 mod vendor;
 mod xml;
 

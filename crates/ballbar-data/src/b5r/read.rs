@@ -1,25 +1,21 @@
 //! `.b5r` reader: element tree → [`Test`], with element paths in errors.
+//!
+//! Paths are passed as [`Display`] values (`format_args!`, [`Named`]) and
+//! written out only when an error names them, since a file has hundreds of
+//! elements and almost never an error.
+
+use std::fmt::{self, Display};
 
 use crate::error::{Error, ErrorKind, Location, clip};
 use crate::model::{
     Ballbar, Calibrator, Date, DateTime, Direction, Instrument, Plane, Run, Software, Test,
     TestPlane, View,
 };
+use crate::number::{BadReading, parse_f64, parse_readings};
 use crate::vendor::{
     Feature, FeatureSpec, RunFeatures, Simulation, Tolerance, Unit, VendorAnalysis, VendorResults,
 };
 use crate::xml::{self, Element};
-
-/// Parses a number as the files write it (`100`, `-0.00119`, `+0.05212`).
-fn parse_f64(text: &str) -> Result<f64, ErrorKind> {
-    let t = text.trim();
-    let v: f64 = t.parse().map_err(|_| ErrorKind::InvalidNumber { text: clip(t) })?;
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(ErrorKind::NonFiniteValue { what: "value", index: 0, value: clip(t) })
-    }
-}
 
 fn parse_bool(text: &str) -> Option<bool> {
     let t = text.trim();
@@ -33,8 +29,20 @@ fn parse_bool(text: &str) -> Option<bool> {
 }
 
 /// Text content as the model keeps it (line ends already normalised).
-fn string_of(el: &Element) -> String {
-    el.text.clone()
+fn string_of(el: &Element<'_>) -> String {
+    el.text.to_string()
+}
+
+/// The path of an element picked out by its `NAME` attribute.
+struct Named<'a> {
+    path: &'a dyn Display,
+    name: &'a str,
+}
+
+impl Display for Named<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}[@NAME=\"{}\"]", self.path, self.name)
+    }
 }
 
 struct Ctx<'d> {
@@ -42,54 +50,69 @@ struct Ctx<'d> {
 }
 
 impl Ctx<'_> {
-    fn at(&self, kind: ErrorKind, byte: usize, path: &str) -> Error {
+    fn at(&self, kind: ErrorKind, byte: usize, path: &dyn Display) -> Error {
         Error::new(kind).with_location(Location {
             element: Some(path.to_string()),
             ..Location::at_byte(self.doc, byte)
         })
     }
 
-    fn req<'e>(&self, parent: &'e Element, name: &str, path: &str) -> Result<&'e Element, Error> {
+    fn req<'e, 'd>(
+        &self,
+        parent: &'e Element<'d>,
+        name: &str,
+        path: &dyn Display,
+    ) -> Result<&'e Element<'d>, Error> {
         parent.child(name).ok_or_else(|| {
             self.at(
                 ErrorKind::MissingElement { element: name.to_string() },
                 parent.start,
-                &format!("{path}/{name}"),
+                &format_args!("{path}/{name}"),
             )
         })
     }
 
-    fn f64_of(&self, el: &Element, path: &str) -> Result<f64, Error> {
+    fn f64_of(&self, el: &Element<'_>, path: &dyn Display) -> Result<f64, Error> {
         parse_f64(&el.text).map_err(|k| self.at(k, el.text_start, path))
     }
 
-    fn req_f64(&self, parent: &Element, name: &str, path: &str) -> Result<f64, Error> {
+    fn req_f64(&self, parent: &Element<'_>, name: &str, path: &dyn Display) -> Result<f64, Error> {
         let el = self.req(parent, name, path)?;
-        self.f64_of(el, &format!("{path}/{name}"))
+        self.f64_of(el, &format_args!("{path}/{name}"))
     }
 
     /// An optional number: absent or empty element gives `None`.
-    fn opt_f64(&self, parent: &Element, name: &str, path: &str) -> Result<Option<f64>, Error> {
+    fn opt_f64(
+        &self,
+        parent: &Element<'_>,
+        name: &str,
+        path: &dyn Display,
+    ) -> Result<Option<f64>, Error> {
         match parent.child(name) {
             Some(el) if !el.text.trim().is_empty() => {
-                self.f64_of(el, &format!("{path}/{name}")).map(Some)
+                self.f64_of(el, &format_args!("{path}/{name}")).map(Some)
             }
             _ => Ok(None),
         }
     }
 
-    fn opt_string(&self, parent: &Element, name: &str) -> String {
+    fn opt_string(&self, parent: &Element<'_>, name: &str) -> String {
         parent.child(name).map(string_of).unwrap_or_default()
     }
 
-    fn opt_u32(&self, parent: &Element, name: &str, path: &str) -> Result<Option<u32>, Error> {
+    fn opt_u32(
+        &self,
+        parent: &Element<'_>,
+        name: &str,
+        path: &dyn Display,
+    ) -> Result<Option<u32>, Error> {
         match parent.child(name) {
             Some(el) if !el.text.trim().is_empty() => {
                 el.text.trim().parse::<u32>().map(Some).map_err(|_| {
                     self.at(
                         ErrorKind::InvalidNumber { text: clip(el.text.trim()) },
                         el.text_start,
-                        &format!("{path}/{name}"),
+                        &format_args!("{path}/{name}"),
                     )
                 })
             }
@@ -97,20 +120,30 @@ impl Ctx<'_> {
         }
     }
 
-    fn opt_bool_attr(&self, el: &Element, attr: &str, path: &str) -> Result<Option<bool>, Error> {
+    fn opt_bool_attr(
+        &self,
+        el: &Element<'_>,
+        attr: &str,
+        path: &dyn Display,
+    ) -> Result<Option<bool>, Error> {
         match el.attr(attr) {
             None => Ok(None),
             Some(v) => parse_bool(v).map(Some).ok_or_else(|| {
                 self.at(
                     ErrorKind::InvalidValue { what: "boolean attribute", text: clip(v) },
                     el.start,
-                    &format!("{path}@{attr}"),
+                    &format_args!("{path}@{attr}"),
                 )
             }),
         }
     }
 
-    fn opt_date(&self, parent: &Element, name: &str, path: &str) -> Result<Option<Date>, Error> {
+    fn opt_date(
+        &self,
+        parent: &Element<'_>,
+        name: &str,
+        path: &dyn Display,
+    ) -> Result<Option<Date>, Error> {
         match parent.child(name) {
             Some(el) if !el.text.trim().is_empty() => {
                 Date::parse_compact(&el.text).map(Some).ok_or_else(|| {
@@ -120,7 +153,7 @@ impl Ctx<'_> {
                             text: clip(el.text.trim()),
                         },
                         el.text_start,
-                        &format!("{path}/{name}"),
+                        &format_args!("{path}/{name}"),
                     )
                 })
             }
@@ -130,9 +163,9 @@ impl Ctx<'_> {
 
     fn opt_datetime(
         &self,
-        parent: &Element,
+        parent: &Element<'_>,
         name: &str,
-        path: &str,
+        path: &dyn Display,
     ) -> Result<Option<DateTime>, Error> {
         match parent.child(name) {
             Some(el) if !el.text.trim().is_empty() => {
@@ -143,7 +176,7 @@ impl Ctx<'_> {
                             text: clip(el.text.trim()),
                         },
                         el.text_start,
-                        &format!("{path}/{name}"),
+                        &format_args!("{path}/{name}"),
                     )
                 })
             }
@@ -151,36 +184,33 @@ impl Ctx<'_> {
         }
     }
 
-    fn direction(&self, el: &Element, path: &str) -> Result<Direction, Error> {
+    fn direction(&self, el: &Element<'_>, path: &dyn Display) -> Result<Direction, Error> {
         el.text.parse().map_err(|k| self.at(k, el.text_start, path))
     }
 
-    /// Space-separated readings, mm. Errors name the sample index.
-    fn readings(&self, el: &Element, path: &str) -> Result<Vec<f64>, Error> {
-        let text = el.text.as_str();
-        let base = text.as_ptr() as usize;
-        let mut out = Vec::with_capacity(text.len() / 8);
-        for (i, tok) in text.split_ascii_whitespace().enumerate() {
-            let v = parse_f64(tok).map_err(|k| {
-                let kind = match k {
-                    ErrorKind::NonFiniteValue { value, .. } => {
-                        ErrorKind::NonFiniteValue { what: "reading", index: i, value }
-                    }
-                    other => other,
-                };
-                let offset = tok.as_ptr() as usize - base;
-                self.at(kind, el.text_start + offset, path).with_sample(i)
-            })?;
-            out.push(v);
-        }
+    /// Space-separated readings, mm, parsed from the element's text where
+    /// it stands. Errors name the sample index.
+    fn readings(&self, el: &Element<'_>, path: &dyn Display) -> Result<Vec<f64>, Error> {
+        // The files give no count; a reading and its separator take at least
+        // eight bytes in Renishaw's files.
+        let mut out = Vec::with_capacity(el.text.len() / 8);
+        parse_readings(&el.text, &mut out).map_err(|BadReading { index, offset, kind }| {
+            let kind = match kind {
+                ErrorKind::NonFiniteValue { value, .. } => {
+                    ErrorKind::NonFiniteValue { what: "reading", index, value }
+                }
+                other => other,
+            };
+            self.at(kind, el.text_start + offset, path).with_sample(index)
+        })?;
         Ok(out)
     }
 
-    fn feature(&self, el: &Element, path: &str) -> Result<Feature, Error> {
+    fn feature(&self, el: &Element<'_>, path: &dyn Display) -> Result<Feature, Error> {
         let name = el.attr("NAME").ok_or_else(|| {
             self.at(ErrorKind::MissingAttribute { attribute: "NAME".into() }, el.start, path)
         })?;
-        let fpath = format!("{path}[@NAME=\"{name}\"]");
+        let fpath = Named { path, name };
         Ok(Feature {
             name: name.to_string(),
             unit: Unit::from_code(el.attr("DT").unwrap_or("")),
@@ -200,21 +230,23 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
         return Err(cx.at(
             ErrorKind::WrongRoot { found: clip(&root.name) },
             root.start,
-            &root.name,
+            &root.name.as_ref(),
         ));
     }
     let p0 = "TEST_DOCUMENT";
-    let spec = cx.req(&root, "TEST_SPEC", p0)?;
+    let spec = cx.req(&root, "TEST_SPEC", &p0)?;
     let p1 = "TEST_DOCUMENT/TEST_SPEC";
-    let instrument_el = cx.req(spec, "INSTRUMENT", p1)?;
+    let instrument_el = cx.req(spec, "INSTRUMENT", &p1)?;
     let p2 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT";
-    let bb = cx.req(instrument_el, "DYNAMIC_BALLBAR", p2)?;
+    let bb = cx.req(instrument_el, "DYNAMIC_BALLBAR", &p2)?;
     let p3 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT/DYNAMIC_BALLBAR";
 
-    let plane_el = cx.req(bb, "PLANE", p3)?;
-    let pp = format!("{p3}/PLANE");
+    let plane_el = cx.req(bb, "PLANE", &p3)?;
+    let pp = format_args!("{p3}/PLANE");
     let test_plane: TestPlane = match plane_el.attr("TEST_PLANE") {
-        Some(t) => t.parse().map_err(|k| cx.at(k, plane_el.start, &format!("{pp}@TEST_PLANE")))?,
+        Some(t) => {
+            t.parse().map_err(|k| cx.at(k, plane_el.start, &format_args!("{pp}@TEST_PLANE")))?
+        }
         None => {
             return Err(cx.at(
                 ErrorKind::MissingAttribute { attribute: "TEST_PLANE".into() },
@@ -224,7 +256,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
         }
     };
     let view: View = match plane_el.attr("VIEW") {
-        Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start, &format!("{pp}@VIEW")))?,
+        Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start, &format_args!("{pp}@VIEW")))?,
         None => View::PlusAPlusB,
     };
     let (da, db) = test_plane.default_axis_names();
@@ -242,15 +274,15 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let mut vendor = VendorResults::default();
     let mut run_order = Vec::new();
     if let Some(rs) = bb.child("RUN_SPEC") {
-        let rp = format!("{p3}/RUN_SPEC");
+        let rp = format_args!("{p3}/RUN_SPEC");
         for d in rs.children_named("RUN_DIRECTION") {
-            run_order.push(cx.direction(d, &format!("{rp}/RUN_DIRECTION"))?);
+            run_order.push(cx.direction(d, &format_args!("{rp}/RUN_DIRECTION"))?);
         }
+        let fp = format_args!("{rp}/FEATURE_SPEC");
+        let tp = format_args!("{fp}/TOLERANCE");
         for fs in rs.children_named("FEATURE_SPEC") {
-            let fp = format!("{rp}/FEATURE_SPEC");
             let mut tolerances = Vec::new();
             for t in fs.children_named("TOLERANCE") {
-                let tp = format!("{fp}/TOLERANCE");
                 tolerances.push(Tolerance {
                     level: t.attr("LEVEL").unwrap_or("").to_string(),
                     lower_limit: cx.opt_f64(t, "LOWER_LIMIT", &tp)?,
@@ -266,7 +298,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     }
 
     let averaging = match bb.child("AVERAGING") {
-        Some(el) => cx.opt_bool_attr(el, "ENABLED", &format!("{p3}/AVERAGING"))?,
+        Some(el) => cx.opt_bool_attr(el, "ENABLED", &format_args!("{p3}/AVERAGING"))?,
         None => None,
     };
 
@@ -274,7 +306,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let ep = "TEST_DOCUMENT/EQUIPMENT";
     let ballbar = match equipment.and_then(|e| e.child("BALLBAR")) {
         Some(b) => {
-            let bp = format!("{ep}/BALLBAR");
+            let bp = format_args!("{ep}/BALLBAR");
             Ballbar {
                 manufacturer: cx.opt_string(b, "MANUFACTURER"),
                 model: cx.opt_string(b, "MODEL"),
@@ -288,7 +320,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     };
     let calibrator = match equipment.and_then(|e| e.child("CALIBRATOR")) {
         Some(c) => {
-            let cp = format!("{ep}/CALIBRATOR");
+            let cp = format_args!("{ep}/CALIBRATOR");
             Some(Calibrator {
                 manufacturer: cx.opt_string(c, "MANUFACTURER"),
                 model: cx.opt_string(c, "MODEL"),
@@ -314,14 +346,15 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let mut runs: Vec<Run> = Vec::new();
     if let Some(rr) = root.child("RUN_RESULTS") {
         for (i, r) in rr.children_named("BALLBAR_RUN").enumerate() {
-            let rp = format!("TEST_DOCUMENT/RUN_RESULTS/BALLBAR_RUN[{}]", i + 1);
-            let direction =
-                cx.direction(cx.req(r, "RUN_DIRECTION", &rp)?, &format!("{rp}/RUN_DIRECTION"))?;
+            let n = i + 1;
+            let rp = format_args!("TEST_DOCUMENT/RUN_RESULTS/BALLBAR_RUN[{n}]");
+            let direction = cx
+                .direction(cx.req(r, "RUN_DIRECTION", &rp)?, &format_args!("{rp}/RUN_DIRECTION"))?;
             if runs.iter().any(|o| o.direction() == direction) {
                 return Err(cx.at(ErrorKind::DuplicateRun { direction }, r.start, &rp));
             }
             let readings = match r.child("READINGS") {
-                Some(el) => cx.readings(el, &format!("{rp}/READINGS"))?,
+                Some(el) => cx.readings(el, &format_args!("{rp}/READINGS"))?,
                 None => Vec::new(),
             };
             let index = |name: &str| -> Result<Option<usize>, Error> {
@@ -334,7 +367,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
                                     text: clip(el.text.trim()),
                                 },
                                 el.text_start,
-                                &format!("{rp}/{name}"),
+                                &format_args!("{rp}/{name}"),
                             )
                         })
                     }
@@ -342,7 +375,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
                     _ => Err(cx.at(
                         ErrorKind::MissingElement { element: name.to_string() },
                         r.start,
-                        &format!("{rp}/{name}"),
+                        &format_args!("{rp}/{name}"),
                     )),
                 }
             };
@@ -350,12 +383,12 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             let end = index("END_INDEX")?.unwrap_or(start);
             let end_el = r.child("END_INDEX").unwrap_or(r);
             let run = Run::new(direction, readings, start, end)
-                .map_err(|k| cx.at(k, end_el.start, &format!("{rp}/END_INDEX")))?
+                .map_err(|k| cx.at(k, end_el.start, &format_args!("{rp}/END_INDEX")))?
                 .with_temperature_c(cx.opt_f64(r, "RUN_TEMPERATURE", &rp)?)
                 .with_sample_rate_hz(cx.opt_f64(r, "SAMPLE_RATE", &rp)?);
             let mut features = Vec::new();
             for f in r.children_named("FEATURE") {
-                features.push(cx.feature(f, &format!("{rp}/FEATURE"))?);
+                features.push(cx.feature(f, &format_args!("{rp}/FEATURE"))?);
             }
             if !features.is_empty() {
                 vendor.run_features.push(RunFeatures { direction, features });
@@ -365,16 +398,18 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     }
 
     for (i, a) in root.children_named("ANALYSIS").enumerate() {
-        let ap = format!("TEST_DOCUMENT/ANALYSIS[{}]", i + 1);
+        let n = i + 1;
+        let ap = format_args!("TEST_DOCUMENT/ANALYSIS[{n}]");
         let mut features = Vec::new();
         for f in a.children_named("FEATURE") {
-            features.push(cx.feature(f, &format!("{ap}/FEATURE"))?);
+            features.push(cx.feature(f, &format_args!("{ap}/FEATURE"))?);
         }
         let mut simulations = Vec::new();
         for s in a.children_named("SIMULATION") {
             let name = s.attr("NAME").unwrap_or("").to_string();
-            let sp = format!("{ap}/SIMULATION[@NAME=\"{name}\"]");
-            simulations.push(Simulation { readings_mm: cx.readings(s, &sp)?, name });
+            let sp = Named { path: &format_args!("{ap}/SIMULATION"), name: &name };
+            let readings_mm = cx.readings(s, &sp)?;
+            simulations.push(Simulation { readings_mm, name });
         }
         vendor.analyses.push(VendorAnalysis {
             name: a.attr("NAME").unwrap_or("").to_string(),
@@ -396,31 +431,31 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             .to_string(),
         operator: cx.opt_string(&root, "OPERATOR"),
         comment: cx.opt_string(&root, "COMMENT"),
-        date_started: cx.opt_datetime(&root, "DATE_STARTED", p0)?,
-        date_completed: cx.opt_datetime(&root, "DATE_COMPLETED", p0)?,
+        date_started: cx.opt_datetime(&root, "DATE_STARTED", &p0)?,
+        date_completed: cx.opt_datetime(&root, "DATE_COMPLETED", &p0)?,
         instrument: Instrument {
             manufacturer: instrument_el.attr("MANUFACTURER").unwrap_or("").to_string(),
             model: instrument_el.attr("MODEL").unwrap_or("").to_string(),
-            calibration_required: cx.opt_bool_attr(bb, "CALIBRATION_REQUIRED", p3)?,
+            calibration_required: cx.opt_bool_attr(bb, "CALIBRATION_REQUIRED", &p3)?,
         },
         ballbar,
         calibrator,
         software,
-        nominal_length_mm: cx.req_f64(bb, "NOMINAL_LENGTH", p3)?,
-        test_radius_mm: cx.req_f64(bb, "TEST_RADIUS", p3)?,
-        programmed_feed_mm_per_min: cx.req_f64(bb, "PROGRAMMED_FEEDRATE", p3)?,
+        nominal_length_mm: cx.req_f64(bb, "NOMINAL_LENGTH", &p3)?,
+        test_radius_mm: cx.req_f64(bb, "TEST_RADIUS", &p3)?,
+        programmed_feed_mm_per_min: cx.req_f64(bb, "PROGRAMMED_FEEDRATE", &p3)?,
         plane,
-        start_angle_deg: cx.req_f64(bb, "START_ANGLE", p3)?,
-        end_angle_deg: cx.req_f64(bb, "END_ANGLE", p3)?,
-        overshoot_angle_deg: cx.opt_f64(bb, "OVERSHOOT_ANGLE", p3)?.unwrap_or(0.0),
+        start_angle_deg: cx.req_f64(bb, "START_ANGLE", &p3)?,
+        end_angle_deg: cx.req_f64(bb, "END_ANGLE", &p3)?,
+        overshoot_angle_deg: cx.opt_f64(bb, "OVERSHOOT_ANGLE", &p3)?.unwrap_or(0.0),
         run_order,
         centre: cx.opt_string(bb, "CENTRE"),
-        spindle_number: cx.opt_u32(bb, "SPINDLE_NUMBER", p3)?,
-        nominal_sample_rate_hz: cx.opt_f64(bb, "SAMPLE_RATE", p3)?,
+        spindle_number: cx.opt_u32(bb, "SPINDLE_NUMBER", &p3)?,
+        nominal_sample_rate_hz: cx.opt_f64(bb, "SAMPLE_RATE", &p3)?,
         averaging,
         nc_program_id: cx.opt_string(bb, "NC_PROGRAM_ID"),
         material_coefficient_ppm_per_c: cx
-            .opt_f64(bb, "TEMP_MATERIAL_COEFFICIENT", p3)?
+            .opt_f64(bb, "TEMP_MATERIAL_COEFFICIENT", &p3)?
             .unwrap_or(0.0),
         analyses_requested: spec
             .children_named("ANALYSIS_SPEC")

@@ -1,0 +1,288 @@
+//! Numbers as the `.b5r` files write them (`100`, `-0.00119`, `+0.05212`),
+//! one to an element or as whitespace-separated readings.
+//!
+//! Decimal text is read by fast-float2, which, like `str::parse`, gives the
+//! `f64` nearest to the decimal value. Whatever it does not take whole and
+//! finite (an error, `inf`, `NaN`, an overflow, text around the number) is
+//! read again by `str::parse`, so that every value and every error is the one
+//! `str::parse` gives (the tests compare the two bit for bit).
+
+use crate::error::{ErrorKind, clip};
+
+/// Parses one number; surrounding whitespace (`str::trim`) is allowed.
+pub(crate) fn parse_f64(text: &str) -> Result<f64, ErrorKind> {
+    let t = text.trim();
+    match fast_float2::parse::<f64, _>(t) {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => parse_f64_std(t),
+    }
+}
+
+/// The reference reading of one trimmed number, and the source of every
+/// error.
+fn parse_f64_std(t: &str) -> Result<f64, ErrorKind> {
+    let v: f64 = t.parse().map_err(|_| ErrorKind::InvalidNumber { text: clip(t) })?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(ErrorKind::NonFiniteValue { what: "value", index: 0, value: clip(t) })
+    }
+}
+
+/// A reading that does not parse: its index, its byte offset in the text,
+/// and what is wrong (as [`parse_f64`] says it).
+#[derive(Debug)]
+pub(crate) struct BadReading {
+    pub index: usize,
+    pub offset: usize,
+    pub kind: ErrorKind,
+}
+
+/// Appends the readings of `text` to `out`: numbers separated by ASCII
+/// whitespace (the separators of `str::split_ascii_whitespace`), each read as
+/// [`parse_f64`] reads it.
+///
+/// The numbers are parsed where they stand in the text, without splitting
+/// it into tokens first: a token is looked for only when a number does not
+/// end at a separator.
+///
+/// # Errors
+/// The first reading that does not parse.
+pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadReading> {
+    let bytes = text.as_bytes();
+    let mut pos = 0;
+    let mut index = 0;
+    loop {
+        while bytes.get(pos).is_some_and(u8::is_ascii_whitespace) {
+            pos += 1;
+        }
+        let Some(rest) = bytes.get(pos..).filter(|r| !r.is_empty()) else {
+            return Ok(());
+        };
+        match fast_float2::parse_partial::<f64, _>(rest) {
+            Ok((v, n)) if v.is_finite() && rest.get(n).is_none_or(u8::is_ascii_whitespace) => {
+                out.push(v);
+                pos += n;
+            }
+            _ => {
+                let len = rest.iter().position(u8::is_ascii_whitespace).unwrap_or(rest.len());
+                // Both ends are at ASCII bytes (or the text's ends), so on
+                // character boundaries.
+                let token = &text[pos..pos + len];
+                match parse_f64(token) {
+                    Ok(v) => out.push(v),
+                    Err(kind) => return Err(BadReading { index, offset: pos, kind }),
+                }
+                pos += len;
+            }
+        }
+        index += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    /// The reading before fast-float2: `str::parse` on the trimmed text.
+    fn reference(text: &str) -> Result<u64, String> {
+        parse_f64_std(text.trim()).map(f64::to_bits).map_err(|k| format!("{k:?}"))
+    }
+
+    fn ours(text: &str) -> Result<u64, String> {
+        parse_f64(text).map(f64::to_bits).map_err(|k| format!("{k:?}"))
+    }
+
+    /// The readings before: split, then each token read by `str::parse`.
+    fn reference_readings(text: &str) -> Result<Vec<u64>, String> {
+        let base = text.as_ptr() as usize;
+        let mut out = Vec::new();
+        for (i, tok) in text.split_ascii_whitespace().enumerate() {
+            match parse_f64_std(tok.trim()) {
+                Ok(v) => out.push(v.to_bits()),
+                Err(k) => return Err(format!("{i} {} {k:?}", tok.as_ptr() as usize - base)),
+            }
+        }
+        Ok(out)
+    }
+
+    fn our_readings(text: &str) -> Result<Vec<u64>, String> {
+        let mut out = Vec::new();
+        match parse_readings(text, &mut out) {
+            Ok(()) => Ok(out.into_iter().map(f64::to_bits).collect()),
+            Err(b) => Err(format!("{} {} {:?}", b.index, b.offset, b.kind)),
+        }
+    }
+
+    #[track_caller]
+    fn same(text: &str) {
+        assert_eq!(ours(text), reference(text), "{text:?}");
+        assert_eq!(our_readings(text), reference_readings(text), "{text:?}");
+    }
+
+    #[test]
+    fn edge_cases_read_as_str_parse_reads_them() {
+        let cases = [
+            "0",
+            "-0",
+            "+0",
+            "-0.0",
+            "100",
+            "-0.00119",
+            "+0.05212",
+            "1.",
+            ".5",
+            "-.5",
+            "1.e5",
+            "1E5",
+            "1e+5",
+            "1e-5",
+            "00001.5000",
+            // Subnormals, the smallest and largest finite values, and past them.
+            "4.9406564584124654e-324",
+            "2.4703282292062327e-324",
+            "2.4703282292062328e-324",
+            "2.2250738585072011e-308",
+            "2.2250738585072014e-308",
+            "1.7976931348623157e308",
+            "1.7976931348623158e308",
+            "1.7976931348623159e308",
+            "1e-400",
+            "-1e-400",
+            "1e400",
+            "-1e400",
+            "1e308",
+            "1e309",
+            "0e999999999999999999999",
+            "1e-999999999999999999999",
+            // More digits than a u64 holds, halfway cases.
+            "0.1000000000000000055511151231257827021181583404541015625",
+            "0.10000000000000000555111512312578270211815834045410156250000001",
+            "9007199254740993",
+            "9007199254740992.9999999999999999999",
+            "123456789012345678901234567890",
+            "0.000000000000000000000000000000000000000000001234567890123456789",
+            "2.00000000000000011102230246251565404236316680908203125",
+            // Refused, or not finite: the errors must be the same.
+            "",
+            " ",
+            "inf",
+            "-inf",
+            "+infinity",
+            "Infinity",
+            "infin",
+            "NaN",
+            "-nan",
+            "nan(1)",
+            "0x1p3",
+            "0x10",
+            "1e",
+            "1e+",
+            "1e-",
+            "e5",
+            ".",
+            "-",
+            "+",
+            "+-1",
+            "-+1",
+            "--1",
+            "1..2",
+            "1.2.3",
+            "1_000",
+            "1,5",
+            "0.0x1",
+            "1 2",
+            " 1 ",
+            "\t-0.5\n",
+            "\u{a0}1.5\u{2003}",
+            "1.5\u{a0}",
+            "١",
+            "1e5x",
+        ];
+        for c in cases {
+            same(c);
+        }
+        assert_eq!(parse_f64(" -0.00119 ").unwrap(), -0.00119);
+        assert!(matches!(parse_f64("inf"), Err(ErrorKind::NonFiniteValue { .. })));
+        assert!(matches!(parse_f64("1e"), Err(ErrorKind::InvalidNumber { .. })));
+    }
+
+    #[test]
+    fn readings_give_the_index_and_offset_of_the_first_bad_one() {
+        same("-0.00119 -0.00391\n\t+0.00461 ");
+        same("1 2 x 4");
+        same("1 2 1e400 4");
+        same("1\u{a0} 2");
+        same("1\u{a0}2 3");
+        same("\u{2003}1 2");
+        same("1\u{c}2\r3");
+        same("");
+        same("   \n ");
+        assert_eq!(our_readings("1 2 x"), Err("2 4 InvalidNumber { text: \"x\" }".into()));
+    }
+
+    /// Decimal text near the grammar: signs, digits, points, exponents, and
+    /// now and then a character that does not belong.
+    fn decimal() -> impl Strategy<Value = String> {
+        let sign = prop::sample::select(vec!["", "", "-", "+", "+-", "--"]);
+        let digits = "[0-9]{0,25}";
+        let point = prop::sample::select(vec!["", ".", ".", ".."]);
+        let exponent = prop_oneof![
+            Just(String::new()),
+            ("[eE]", prop::sample::select(vec!["", "-", "+"]), "[0-9]{0,4}")
+                .prop_map(|(e, s, d)| format!("{e}{s}{d}")),
+            (-420i32..420).prop_map(|e| format!("e{e}")),
+        ];
+        let junk = prop::sample::select(vec!["", "", "", "", " ", "x", "_", "\u{a0}", "\t", "é"]);
+        (sign, digits, point, digits, exponent, junk, any::<prop::sample::Index>()).prop_map(
+            |(s, a, p, b, e, j, at)| {
+                let mut t = format!("{s}{a}{p}{b}{e}");
+                let i = at.index(t.len() + 1);
+                t.insert_str(i, j);
+                t
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        #[test]
+        fn numbers_read_as_str_parse_reads_them(text in decimal()) {
+            prop_assert_eq!(ours(&text), reference(&text), "{:?}", text);
+        }
+
+        #[test]
+        fn random_f64_text_reads_back_bit_for_bit(bits in any::<u64>()) {
+            let v = f64::from_bits(bits);
+            for text in [format!("{v}"), format!("{v:e}"), format!("{v:.30e}"), format!("{v:.3e}")] {
+                prop_assert_eq!(ours(&text), reference(&text), "{:?}", text);
+            }
+        }
+
+        #[test]
+        fn readings_read_as_split_and_str_parse_read_them(
+            tokens in prop::collection::vec(
+                prop_oneof![
+                    3 => any::<f64>().prop_map(|v| format!("{v}")),
+                    3 => (-99_999i32..99_999).prop_map(|v| format!("{:+.5}", f64::from(v) / 1e5)),
+                    1 => decimal(),
+                ],
+                0..12,
+            ),
+            seps in prop::collection::vec(
+                prop::sample::select(vec![" ", " ", "  ", "\n", "\r\n", "\t", "\u{c}", "\u{a0}"]),
+                12,
+            ),
+        ) {
+            let mut text = String::new();
+            for (t, s) in tokens.iter().zip(&seps) {
+                text.push_str(t);
+                text.push_str(s);
+            }
+            prop_assert_eq!(our_readings(&text), reference_readings(&text), "{:?}", text);
+        }
+    }
+}
