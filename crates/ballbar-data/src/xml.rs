@@ -133,6 +133,9 @@ pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
     let mut stack: Vec<Element<'_>> = Vec::new();
     let mut root: Option<Element<'_>> = None;
     let mut nodes = 0usize;
+    // One pass over the whole document clears all its literal text and
+    // values at once, unless it holds a byte that may need a closer look.
+    let plain = !may_hold_disallowed(doc.as_bytes());
     loop {
         let before = reader.buffer_position() as usize;
         let event = match reader.read_event() {
@@ -144,12 +147,12 @@ pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
         };
         match event {
             Event::Start(s) => {
-                let el = element_from(doc, &s, before, &stack, &root)?;
+                let el = element_from(doc, plain, &s, before, &stack, &root)?;
                 count(doc, before, &mut nodes, &el, stack.len() + 1)?;
                 stack.push(el);
             }
             Event::Empty(s) => {
-                let el = element_from(doc, &s, before, &stack, &root)?;
+                let el = element_from(doc, plain, &s, before, &stack, &root)?;
                 count(doc, before, &mut nodes, &el, stack.len() + 1)?;
                 attach(&mut stack, &mut root, el);
             }
@@ -161,12 +164,15 @@ pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
                 attach(&mut stack, &mut root, el);
             }
             Event::Text(t) => {
-                let text = literal_text(doc, before, t.into_inner())?;
+                let raw = t.into_inner();
+                let text = if plain { raw } else { literal_text(doc, before, raw)? };
                 push_text(doc, &mut stack, before, text)?;
             }
             Event::CData(c) => {
                 let text = c.into_inner();
-                check_chars(doc, before, &text)?;
+                if !plain {
+                    check_chars(doc, before, &text)?;
+                }
                 push_text(doc, &mut stack, before, text)?;
             }
             Event::GeneralRef(r) => {
@@ -209,8 +215,12 @@ fn count(doc: &str, at: usize, nodes: &mut usize, el: &Element, depth: usize) ->
     Ok(())
 }
 
+/// An element from its start tag; `plain` says that the document holds no
+/// byte that [`may_hold_disallowed`] flags, so only the values that
+/// references made need their characters checked.
 fn element_from<'d>(
     doc: &'d str,
+    plain: bool,
     s: &quick_xml::events::BytesStart<'d>,
     before: usize,
     stack: &[Element<'d>],
@@ -226,10 +236,17 @@ fn element_from<'d>(
         let value = a
             .normalized_value(quick_xml::XmlVersion::Implicit1_0)
             .map_err(|e| not_xml(doc, before, &e.to_string()))?;
-        check_chars(doc, before, &value)?;
         let value = match value {
-            Cow::Borrowed(v) => lent(doc, v),
-            Cow::Owned(v) => Cow::Owned(v),
+            Cow::Borrowed(v) => {
+                if !plain {
+                    check_chars(doc, before, v)?;
+                }
+                lent(doc, v)
+            }
+            Cow::Owned(v) => {
+                check_chars(doc, before, &v)?;
+                Cow::Owned(v)
+            }
         };
         attrs.push((lent(doc, a.key.into_inner()), value));
     }
