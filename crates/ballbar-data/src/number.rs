@@ -204,7 +204,7 @@ mod tests {
         for c in cases {
             same(c);
         }
-        assert_eq!(parse_f64(" -0.00119 ").unwrap(), -0.00119);
+        assert_eq!(parse_f64(" -0.00119 ").unwrap().to_bits(), (-0.00119f64).to_bits());
         assert!(matches!(parse_f64("inf"), Err(ErrorKind::NonFiniteValue { .. })));
         assert!(matches!(parse_f64("1e"), Err(ErrorKind::InvalidNumber { .. })));
     }

@@ -8,11 +8,14 @@
 //! (one piece of literal text, a value without references), so a large
 //! `READINGS` element is never copied.
 //!
-//! The tree is bounded: elements nest at most [`MAX_DEPTH`] deep and a
-//! document holds at most [`MAX_NODES`] elements and attributes, so that
-//! neither the stack (recursive walks, the drop) nor the memory (about a
-//! hundred bytes a node) grows with a hostile file. A `.b5r` file is six
-//! levels deep and holds a few hundred nodes.
+//! The elements live in one vector in document order, linked to their first
+//! child and next sibling by index, and the attributes in another, so that a
+//! document of any shape costs a few allocations and is dropped without
+//! recursion. The tree is bounded: elements nest at most [`MAX_DEPTH`] deep
+//! and a document holds at most [`MAX_NODES`] elements and attributes, so
+//! that neither the stack nor the memory (under a hundred bytes a node)
+//! grows with a hostile file. A `.b5r` file is six levels deep and holds a
+//! few hundred nodes.
 
 use std::borrow::Cow;
 
@@ -28,63 +31,101 @@ pub(crate) const MAX_DEPTH: usize = 64;
 /// The most elements and attributes a document may hold, together.
 pub(crate) const MAX_NODES: usize = 1_000_000;
 
-/// One element of the tree, borrowing from the document `'d`.
-#[derive(Debug, Clone)]
-pub(crate) struct Element<'d> {
-    pub name: Cow<'d, str>,
-    pub attrs: Vec<(Cow<'d, str>, Cow<'d, str>)>,
-    pub children: Vec<Element<'d>>,
-    /// Concatenated character data, entities resolved, not trimmed.
-    pub text: Cow<'d, str>,
-    /// Byte offset of the element's `<`.
-    pub start: usize,
-    /// Byte offset of the first character of its text (or of the element).
-    pub text_start: usize,
+/// No element: the end of a sibling chain. [`MAX_NODES`] keeps every index
+/// below it.
+const NONE: u32 = u32::MAX;
+
+/// A parsed document, borrowing from its text `'d`.
+#[derive(Debug)]
+pub(crate) struct Tree<'d> {
+    /// In document order; the root is the first.
+    nodes: Vec<Node<'d>>,
+    /// Every element's attributes, an element's in a run.
+    attrs: Vec<(Cow<'d, str>, Cow<'d, str>)>,
 }
 
-impl<'d> Element<'d> {
-    fn new(
-        name: Cow<'d, str>,
-        attrs: Vec<(Cow<'d, str>, Cow<'d, str>)>,
-        start: usize,
-    ) -> Element<'d> {
-        Element {
-            name,
-            attrs,
-            children: Vec::new(),
-            text: Cow::Borrowed(""),
-            start,
-            text_start: start,
-        }
+#[derive(Debug)]
+struct Node<'d> {
+    name: Cow<'d, str>,
+    /// Concatenated character data, entities resolved, not trimmed.
+    text: Cow<'d, str>,
+    /// Byte offset of the element's `<`.
+    start: usize,
+    /// Byte offset of the first character of its text (or of the element).
+    text_start: usize,
+    /// Its run in [`Tree::attrs`].
+    attrs: (u32, u32),
+    first_child: u32,
+    next_sibling: u32,
+}
+
+impl<'d> Tree<'d> {
+    /// The root element.
+    pub fn root(&self) -> Element<'_, 'd> {
+        Element { tree: self, index: 0 }
+    }
+}
+
+/// One element of a [`Tree`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Element<'t, 'd> {
+    tree: &'t Tree<'d>,
+    index: u32,
+}
+
+impl<'t, 'd> Element<'t, 'd> {
+    fn node(&self) -> &'t Node<'d> {
+        &self.tree.nodes[self.index as usize]
+    }
+
+    pub fn name(&self) -> &'t str {
+        &self.node().name
+    }
+
+    /// Concatenated character data, entities resolved, not trimmed.
+    pub fn text(&self) -> &'t str {
+        &self.node().text
+    }
+
+    /// Byte offset of the element's `<`.
+    pub fn start(&self) -> usize {
+        self.node().start
+    }
+
+    /// Byte offset of the first character of its text (or of the element).
+    pub fn text_start(&self) -> usize {
+        self.node().text_start
+    }
+
+    /// Its children in document order.
+    pub fn children(&self) -> impl Iterator<Item = Element<'t, 'd>> + use<'t, 'd> {
+        let tree = self.tree;
+        let first = self.node().first_child;
+        std::iter::successors((first != NONE).then_some(first), move |&i| {
+            let next = tree.nodes[i as usize].next_sibling;
+            (next != NONE).then_some(next)
+        })
+        .map(move |index| Element { tree, index })
     }
 
     /// The first child with this name.
-    pub fn child(&self, name: &str) -> Option<&Element<'d>> {
-        self.children.iter().find(|c| c.name == name)
+    pub fn child(&self, name: &str) -> Option<Element<'t, 'd>> {
+        self.children().find(|c| c.name() == name)
     }
 
     /// All children with this name.
     pub fn children_named<'a>(
-        &'a self,
+        &self,
         name: &'a str,
-    ) -> impl Iterator<Item = &'a Element<'d>> + 'a {
-        self.children.iter().filter(move |c| c.name == name)
+    ) -> impl Iterator<Item = Element<'t, 'd>> + use<'a, 't, 'd> {
+        self.children().filter(move |c| c.name() == name)
     }
 
     /// An attribute's value.
-    pub fn attr(&self, name: &str) -> Option<&str> {
-        self.attrs.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_ref())
-    }
-}
-
-impl Drop for Element<'_> {
-    /// Children are dropped from a work list, not by recursion, so the
-    /// stack does not depend on the depth.
-    fn drop(&mut self) {
-        let mut pending = std::mem::take(&mut self.children);
-        while let Some(mut el) = pending.pop() {
-            pending.append(&mut el.children);
-        }
+    pub fn attr(&self, name: &str) -> Option<&'t str> {
+        let (from, to) = self.node().attrs;
+        let attrs = &self.tree.attrs[from as usize..to as usize];
+        attrs.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_ref())
     }
 }
 
@@ -119,19 +160,25 @@ fn not_xml(doc: &str, pos: usize, message: &str) -> Error {
         .with_location(Location::at_byte(doc, pos))
 }
 
-/// Parses a whole document into its root element.
+/// An open element and its last child so far.
+struct Open {
+    index: u32,
+    last_child: u32,
+}
+
+/// Parses a whole document into its tree.
 ///
 /// # Errors
 /// [`ErrorKind::Empty`], [`ErrorKind::NotXml`] or [`ErrorKind::Truncated`],
 /// with the line and column where the parser stopped.
-pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
+pub(crate) fn parse(doc: &str) -> Result<Tree<'_>, Error> {
     if doc.trim().is_empty() {
         return Err(Error::new(ErrorKind::Empty));
     }
     let mut reader = Reader::from_str(doc);
     reader.config_mut().check_end_names = true;
-    let mut stack: Vec<Element<'_>> = Vec::new();
-    let mut root: Option<Element<'_>> = None;
+    let mut tree = Tree { nodes: Vec::new(), attrs: Vec::new() };
+    let mut open: Vec<Open> = Vec::new();
     let mut nodes = 0usize;
     // One pass over the whole document clears all its literal text and
     // values at once, unless it holds a byte that may need a closer look.
@@ -141,39 +188,35 @@ pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
         let event = match reader.read_event() {
             Ok(ev) => ev,
             Err(e) => {
-                let open = stack.last().map(|el| el.name.as_ref());
-                return Err(qx_error(doc, reader.error_position(), e, open));
+                let name = open.last().map(|o| tree.nodes[o.index as usize].name.as_ref());
+                return Err(qx_error(doc, reader.error_position(), e, name));
             }
         };
         match event {
             Event::Start(s) => {
-                let el = element_from(doc, plain, &s, before, &stack, &root)?;
-                count(doc, before, &mut nodes, &el, stack.len() + 1)?;
-                stack.push(el);
+                let index = add_element(doc, plain, &s, before, &mut tree, &mut open, &mut nodes)?;
+                open.push(Open { index, last_child: NONE });
             }
             Event::Empty(s) => {
-                let el = element_from(doc, plain, &s, before, &stack, &root)?;
-                count(doc, before, &mut nodes, &el, stack.len() + 1)?;
-                attach(&mut stack, &mut root, el);
+                add_element(doc, plain, &s, before, &mut tree, &mut open, &mut nodes)?;
             }
             Event::End(_) => {
                 // check_end_names guarantees a matching open element.
-                let Some(el) = stack.pop() else {
+                if open.pop().is_none() {
                     return Err(not_xml(doc, before, "an end tag without a start tag"));
-                };
-                attach(&mut stack, &mut root, el);
+                }
             }
             Event::Text(t) => {
                 let raw = t.into_inner();
                 let text = if plain { raw } else { literal_text(doc, before, raw)? };
-                push_text(doc, &mut stack, before, text)?;
+                push_text(doc, &mut tree, &open, before, text)?;
             }
             Event::CData(c) => {
                 let text = c.into_inner();
                 if !plain {
                     check_chars(doc, before, &text)?;
                 }
-                push_text(doc, &mut stack, before, text)?;
+                push_text(doc, &mut tree, &open, before, text)?;
             }
             Event::GeneralRef(r) => {
                 let resolved: Cow<'_, str> = match r.resolve_char_ref() {
@@ -187,27 +230,31 @@ pub(crate) fn parse(doc: &str) -> Result<Element<'_>, Error> {
                     Err(e) => return Err(not_xml(doc, before, &e.to_string())),
                 };
                 check_chars(doc, before, &resolved)?;
-                push_text(doc, &mut stack, before, resolved)?;
+                push_text(doc, &mut tree, &open, before, resolved)?;
             }
             Event::Eof => break,
             Event::Comment(_) | Event::Decl(_) | Event::PI(_) | Event::DocType(_) => {}
         }
     }
-    if let Some(open) = stack.last() {
-        return Err(Error::new(ErrorKind::Truncated { element: open.name.to_string() })
+    if let Some(o) = open.last() {
+        let name = tree.nodes[o.index as usize].name.to_string();
+        return Err(Error::new(ErrorKind::Truncated { element: name })
             .with_location(Location::at_byte(doc, doc.len())));
     }
-    root.ok_or_else(|| not_xml(doc, 0, "no root element"))
+    if tree.nodes.is_empty() {
+        return Err(not_xml(doc, 0, "no root element"));
+    }
+    Ok(tree)
 }
 
 /// Counts an element and its attributes against [`MAX_NODES`], and its
 /// depth against [`MAX_DEPTH`].
-fn count(doc: &str, at: usize, nodes: &mut usize, el: &Element, depth: usize) -> Result<(), Error> {
+fn count(doc: &str, at: usize, nodes: &mut usize, attrs: usize, depth: usize) -> Result<(), Error> {
     if depth > MAX_DEPTH {
         return Err(Error::new(ErrorKind::TooDeep { limit: MAX_DEPTH })
             .with_location(Location::at_byte(doc, at)));
     }
-    *nodes += 1 + el.attrs.len();
+    *nodes += 1 + attrs;
     if *nodes > MAX_NODES {
         return Err(Error::new(ErrorKind::TooManyNodes { limit: MAX_NODES })
             .with_location(Location::at_byte(doc, at)));
@@ -215,22 +262,24 @@ fn count(doc: &str, at: usize, nodes: &mut usize, el: &Element, depth: usize) ->
     Ok(())
 }
 
-/// An element from its start tag; `plain` says that the document holds no
-/// byte that [`may_hold_disallowed`] flags, so only the values that
+/// Adds the element of a start tag as the last child of the innermost open
+/// one (or as the root), and gives its index. `plain` says that the document
+/// holds no byte that [`may_hold_disallowed`] flags, so only the values that
 /// references made need their characters checked.
-fn element_from<'d>(
+fn add_element<'d>(
     doc: &'d str,
     plain: bool,
     s: &quick_xml::events::BytesStart<'d>,
     before: usize,
-    stack: &[Element<'d>],
-    root: &Option<Element<'d>>,
-) -> Result<Element<'d>, Error> {
-    if root.is_some() && stack.is_empty() {
+    tree: &mut Tree<'d>,
+    open: &mut [Open],
+    nodes: &mut usize,
+) -> Result<u32, Error> {
+    if !tree.nodes.is_empty() && open.is_empty() {
         return Err(not_xml(doc, before, "a second root element"));
     }
     let name = lent(doc, s.name().into_inner());
-    let mut attrs = Vec::new();
+    let first_attr = tree.attrs.len();
     for a in s.attributes() {
         let a = a.map_err(|e| not_xml(doc, before, &e.to_string()))?;
         let value = a
@@ -248,9 +297,28 @@ fn element_from<'d>(
                 Cow::Owned(v)
             }
         };
-        attrs.push((lent(doc, a.key.into_inner()), value));
+        tree.attrs.push((lent(doc, a.key.into_inner()), value));
     }
-    Ok(Element::new(name, attrs, before))
+    count(doc, before, nodes, tree.attrs.len() - first_attr, open.len() + 1)?;
+    // Within MAX_NODES, so every index fits.
+    let index = tree.nodes.len() as u32;
+    tree.nodes.push(Node {
+        name,
+        text: Cow::Borrowed(""),
+        start: before,
+        text_start: before,
+        attrs: (first_attr as u32, tree.attrs.len() as u32),
+        first_child: NONE,
+        next_sibling: NONE,
+    });
+    if let Some(parent) = open.last_mut() {
+        match parent.last_child {
+            NONE => tree.nodes[parent.index as usize].first_child = index,
+            last => tree.nodes[last as usize].next_sibling = index,
+        }
+        parent.last_child = index;
+    }
+    Ok(index)
 }
 
 /// `part` with the document's lifetime. The reader lends its events pieces
@@ -328,24 +396,19 @@ fn may_hold_disallowed(bytes: &[u8]) -> bool {
     fold(&last)
 }
 
-fn attach<'d>(stack: &mut [Element<'d>], root: &mut Option<Element<'d>>, el: Element<'d>) {
-    match stack.last_mut() {
-        Some(parent) => parent.children.push(el),
-        None => *root = Some(el),
-    }
-}
-
 /// Appends a piece of checked text to the open element. The first piece is
 /// kept as it comes (borrowed when it is the document's); a second one makes
 /// the text an owned concatenation.
 fn push_text<'d>(
     doc: &'d str,
-    stack: &mut [Element<'d>],
+    tree: &mut Tree<'d>,
+    open: &[Open],
     at: usize,
     text: Cow<'d, str>,
 ) -> Result<(), Error> {
-    match stack.last_mut() {
-        Some(el) => {
+    match open.last() {
+        Some(o) => {
+            let el = &mut tree.nodes[o.index as usize];
             if el.text.is_empty() {
                 el.text_start = at;
                 el.text = text;
@@ -356,5 +419,61 @@ fn push_text<'d>(
         }
         None if text.trim().is_empty() => Ok(()),
         None => Err(not_xml(doc, at, "text outside the root element")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[track_caller]
+    fn message(doc: &str) -> String {
+        parse(doc).expect_err("refused").to_string()
+    }
+
+    #[test]
+    fn characters_outside_xml_are_refused_where_their_text_or_tag_starts() {
+        let refused = |at: &str, ch: &str| {
+            format!("not well-formed XML: character {ch} is not allowed in XML ({at})")
+        };
+        let cases = [
+            ("<A>\n  <B>O\u{1}p</B>\n</A>", "line 2, column 6", "U+0001"),
+            ("<A>\n  <B a=\"x\u{1}y\"/>\n</A>", "line 2, column 3", "U+0001"),
+            ("<A>\n  <B a=\"x&#1;y\"/>\n</A>", "line 2, column 3", "U+0001"),
+            ("<A>\n  <B><![CDATA[a\u{2}b]]></B>\n</A>", "line 2, column 6", "U+0002"),
+            ("<A>\n  <B>a&#xFFFE;b</B>\n</A>", "line 2, column 7", "U+FFFE"),
+            ("<A>\n  <B>a\u{ffff}b</B>\n</A>", "line 2, column 6", "U+FFFF"),
+            ("<A>\r\n  <B>ab</B>\r\n  <C>c\u{1b}d</C>\r\n</A>", "line 3, column 6", "U+001B"),
+            ("<A>\n  <B>a\u{f000}b</B>\n  <C>c\u{0}</C>\n</A>", "line 3, column 6", "U+0000"),
+        ];
+        for (doc, at, ch) in cases {
+            assert_eq!(message(doc), refused(at, ch), "{doc:?}");
+        }
+    }
+
+    #[test]
+    fn text_and_values_are_kept_as_xml_gives_them() {
+        let doc = "<A k=\"v\" t=\"a\tb&#10;c\">\r\n<B>x&amp;y</B><C><![CDATA[p\r\nq]]></C>\
+                   <D>\u{f000}\u{feff}\u{fffd}\t</D><B>2</B><E>-0.1 0.2</E></A>";
+        let tree = parse(doc).unwrap();
+        let a = tree.root();
+        assert_eq!((a.name(), a.attr("k"), a.attr("t")), ("A", Some("v"), Some("a b\nc")));
+        assert_eq!(a.attr("x"), None);
+        // Line ends of literal text are normalised, those of CDATA are not.
+        assert_eq!(a.text(), "\n");
+        let names: Vec<&str> = a.children().map(|c| c.name()).collect();
+        assert_eq!(names, ["B", "C", "D", "B", "E"]);
+        let b: Vec<&str> = a.children_named("B").map(|c| c.text()).collect();
+        assert_eq!(b, ["x&y", "2"]);
+        assert_eq!(a.child("C").unwrap().text(), "p\r\nq");
+        assert_eq!(a.child("D").unwrap().text(), "\u{f000}\u{feff}\u{fffd}\t");
+        let e = a.child("E").unwrap();
+        assert_eq!(
+            (e.start(), e.text_start()),
+            (doc.find("<E>").unwrap(), doc.find("-0.1").unwrap())
+        );
+        // One piece of literal text is the document's own bytes.
+        assert_eq!(e.text().as_ptr(), doc[e.text_start()..].as_ptr());
+        assert!(a.child("F").is_none());
     }
 }

@@ -29,8 +29,8 @@ fn parse_bool(text: &str) -> Option<bool> {
 }
 
 /// Text content as the model keeps it (line ends already normalised).
-fn string_of(el: &Element<'_>) -> String {
-    el.text.to_string()
+fn string_of(el: Element<'_, '_>) -> String {
+    el.text().to_string()
 }
 
 /// The path of an element picked out by its `NAME` attribute.
@@ -57,26 +57,31 @@ impl Ctx<'_> {
         })
     }
 
-    fn req<'e, 'd>(
+    fn req<'t, 'x>(
         &self,
-        parent: &'e Element<'d>,
+        parent: Element<'t, 'x>,
         name: &str,
         path: &dyn Display,
-    ) -> Result<&'e Element<'d>, Error> {
+    ) -> Result<Element<'t, 'x>, Error> {
         parent.child(name).ok_or_else(|| {
             self.at(
                 ErrorKind::MissingElement { element: name.to_string() },
-                parent.start,
+                parent.start(),
                 &format_args!("{path}/{name}"),
             )
         })
     }
 
-    fn f64_of(&self, el: &Element<'_>, path: &dyn Display) -> Result<f64, Error> {
-        parse_f64(&el.text).map_err(|k| self.at(k, el.text_start, path))
+    fn f64_of(&self, el: Element<'_, '_>, path: &dyn Display) -> Result<f64, Error> {
+        parse_f64(el.text()).map_err(|k| self.at(k, el.text_start(), path))
     }
 
-    fn req_f64(&self, parent: &Element<'_>, name: &str, path: &dyn Display) -> Result<f64, Error> {
+    fn req_f64(
+        &self,
+        parent: Element<'_, '_>,
+        name: &str,
+        path: &dyn Display,
+    ) -> Result<f64, Error> {
         let el = self.req(parent, name, path)?;
         self.f64_of(el, &format_args!("{path}/{name}"))
     }
@@ -84,34 +89,34 @@ impl Ctx<'_> {
     /// An optional number: absent or empty element gives `None`.
     fn opt_f64(
         &self,
-        parent: &Element<'_>,
+        parent: Element<'_, '_>,
         name: &str,
         path: &dyn Display,
     ) -> Result<Option<f64>, Error> {
         match parent.child(name) {
-            Some(el) if !el.text.trim().is_empty() => {
+            Some(el) if !el.text().trim().is_empty() => {
                 self.f64_of(el, &format_args!("{path}/{name}")).map(Some)
             }
             _ => Ok(None),
         }
     }
 
-    fn opt_string(&self, parent: &Element<'_>, name: &str) -> String {
+    fn opt_string(&self, parent: Element<'_, '_>, name: &str) -> String {
         parent.child(name).map(string_of).unwrap_or_default()
     }
 
     fn opt_u32(
         &self,
-        parent: &Element<'_>,
+        parent: Element<'_, '_>,
         name: &str,
         path: &dyn Display,
     ) -> Result<Option<u32>, Error> {
         match parent.child(name) {
-            Some(el) if !el.text.trim().is_empty() => {
-                el.text.trim().parse::<u32>().map(Some).map_err(|_| {
+            Some(el) if !el.text().trim().is_empty() => {
+                el.text().trim().parse::<u32>().map(Some).map_err(|_| {
                     self.at(
-                        ErrorKind::InvalidNumber { text: clip(el.text.trim()) },
-                        el.text_start,
+                        ErrorKind::InvalidNumber { text: clip(el.text().trim()) },
+                        el.text_start(),
                         &format_args!("{path}/{name}"),
                     )
                 })
@@ -122,7 +127,7 @@ impl Ctx<'_> {
 
     fn opt_bool_attr(
         &self,
-        el: &Element<'_>,
+        el: Element<'_, '_>,
         attr: &str,
         path: &dyn Display,
     ) -> Result<Option<bool>, Error> {
@@ -131,7 +136,7 @@ impl Ctx<'_> {
             Some(v) => parse_bool(v).map(Some).ok_or_else(|| {
                 self.at(
                     ErrorKind::InvalidValue { what: "boolean attribute", text: clip(v) },
-                    el.start,
+                    el.start(),
                     &format_args!("{path}@{attr}"),
                 )
             }),
@@ -140,19 +145,19 @@ impl Ctx<'_> {
 
     fn opt_date(
         &self,
-        parent: &Element<'_>,
+        parent: Element<'_, '_>,
         name: &str,
         path: &dyn Display,
     ) -> Result<Option<Date>, Error> {
         match parent.child(name) {
-            Some(el) if !el.text.trim().is_empty() => {
-                Date::parse_compact(&el.text).map(Some).ok_or_else(|| {
+            Some(el) if !el.text().trim().is_empty() => {
+                Date::parse_compact(el.text()).map(Some).ok_or_else(|| {
                     self.at(
                         ErrorKind::InvalidValue {
                             what: "date (expected YYYYMMDD)",
-                            text: clip(el.text.trim()),
+                            text: clip(el.text().trim()),
                         },
-                        el.text_start,
+                        el.text_start(),
                         &format_args!("{path}/{name}"),
                     )
                 })
@@ -163,19 +168,19 @@ impl Ctx<'_> {
 
     fn opt_datetime(
         &self,
-        parent: &Element<'_>,
+        parent: Element<'_, '_>,
         name: &str,
         path: &dyn Display,
     ) -> Result<Option<DateTime>, Error> {
         match parent.child(name) {
-            Some(el) if !el.text.trim().is_empty() => {
-                DateTime::parse_compact(&el.text).map(Some).ok_or_else(|| {
+            Some(el) if !el.text().trim().is_empty() => {
+                DateTime::parse_compact(el.text()).map(Some).ok_or_else(|| {
                     self.at(
                         ErrorKind::InvalidValue {
                             what: "date and time (expected YYYYMMDD-HHMMSS)",
-                            text: clip(el.text.trim()),
+                            text: clip(el.text().trim()),
                         },
-                        el.text_start,
+                        el.text_start(),
                         &format_args!("{path}/{name}"),
                     )
                 })
@@ -184,31 +189,31 @@ impl Ctx<'_> {
         }
     }
 
-    fn direction(&self, el: &Element<'_>, path: &dyn Display) -> Result<Direction, Error> {
-        el.text.parse().map_err(|k| self.at(k, el.text_start, path))
+    fn direction(&self, el: Element<'_, '_>, path: &dyn Display) -> Result<Direction, Error> {
+        el.text().parse().map_err(|k| self.at(k, el.text_start(), path))
     }
 
     /// Space-separated readings, mm, parsed from the element's text where
     /// it stands. Errors name the sample index.
-    fn readings(&self, el: &Element<'_>, path: &dyn Display) -> Result<Vec<f64>, Error> {
+    fn readings(&self, el: Element<'_, '_>, path: &dyn Display) -> Result<Vec<f64>, Error> {
         // The files give no count; a reading and its separator take at least
         // eight bytes in Renishaw's files.
-        let mut out = Vec::with_capacity(el.text.len() / 8);
-        parse_readings(&el.text, &mut out).map_err(|BadReading { index, offset, kind }| {
+        let mut out = Vec::with_capacity(el.text().len() / 8);
+        parse_readings(el.text(), &mut out).map_err(|BadReading { index, offset, kind }| {
             let kind = match kind {
                 ErrorKind::NonFiniteValue { value, .. } => {
                     ErrorKind::NonFiniteValue { what: "reading", index, value }
                 }
                 other => other,
             };
-            self.at(kind, el.text_start + offset, path).with_sample(index)
+            self.at(kind, el.text_start() + offset, path).with_sample(index)
         })?;
         Ok(out)
     }
 
-    fn feature(&self, el: &Element<'_>, path: &dyn Display) -> Result<Feature, Error> {
+    fn feature(&self, el: Element<'_, '_>, path: &dyn Display) -> Result<Feature, Error> {
         let name = el.attr("NAME").ok_or_else(|| {
-            self.at(ErrorKind::MissingAttribute { attribute: "NAME".into() }, el.start, path)
+            self.at(ErrorKind::MissingAttribute { attribute: "NAME".into() }, el.start(), path)
         })?;
         let fpath = Named { path, name };
         Ok(Feature {
@@ -224,17 +229,18 @@ impl Ctx<'_> {
 /// Reads a `.b5r` document from text (a leading BOM is allowed).
 pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let doc = doc.strip_prefix('\u{feff}').unwrap_or(doc);
-    let root = xml::parse(doc)?;
+    let tree = xml::parse(doc)?;
+    let root = tree.root();
     let cx = Ctx { doc };
-    if root.name != "TEST_DOCUMENT" {
+    if root.name() != "TEST_DOCUMENT" {
         return Err(cx.at(
-            ErrorKind::WrongRoot { found: clip(&root.name) },
-            root.start,
-            &root.name.as_ref(),
+            ErrorKind::WrongRoot { found: clip(root.name()) },
+            root.start(),
+            &root.name(),
         ));
     }
     let p0 = "TEST_DOCUMENT";
-    let spec = cx.req(&root, "TEST_SPEC", &p0)?;
+    let spec = cx.req(root, "TEST_SPEC", &p0)?;
     let p1 = "TEST_DOCUMENT/TEST_SPEC";
     let instrument_el = cx.req(spec, "INSTRUMENT", &p1)?;
     let p2 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT";
@@ -245,23 +251,23 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     let pp = format_args!("{p3}/PLANE");
     let test_plane: TestPlane = match plane_el.attr("TEST_PLANE") {
         Some(t) => {
-            t.parse().map_err(|k| cx.at(k, plane_el.start, &format_args!("{pp}@TEST_PLANE")))?
+            t.parse().map_err(|k| cx.at(k, plane_el.start(), &format_args!("{pp}@TEST_PLANE")))?
         }
         None => {
             return Err(cx.at(
                 ErrorKind::MissingAttribute { attribute: "TEST_PLANE".into() },
-                plane_el.start,
+                plane_el.start(),
                 &pp,
             ));
         }
     };
     let view: View = match plane_el.attr("VIEW") {
-        Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start, &format_args!("{pp}@VIEW")))?,
+        Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start(), &format_args!("{pp}@VIEW")))?,
         None => View::PlusAPlusB,
     };
     let (da, db) = test_plane.default_axis_names();
     let axis = |name: &str, default: &str| match plane_el.child(name) {
-        Some(el) if !el.text.trim().is_empty() => el.text.trim().to_string(),
+        Some(el) if !el.text().trim().is_empty() => el.text().trim().to_string(),
         _ => default.to_string(),
     };
     let plane = Plane {
@@ -351,7 +357,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             let direction = cx
                 .direction(cx.req(r, "RUN_DIRECTION", &rp)?, &format_args!("{rp}/RUN_DIRECTION"))?;
             if runs.iter().any(|o| o.direction() == direction) {
-                return Err(cx.at(ErrorKind::DuplicateRun { direction }, r.start, &rp));
+                return Err(cx.at(ErrorKind::DuplicateRun { direction }, r.start(), &rp));
             }
             let readings = match r.child("READINGS") {
                 Some(el) => cx.readings(el, &format_args!("{rp}/READINGS"))?,
@@ -359,14 +365,14 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             };
             let index = |name: &str| -> Result<Option<usize>, Error> {
                 match r.child(name) {
-                    Some(el) if !el.text.trim().is_empty() => {
-                        el.text.trim().parse::<usize>().map(Some).map_err(|_| {
+                    Some(el) if !el.text().trim().is_empty() => {
+                        el.text().trim().parse::<usize>().map(Some).map_err(|_| {
                             cx.at(
                                 ErrorKind::InvalidValue {
                                     what: "index (expected a whole number ≥ 0)",
-                                    text: clip(el.text.trim()),
+                                    text: clip(el.text().trim()),
                                 },
-                                el.text_start,
+                                el.text_start(),
                                 &format_args!("{rp}/{name}"),
                             )
                         })
@@ -374,7 +380,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
                     _ if readings.is_empty() => Ok(None),
                     _ => Err(cx.at(
                         ErrorKind::MissingElement { element: name.to_string() },
-                        r.start,
+                        r.start(),
                         &format_args!("{rp}/{name}"),
                     )),
                 }
@@ -383,7 +389,7 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             let end = index("END_INDEX")?.unwrap_or(start);
             let end_el = r.child("END_INDEX").unwrap_or(r);
             let run = Run::new(direction, readings, start, end)
-                .map_err(|k| cx.at(k, end_el.start, &format_args!("{rp}/END_INDEX")))?
+                .map_err(|k| cx.at(k, end_el.start(), &format_args!("{rp}/END_INDEX")))?
                 .with_temperature_c(cx.opt_f64(r, "RUN_TEMPERATURE", &rp)?)
                 .with_sample_rate_hz(cx.opt_f64(r, "SAMPLE_RATE", &rp)?);
             let mut features = Vec::new();
@@ -429,10 +435,10 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
             .and_then(|m| m.attr("NAME"))
             .unwrap_or("")
             .to_string(),
-        operator: cx.opt_string(&root, "OPERATOR"),
-        comment: cx.opt_string(&root, "COMMENT"),
-        date_started: cx.opt_datetime(&root, "DATE_STARTED", &p0)?,
-        date_completed: cx.opt_datetime(&root, "DATE_COMPLETED", &p0)?,
+        operator: cx.opt_string(root, "OPERATOR"),
+        comment: cx.opt_string(root, "COMMENT"),
+        date_started: cx.opt_datetime(root, "DATE_STARTED", &p0)?,
+        date_completed: cx.opt_datetime(root, "DATE_COMPLETED", &p0)?,
         instrument: Instrument {
             manufacturer: instrument_el.attr("MANUFACTURER").unwrap_or("").to_string(),
             model: instrument_el.attr("MODEL").unwrap_or("").to_string(),
@@ -467,8 +473,10 @@ pub(crate) fn read_str(doc: &str) -> Result<Test, Error> {
     // Radius and length checks point at their elements.
     test.validate().map_err(|e| {
         let byte = match e.kind() {
-            ErrorKind::NonPositiveRadius { .. } => bb.child("TEST_RADIUS").map(|x| x.text_start),
-            ErrorKind::NonPositiveLength { .. } => bb.child("NOMINAL_LENGTH").map(|x| x.text_start),
+            ErrorKind::NonPositiveRadius { .. } => bb.child("TEST_RADIUS").map(|x| x.text_start()),
+            ErrorKind::NonPositiveLength { .. } => {
+                bb.child("NOMINAL_LENGTH").map(|x| x.text_start())
+            }
             _ => None,
         };
         let loc = byte.map(|b| Location::at_byte(doc, b)).unwrap_or_default();
