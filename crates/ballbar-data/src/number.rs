@@ -59,10 +59,12 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
         let Some(rest) = bytes.get(pos..).filter(|r| !r.is_empty()) else {
             return Ok(());
         };
+        // A number ends at a separator or at the end, which is skipped with
+        // it (`pos` may then pass the end by one).
         match fast_float2::parse_partial::<f64, _>(rest) {
             Ok((v, n)) if v.is_finite() && rest.get(n).is_none_or(u8::is_ascii_whitespace) => {
                 out.push(v);
-                pos += n;
+                pos += n + 1;
             }
             _ => {
                 let len = rest.iter().position(u8::is_ascii_whitespace).unwrap_or(rest.len());
@@ -73,7 +75,7 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
                     Ok(v) => out.push(v),
                     Err(kind) => return Err(BadReading { index, offset: pos, kind }),
                 }
-                pos += len;
+                pos += len + 1;
             }
         }
         index += 1;
