@@ -7,9 +7,13 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use ballbar_data::Test;
 use ballbar_diagnose::{Diagnosis, Tolerances, Tuning};
-use ballbar_fit::{Analysis, AnalysisConfig};
+use ballbar_fit::{
+    Analysis, AnalysisConfig, ErrorValues, FitReport, FittedParameter, ModelTrace, SpikeShape,
+    TermReport,
+};
 use serde_json::json;
 
+use crate::finite::first_non_finite;
 use crate::plot::{CCW_COLOUR, CW_COLOUR, Plot, info_lines, titles, traces, write_plot};
 use crate::{AnalysisOpts, CsvArgs, Failure, ReportFormat, input, overwrite, read_test};
 
@@ -84,7 +88,64 @@ pub(crate) fn tolerances(path: Option<&Path>) -> Result<Tolerances, Failure> {
     Tolerances::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
 }
 
+/// The fit's report as printed: every member of [`FitReport`] but the
+/// per-sample traces, which only a plot or `--traces` prints.
+#[derive(serde::Serialize)]
+struct FitSummary<'a> {
+    parameters: &'a [FittedParameter],
+    terms: &'a [TermReport],
+    errors: &'a ErrorValues,
+    residual_rms_um: f64,
+    condition_number: f64,
+    spike_shape: &'a [SpikeShape; 2],
+    lag_deg: f64,
+    samples: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    model_trace: Option<&'a [ModelTrace]>,
+}
+
+impl<'a> FitSummary<'a> {
+    fn of(fit: &'a FitReport, traces: bool) -> FitSummary<'a> {
+        // Every member named, so that a new one is not left out unseen.
+        let FitReport {
+            parameters,
+            terms,
+            errors,
+            residual_rms_um,
+            condition_number,
+            spike_shape,
+            lag_deg,
+            samples,
+            model_trace,
+        } = fit;
+        FitSummary {
+            parameters,
+            terms,
+            errors,
+            residual_rms_um: *residual_rms_um,
+            condition_number: *condition_number,
+            spike_shape,
+            lag_deg: *lag_deg,
+            samples: *samples,
+            model_trace: traces.then_some(model_trace.as_slice()),
+        }
+    }
+}
+
+/// The refusal of a report that holds a non-finite number at `path`.
+fn not_finite(file: &Path, path: &str) -> Failure {
+    Failure::Analysis(anyhow!(
+        "{}: internal error (please report it): {path} is not a finite number, so no report is given",
+        file.display()
+    ))
+}
+
 /// Analyses and diagnoses a test already read.
+///
+/// Every number that a command prints is checked finite: the ISO values,
+/// the fit's summary and the findings here, since every command prints from
+/// them and they do not grow with the samples; the per-sample traces where
+/// they are printed ([`Analysed::model_trace`]).
 pub(crate) fn analysed(
     file: &Path,
     test: Test,
@@ -94,16 +155,29 @@ pub(crate) fn analysed(
     let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default())
         .map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
     let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, tol, tuning);
-    let bad = crate::finite::first_non_finite(&analysis)
-        .map(|p| format!("analysis.{p}"))
-        .or_else(|| crate::finite::first_non_finite(&diagnosis).map(|p| format!("diagnosis.{p}")));
+    let bad = first_non_finite(&analysis.iso230_4)
+        .map(|p| format!("analysis.iso230_4.{p}"))
+        .or_else(|| {
+            first_non_finite(&FitSummary::of(&analysis.fit, false))
+                .map(|p| format!("analysis.fit.{p}"))
+        })
+        .or_else(|| first_non_finite(&diagnosis).map(|p| format!("diagnosis.{p}")));
     if let Some(path) = bad {
-        return Err(Failure::Analysis(anyhow!(
-            "{}: internal error (please report it): {path} is not a finite number, so no report is given",
-            file.display()
-        )));
+        return Err(not_finite(file, &path));
     }
     Ok(Analysed { file: file.to_path_buf(), test, analysis, diagnosis })
+}
+
+impl Analysed {
+    /// The fit's per-sample traces, checked finite: for the commands that
+    /// print them.
+    pub(crate) fn model_trace(&self) -> Result<&[ModelTrace], Failure> {
+        let traces = &self.analysis.fit.model_trace;
+        match first_non_finite(traces) {
+            Some(p) => Err(not_finite(&self.file, &format!("analysis.fit.model_trace.{p}"))),
+            None => Ok(traces),
+        }
+    }
 }
 
 /// Reads, analyses and diagnoses one file.
@@ -123,36 +197,17 @@ pub(crate) fn analyse_file(
 pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, Failure> {
     let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
     let vendor = ballbar_fit::vendor_comparison(&a.test, &renishaw);
-    if let Some(p) = crate::finite::first_non_finite(&(&renishaw, &vendor)) {
+    if let Some(p) = first_non_finite(&(&renishaw, &vendor)) {
         return Err(Failure::Analysis(anyhow!(
             "{}: internal error (please report it): the Renishaw features' {p} is not finite",
             a.file.display()
         )));
     }
-    // Without traces the per-sample arrays are never serialised (a copy of
-    // the report without them, not a JSON value of them to drop).
-    let f = &a.analysis.fit;
-    let without;
-    let fit = if traces {
-        f
-    } else {
-        without = ballbar_fit::FitReport {
-            parameters: f.parameters.clone(),
-            terms: f.terms.clone(),
-            errors: f.errors.clone(),
-            residual_rms_um: f.residual_rms_um,
-            condition_number: f.condition_number,
-            spike_shape: f.spike_shape,
-            lag_deg: f.lag_deg,
-            samples: f.samples,
-            model_trace: Vec::new(),
-        };
-        &without
-    };
-    let mut fit = serde_json::to_value(fit).map_err(input)?;
-    if let (false, Some(o)) = (traces, fit.as_object_mut()) {
-        o.remove("model_trace");
+    // Without traces the per-sample arrays are never serialised.
+    if traces {
+        a.model_trace()?;
     }
+    let fit = serde_json::to_value(FitSummary::of(&a.analysis.fit, traces)).map_err(input)?;
     Ok(json!({
         "file": a.file.display().to_string(),
         "machine": a.test.machine,
@@ -168,10 +223,10 @@ pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, F
 }
 
 /// The polar (or linear) plot of an analysed test.
-pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Plot {
+pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Result<Plot, Failure> {
     let (title, subtitle) =
         titles(&a.test, &a.file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default());
-    Plot {
+    Ok(Plot {
         title,
         subtitle,
         axis_names: [a.test.plane.a_axis_name.clone(), a.test.plane.b_axis_name.clone()],
@@ -179,9 +234,9 @@ pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Plot {
         start_angle_deg: a.test.start_angle_deg,
         arc_deg: a.test.arc().span_deg(),
         scale_um_per_div: scale,
-        traces: traces(&a.analysis, model, [CCW_COLOUR, CW_COLOUR], ""),
+        traces: traces(a.model_trace()?, model, [CCW_COLOUR, CW_COLOUR], ""),
         info: info_lines(&a.analysis, &a.diagnosis),
-    }
+    })
 }
 
 /// True when the test identifies at least one of the machine's error
@@ -220,7 +275,7 @@ pub(crate) fn run(
     for (i, f) in files.iter().enumerate() {
         let a = analyse_file(f, &opts.csv, &tol)?;
         if let (Some(p), 0) = (plot, i) {
-            write_plot(p, &plot_of(&a, true, None).polar_svg(), overwrite(opts.force))?;
+            write_plot(p, &plot_of(&a, true, None)?.polar_svg(), overwrite(opts.force))?;
         }
         match format {
             ReportFormat::Json => {

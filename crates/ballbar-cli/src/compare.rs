@@ -33,8 +33,8 @@ pub(crate) fn run(
     let b = analyse_file(before, &opts.csv, &tol)?;
     let a = analyse_file(after, &opts.csv, &tol)?;
     if let Some(p) = plot {
-        let mut pl = plot_of(&a, false, None);
-        let mut old = traces(&b.analysis, false, [BEFORE_CCW, BEFORE_CW], "before: ");
+        let mut pl = plot_of(&a, false, None)?;
+        let mut old = traces(b.model_trace()?, false, [BEFORE_CCW, BEFORE_CW], "before: ");
         for t in &mut pl.traces {
             t.label = format!("after: {}", t.label);
         }

@@ -3,6 +3,10 @@
 //! text formats them as `NaN`; a report that holds one is refused with the
 //! member's path instead (a bug, since the readers and the analysis keep
 //! every value finite).
+//!
+//! The walk allocates nothing until it finds a number: its path is kept as
+//! static names and indices and written out only for the one it reports, so
+//! a check of per-sample arrays costs a few instructions a number.
 
 use serde::ser::{self, Serialize};
 
@@ -14,8 +18,27 @@ pub(crate) fn first_non_finite<T: Serialize + ?Sized>(value: &T) -> Option<Strin
     c.found
 }
 
+/// One step of a path: a struct's member or an enum's variant, a
+/// sequence's index, or a map's key (named by its position only).
+#[derive(Clone, Copy)]
+enum Step {
+    Name(&'static str),
+    Index(usize),
+    Key,
+}
+
+impl std::fmt::Display for Step {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Step::Name(n) => f.write_str(n),
+            Step::Index(i) => write!(f, "{i}"),
+            Step::Key => f.write_str("[key]"),
+        }
+    }
+}
+
 struct Checker {
-    path: Vec<String>,
+    path: Vec<Step>,
     found: Option<String>,
 }
 
@@ -42,13 +65,16 @@ impl Checker {
         if v.is_finite() {
             return Ok(());
         }
-        self.found =
-            Some(if self.path.is_empty() { "(the value)".into() } else { self.path.join(".") });
+        self.found = Some(if self.path.is_empty() {
+            "(the value)".into()
+        } else {
+            self.path.iter().map(Step::to_string).collect::<Vec<_>>().join(".")
+        });
         Err(Found)
     }
 
-    fn at<T: Serialize + ?Sized>(&mut self, key: String, value: &T) -> Result<(), Found> {
-        self.path.push(key);
+    fn at<T: Serialize + ?Sized>(&mut self, step: Step, value: &T) -> Result<(), Found> {
+        self.path.push(step);
         let r = value.serialize(&mut *self);
         self.path.pop();
         r
@@ -111,7 +137,7 @@ impl<'a> ser::Serializer for &'a mut Checker {
         variant: &'static str,
         v: &T,
     ) -> Result<(), Found> {
-        self.at(variant.to_string(), v)
+        self.at(Step::Name(variant), v)
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Seq<'a>, Found> {
         Ok(Seq { c: self, index: 0 })
@@ -158,7 +184,7 @@ impl Seq<'_> {
     fn element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
         let i = self.index;
         self.index += 1;
-        self.c.at(i.to_string(), v)
+        self.c.at(Step::Index(i), v)
     }
 }
 
@@ -186,7 +212,7 @@ seq_like!(
 /// A map's or a struct's members, each at its key.
 struct Map<'a> {
     c: &'a mut Checker,
-    key: Option<String>,
+    key: Option<Step>,
 }
 
 impl ser::SerializeMap for Map<'_> {
@@ -196,11 +222,11 @@ impl ser::SerializeMap for Map<'_> {
         // The reports' maps are serde_json values, which hold no NaN; a
         // key is named by its position only.
         key.serialize(&mut *self.c)?;
-        self.key = Some("[key]".to_string());
+        self.key = Some(Step::Key);
         Ok(())
     }
     fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Found> {
-        let key = self.key.take().unwrap_or_default();
+        let key = self.key.take().unwrap_or(Step::Key);
         self.c.at(key, v)
     }
     fn end(self) -> Result<(), Found> {
@@ -218,7 +244,7 @@ macro_rules! struct_like {
                 key: &'static str,
                 v: &T,
             ) -> Result<(), Found> {
-                self.c.at(key.to_string(), v)
+                self.c.at(Step::Name(key), v)
             }
             fn end(self) -> Result<(), Found> {
                 Ok(())
@@ -258,5 +284,18 @@ mod tests {
         assert_eq!(first_non_finite(&inf).as_deref(), Some("a_um"));
         let v = serde_json::json!({"runs": [{"x": 1.0}], "ok": true});
         assert_eq!(first_non_finite(&v), None);
+    }
+
+    #[derive(serde::Serialize)]
+    enum Shape {
+        Spike(f64),
+    }
+
+    #[test]
+    fn map_values_and_variants_have_their_steps() {
+        let m = std::collections::BTreeMap::from([("a", 1.0), ("b", f64::NEG_INFINITY)]);
+        assert_eq!(first_non_finite(&vec![m]).as_deref(), Some("0.[key]"));
+        assert_eq!(first_non_finite(&[Shape::Spike(f64::NAN)]).as_deref(), Some("0.Spike"));
+        assert_eq!(first_non_finite(&f64::NAN).as_deref(), Some("(the value)"));
     }
 }

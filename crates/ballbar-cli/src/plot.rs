@@ -14,7 +14,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use ballbar_data::{Direction, Test, View};
-use ballbar_fit::Analysis;
+use ballbar_fit::{Analysis, ModelTrace};
 
 /// One trace: (θ in degrees, deviation in µm) in the order measured.
 #[derive(Clone, Debug)]
@@ -414,13 +414,13 @@ pub(crate) fn decimated(angle_deg: &[f64], value: &[f64]) -> Vec<(f64, f64)> {
 
 /// The measured traces of a test (data arc), and the model's if asked.
 pub(crate) fn traces(
-    analysis: &Analysis,
+    model_trace: &[ModelTrace],
     model: bool,
     colours: [&'static str; 2],
     prefix: &str,
 ) -> Vec<Trace> {
     let mut out = Vec::new();
-    for tr in &analysis.fit.model_trace {
+    for tr in model_trace {
         let (c, mc) = match tr.direction {
             Direction::Ccw => (colours[0], MODEL_CCW),
             Direction::Cw => (colours[1], MODEL_CW),

@@ -27,7 +27,7 @@ pub(crate) fn run(
     let tol = tolerances(opts.tolerances.as_deref())?;
     check_plot_output(output, overwrite(opts.force))?;
     let a = analyse_file(file, &opts.csv, &tol)?;
-    let p = plot_of(&a, model, scale);
+    let p = plot_of(&a, model, scale)?;
     let svg = match kind {
         PlotKind::Polar => p.polar_svg(),
         PlotKind::Linear => p.linear_svg(),
