@@ -68,7 +68,7 @@ impl<'a> Context<'a> {
                         .angle_deg
                         .iter()
                         .zip(t.measured_um.iter().zip(&t.model_um))
-                        .map(|(&a, (&m, &f))| (a.rem_euclid(360.0), m - f))
+                        .map(|(&a, (&m, &f))| (wrap_deg(a), m - f))
                         .collect();
                     (t.direction, r)
                 })
@@ -100,6 +100,25 @@ impl<'a> Context<'a> {
     /// The largest per-run ISO circular deviation, µm.
     pub fn circular_deviation_um(&self) -> f64 {
         self.analysis.iso230_4.largest_circular_deviation_um()
+    }
+}
+
+/// `x.rem_euclid(360.0)` to the bit, without its remainder's division
+/// where `x` lies within a turn below zero or three above, as the rules'
+/// angles do. There `x − k·360°` is exact, as is the remainder: it is a
+/// multiple of the ulp of `x` (360 is one) and smaller than `x`.
+pub(crate) fn wrap_deg(x: f64) -> f64 {
+    if (0.0..360.0).contains(&x) {
+        x
+    } else if (360.0..720.0).contains(&x) {
+        x - 360.0
+    } else if (720.0..1080.0).contains(&x) {
+        x - 720.0
+    } else if x > -360.0 && x < 0.0 {
+        // The remainder is `x` itself; a negative one is lifted by a turn.
+        x + 360.0
+    } else {
+        x.rem_euclid(360.0)
     }
 }
 
@@ -227,4 +246,35 @@ pub fn diagnose(
             .then(ratio(b).total_cmp(&ratio(a)))
     });
     Diagnosis { findings }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap_deg;
+
+    #[test]
+    fn the_wrap_is_rem_euclid_to_the_bit() {
+        let mut xs = vec![0.0, -0.0, 1e-300, -1e-300, 5e-324, -5e-324, f64::NAN];
+        xs.extend([f64::INFINITY, f64::NEG_INFINITY, f64::MAX, f64::MIN, 1e17, -1e17]);
+        for edge in [0.0f64, 360.0, 720.0, 1080.0, -360.0, -720.0] {
+            let (mut up, mut down) = (edge, edge);
+            for _ in 0..4 {
+                xs.extend([up, down]);
+                (up, down) = (up.next_up(), down.next_down());
+            }
+        }
+        // Angles of every magnitude around the turns, with their fractions.
+        let mut x = -2000.0f64;
+        while x < 2000.0 {
+            xs.push(x);
+            x += 0.123_456_789_012_345_6;
+        }
+        for x in xs {
+            let (got, want) = (wrap_deg(x), x.rem_euclid(360.0));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{x:e}: {got:e} against {want:e}"
+            );
+        }
+    }
 }

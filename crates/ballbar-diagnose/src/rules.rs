@@ -8,7 +8,7 @@
 
 use ballbar_fit::{Param, SpikeShape, Term};
 
-use crate::engine::{Context, Observation, remedy};
+use crate::engine::{Context, Observation, remedy, wrap_deg};
 use crate::finding::Category;
 use crate::tolerance::Tolerances;
 
@@ -738,8 +738,10 @@ fn vibration(cx: &Context<'_>) -> Vec<Observation> {
     if r.is_empty() {
         return vec![];
     }
-    r.sort_by(f64::total_cmp);
-    let robust = 1.4826 * r[r.len() / 2];
+    // The middle element in the total order: the sorted vector's, without
+    // the sort.
+    let mid = r.len() / 2;
+    let robust = 1.4826 * *r.select_nth_unstable_by(mid, f64::total_cmp).1;
     vec![Observation {
         axis: None,
         values: vec![
@@ -781,15 +783,22 @@ fn changeover(cx: &Context<'_>) -> Vec<Observation> {
         Some(my - slope * mx)
     };
     let mut steps = Vec::new();
+    // Both sides of a diagonal from one pass over the run, in its order.
+    let (mut before, mut after) = (Vec::new(), Vec::new());
     for (_, run) in cx.residuals() {
         for diag in [45.0f64, 135.0, 225.0, 315.0] {
-            let rel = |th: f64| (th - diag + 540.0).rem_euclid(360.0) - 180.0;
-            let side = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-                run.iter().map(|&(th, v)| (rel(th), v)).filter(|p| p.0 >= lo && p.0 <= hi).collect()
-            };
-            let (Some(before), Some(after)) =
-                (line_at_zero(&side(-5.0, -0.5)), line_at_zero(&side(0.5, 5.0)))
-            else {
+            before.clear();
+            after.clear();
+            for &(th, v) in run {
+                // θ is within [0°, 360°], so the wrap is a subtraction.
+                let rel = wrap_deg(th - diag + 540.0) - 180.0;
+                if (-5.0..=-0.5).contains(&rel) {
+                    before.push((rel, v));
+                } else if (0.5..=5.0).contains(&rel) {
+                    after.push((rel, v));
+                }
+            }
+            let (Some(before), Some(after)) = (line_at_zero(&before), line_at_zero(&after)) else {
                 continue;
             };
             steps.push((after - before).abs());
