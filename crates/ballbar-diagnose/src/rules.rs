@@ -782,26 +782,28 @@ fn changeover(cx: &Context<'_>) -> Vec<Observation> {
         let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
         Some(my - slope * mx)
     };
+    const DIAGONALS_DEG: [f64; 4] = [45.0, 135.0, 225.0, 315.0];
     let mut steps = Vec::new();
-    // Both sides of a diagonal from one pass over the run, in its order.
-    let (mut before, mut after) = (Vec::new(), Vec::new());
+    // Each diagonal's two sides, in the run's order, from one pass: a sample
+    // can lie near its nearest diagonal only, the others being 45° away or
+    // more.
+    let mut sides: [[Vec<(f64, f64)>; 2]; 4] = Default::default();
     for (_, run) in cx.residuals() {
-        for diag in [45.0f64, 135.0, 225.0, 315.0] {
-            before.clear();
-            after.clear();
-            for &(th, v) in run {
-                // θ is within [0°, 360°], so the wrap is a subtraction.
-                let rel = wrap_deg(th - diag + 540.0) - 180.0;
-                if (-5.0..=-0.5).contains(&rel) {
-                    before.push((rel, v));
-                } else if (0.5..=5.0).contains(&rel) {
-                    after.push((rel, v));
-                }
+        sides.iter_mut().flatten().for_each(Vec::clear);
+        for &(th, v) in run {
+            // θ is within [0°, 360°], so the wrap is a subtraction.
+            let k = ((th / 90.0) as usize).min(3);
+            let rel = wrap_deg(th - DIAGONALS_DEG[k] + 540.0) - 180.0;
+            if (-5.0..=-0.5).contains(&rel) {
+                sides[k][0].push((rel, v));
+            } else if (0.5..=5.0).contains(&rel) {
+                sides[k][1].push((rel, v));
             }
-            let (Some(before), Some(after)) = (line_at_zero(&before), line_at_zero(&after)) else {
-                continue;
-            };
-            steps.push((after - before).abs());
+        }
+        for [before, after] in &sides {
+            if let (Some(before), Some(after)) = (line_at_zero(before), line_at_zero(after)) {
+                steps.push((after - before).abs());
+            }
         }
     }
     if steps.is_empty() {
