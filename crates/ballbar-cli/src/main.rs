@@ -29,6 +29,13 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::output::Out;
 
+/// mimalloc, not the system allocator: a test's read and analysis make and
+/// drop thousands of short-lived vectors, which mimalloc's per-thread free
+/// lists serve in fewer instructions than glibc's bins and their
+/// consolidation.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Ballbar (telescoping circular test) analysis for CNC machine tools.
 #[derive(Debug, Parser)]
 #[command(name = "ballbar", version, about, long_about = None)]
