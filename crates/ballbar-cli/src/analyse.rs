@@ -141,11 +141,6 @@ fn not_finite(file: &Path, path: &str) -> Failure {
 }
 
 /// Analyses and diagnoses a test already read.
-///
-/// Every number that a command prints is checked finite: the ISO values,
-/// the fit's summary and the findings here, since every command prints from
-/// them and they do not grow with the samples; the per-sample traces where
-/// they are printed ([`Analysed::model_trace`]).
 pub(crate) fn analysed(
     file: &Path,
     test: Test,
@@ -155,20 +150,36 @@ pub(crate) fn analysed(
     let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default())
         .map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
     let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, tol, tuning);
-    let bad = first_non_finite(&analysis.iso230_4)
-        .map(|p| format!("analysis.iso230_4.{p}"))
-        .or_else(|| {
-            first_non_finite(&FitSummary::of(&analysis.fit, false))
-                .map(|p| format!("analysis.fit.{p}"))
-        })
-        .or_else(|| first_non_finite(&diagnosis).map(|p| format!("diagnosis.{p}")));
-    if let Some(path) = bad {
-        return Err(not_finite(file, &path));
-    }
-    Ok(Analysed { file: file.to_path_buf(), test, analysis, diagnosis })
+    Analysed::checked(file, test, analysis, diagnosis)
 }
 
 impl Analysed {
+    /// A test with its analysis and diagnosis, refused if a number that
+    /// every command prints is not finite.
+    ///
+    /// Every printed number is checked: the ISO values, the fit's summary
+    /// and the findings here, since every command prints from them and they
+    /// do not grow with the samples; the per-sample traces where they are
+    /// printed ([`Analysed::model_trace`]).
+    fn checked(
+        file: &Path,
+        test: Test,
+        analysis: Analysis,
+        diagnosis: Diagnosis,
+    ) -> Result<Analysed, Failure> {
+        let bad = first_non_finite(&analysis.iso230_4)
+            .map(|p| format!("analysis.iso230_4.{p}"))
+            .or_else(|| {
+                first_non_finite(&FitSummary::of(&analysis.fit, false))
+                    .map(|p| format!("analysis.fit.{p}"))
+            })
+            .or_else(|| first_non_finite(&diagnosis).map(|p| format!("diagnosis.{p}")));
+        if let Some(path) = bad {
+            return Err(not_finite(file, &path));
+        }
+        Ok(Analysed { file: file.to_path_buf(), test, analysis, diagnosis })
+    }
+
     /// The fit's per-sample traces, checked finite: for the commands that
     /// print them.
     pub(crate) fn model_trace(&self) -> Result<&[ModelTrace], Failure> {
@@ -446,4 +457,55 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
         }
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn message(r: Result<impl Sized, Failure>) -> String {
+        match r {
+            Err(Failure::Analysis(e)) => e.to_string(),
+            Err(other) => panic!("not an analysis failure: {other:?}"),
+            Ok(_) => panic!("accepted"),
+        }
+    }
+
+    #[test]
+    fn a_non_finite_number_is_refused_where_it_would_be_printed() {
+        let s = ballbar_sim::scenario("squareness").unwrap();
+        let test = ballbar_sim::simulate(&s.machine, &s.test).unwrap();
+        let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default()).unwrap();
+        let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, &Tolerances::default(), None);
+        let file = Path::new("t.b5r");
+        let refusal = |path: &str| {
+            format!(
+                "t.b5r: internal error (please report it): {path} is not a finite number, so no report is given"
+            )
+        };
+
+        // In what every command prints: no report at all.
+        let mut bad = analysis.clone();
+        bad.fit.errors.squareness_um_per_m = Some(f64::NAN);
+        let r = Analysed::checked(file, test.clone(), bad, diagnosis.clone());
+        assert_eq!(message(r), refusal("analysis.fit.errors.squareness_um_per_m"));
+        let mut bad = diagnosis.clone();
+        bad.findings[0].magnitude = f64::INFINITY;
+        let r = Analysed::checked(file, test.clone(), analysis.clone(), bad);
+        assert_eq!(message(r), refusal("diagnosis.findings.0.magnitude"));
+
+        // In a trace: the reports without traces are given, those with
+        // them refused.
+        let mut bad = analysis.clone();
+        bad.fit.model_trace[1].model_um[7] = f64::NAN;
+        let a = Analysed::checked(file, test, bad, diagnosis).unwrap();
+        let mut out = Vec::new();
+        text(&a, &mut out).unwrap();
+        assert!(String::from_utf8(out).unwrap().contains("Squareness"));
+        assert!(json_of(&a, false).is_ok());
+        let want = refusal("analysis.fit.model_trace.1.model_um.7");
+        assert_eq!(message(json_of(&a, true)), want);
+        assert_eq!(message(plot_of(&a, true, None)), want);
+        assert_eq!(message(a.model_trace()), want);
+    }
 }
