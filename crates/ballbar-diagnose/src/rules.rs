@@ -8,7 +8,7 @@
 
 use ballbar_fit::{Param, SpikeShape, Term};
 
-use crate::engine::{Context, Observation, remedy};
+use crate::engine::{Context, Observation, remedy, wrap_deg};
 use crate::finding::Category;
 use crate::tolerance::Tolerances;
 
@@ -738,8 +738,10 @@ fn vibration(cx: &Context<'_>) -> Vec<Observation> {
     if r.is_empty() {
         return vec![];
     }
-    r.sort_by(f64::total_cmp);
-    let robust = 1.4826 * r[r.len() / 2];
+    // The middle element in the total order: the sorted vector's, without
+    // the sort.
+    let mid = r.len() / 2;
+    let robust = 1.4826 * *r.select_nth_unstable_by(mid, f64::total_cmp).1;
     vec![Observation {
         axis: None,
         values: vec![
@@ -780,19 +782,28 @@ fn changeover(cx: &Context<'_>) -> Vec<Observation> {
         let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
         Some(my - slope * mx)
     };
+    const DIAGONALS_DEG: [f64; 4] = [45.0, 135.0, 225.0, 315.0];
     let mut steps = Vec::new();
+    // Each diagonal's two sides, in the run's order, from one pass: a sample
+    // can lie near its nearest diagonal only, the others being 45° away or
+    // more.
+    let mut sides: [[Vec<(f64, f64)>; 2]; 4] = Default::default();
     for (_, run) in cx.residuals() {
-        for diag in [45.0f64, 135.0, 225.0, 315.0] {
-            let rel = |th: f64| (th - diag + 540.0).rem_euclid(360.0) - 180.0;
-            let side = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
-                run.iter().map(|&(th, v)| (rel(th), v)).filter(|p| p.0 >= lo && p.0 <= hi).collect()
-            };
-            let (Some(before), Some(after)) =
-                (line_at_zero(&side(-5.0, -0.5)), line_at_zero(&side(0.5, 5.0)))
-            else {
-                continue;
-            };
-            steps.push((after - before).abs());
+        sides.iter_mut().flatten().for_each(Vec::clear);
+        for &(th, v) in run {
+            // θ is within [0°, 360°], so the wrap is a subtraction.
+            let k = ((th / 90.0) as usize).min(3);
+            let rel = wrap_deg(th - DIAGONALS_DEG[k] + 540.0) - 180.0;
+            if (-5.0..=-0.5).contains(&rel) {
+                sides[k][0].push((rel, v));
+            } else if (0.5..=5.0).contains(&rel) {
+                sides[k][1].push((rel, v));
+            }
+        }
+        for [before, after] in &sides {
+            if let (Some(before), Some(after)) = (line_at_zero(before), line_at_zero(after)) {
+                steps.push((after - before).abs());
+            }
         }
     }
     if steps.is_empty() {
