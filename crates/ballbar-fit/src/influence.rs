@@ -277,3 +277,72 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
     // The adjugate is the transpose of the cofactors.
     Some([0, 1, 2].map(|i| [0, 1, 2].map(|j| cof[j][i] / det)))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_runs_samples_are_found_from_the_run_of_each_sample() {
+        assert_eq!(run_ranges(&[0, 0, 0, 1, 1], 2), [0..3, 3..5]);
+        assert_eq!(run_ranges(&[0, 1, 1, 2], 3), [0..1, 1..3, 3..4]);
+    }
+
+    #[test]
+    fn a_contribution_over_part_of_a_run_also_sees_its_zeros() {
+        let ranges = [0..4, 4..8];
+        let v = [0.0, 2.0, -1.0, 0.0, 1.0, 2.0, 3.0, 4.0];
+        // Within run 0 only at 1..3: from −1 to 2, the zeros around within.
+        assert_eq!(per_run_pv(&ranges, &v, &(1..3)).to_bits(), 3f64.to_bits());
+        let v = [0.0, 0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0];
+        // The whole of run 1: from 1 to 4, no zero added; run 0 has none.
+        assert_eq!(per_run_pv(&ranges, &v, &(4..8)).to_bits(), 3f64.to_bits());
+        assert_eq!(per_run_pv(&ranges, &v, &(8..8)).to_bits(), 0f64.to_bits());
+    }
+
+    fn with_influence(term: Term, influence_um: Option<f64>) -> TermReport {
+        TermReport {
+            term,
+            identifiable: influence_um.is_some(),
+            reason: None,
+            influence_um,
+            share_percent: None,
+            rank: None,
+            circular_deviation_without_um: None,
+            largest_correlation: None,
+            variance_inflation: None,
+        }
+    }
+
+    #[test]
+    fn the_ranked_terms_are_ranked_by_influence_with_their_shares() {
+        let mut terms = vec![
+            with_influence(Term::Radius, Some(50.0)),
+            with_influence(Term::Squareness, Some(1.0)),
+            with_influence(Term::BacklashA, Some(3.0)),
+            with_influence(Term::BacklashB, None),
+        ];
+        rank(&mut terms);
+        let got: Vec<(Option<usize>, Option<f64>)> =
+            terms.iter().map(|t| (t.rank, t.share_percent)).collect();
+        // The radius is not ranked and not in the total; a term without an
+        // influence has neither.
+        assert_eq!(got, [(None, None), (Some(2), Some(25.0)), (Some(1), Some(75.0)), (None, None)]);
+    }
+
+    #[test]
+    fn the_inverse_of_a_symmetric_matrix_and_none_when_singular() {
+        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.25], [0.5, 0.25, 2.0]];
+        let inv = invert3(m).unwrap();
+        let product =
+            [0, 1, 2].map(|i| [0, 1, 2].map(|j| (0..3).map(|k| m[i][k] * inv[k][j]).sum::<f64>()));
+        for (i, row) in product.iter().enumerate() {
+            for (j, p) in row.iter().enumerate() {
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((p - want).abs() < 1e-15, "({i}, {j}): {p}");
+            }
+        }
+        // Two equal rows: no re-centring.
+        assert!(invert3([[1.0, 2.0, 3.0], [1.0, 2.0, 3.0], [0.0, 1.0, 5.0]]).is_none());
+    }
+}

@@ -267,3 +267,62 @@ pub struct Analysis {
     /// The error-term fit.
     pub fit: FitReport,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backlash_global_is_the_mean_and_mismatch_half_the_difference() {
+        let e = ErrorValues {
+            backlash_a_pos_um: Some(3.0),
+            backlash_a_neg_um: Some(1.0),
+            backlash_b_pos_um: Some(2.0),
+            ..ErrorValues::default()
+        };
+        assert_eq!(e.backlash_a_global_um(), Some(2.0));
+        assert_eq!(e.backlash_a_mismatch_um(), Some(1.0));
+        // One reversal only: its value is the global, and no mismatch.
+        assert_eq!(e.backlash_b_global_um(), Some(2.0));
+        assert_eq!(e.backlash_b_mismatch_um(), None);
+    }
+
+    fn term(term: Term, rank: Option<usize>) -> TermReport {
+        TermReport {
+            term,
+            identifiable: true,
+            reason: None,
+            influence_um: None,
+            share_percent: None,
+            rank,
+            circular_deviation_without_um: None,
+            largest_correlation: None,
+            variance_inflation: None,
+        }
+    }
+
+    #[test]
+    fn the_ranking_lists_the_ranked_terms_by_rank() {
+        let fit = FitReport {
+            parameters: Vec::new(),
+            terms: vec![
+                term(Term::Radius, None),
+                term(Term::Squareness, Some(2)),
+                term(Term::BacklashA, Some(1)),
+                term(Term::Drift, None),
+                term(Term::ServoMismatch, Some(3)),
+            ],
+            errors: ErrorValues::default(),
+            residual_rms_um: 0.0,
+            condition_number: 1.0,
+            spike_shape: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            lag_deg: 0.0,
+            samples: 0,
+            model_trace: Vec::new(),
+        };
+        let order: Vec<Term> = fit.ranking().iter().map(|t| t.term).collect();
+        assert_eq!(order, [Term::BacklashA, Term::Squareness, Term::ServoMismatch]);
+        assert_eq!(fit.term(Term::Drift).map(|t| t.rank), Some(None));
+        assert!(fit.term(Term::Sin4Theta).is_none());
+    }
+}

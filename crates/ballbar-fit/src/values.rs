@@ -136,3 +136,61 @@ pub(crate) fn withhold_traded_set_up(errors: &mut ErrorValues, flagged: &[(Term,
         errors.scale_error_b_ppm = None;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_mean_of_two_values_is_of_those_there_are() {
+        assert_eq!(mean2(Some(1.0), Some(2.5)), Some(1.75));
+        assert_eq!(mean2(Some(-3.0), None), Some(-3.0));
+        assert_eq!(mean2(None, Some(4.0)), Some(4.0));
+        assert_eq!(mean2(None, None), None);
+    }
+
+    #[test]
+    fn traded_set_up_terms_withhold_only_the_values_resting_on_them() {
+        let all = ErrorValues {
+            centre_offset_a_um: Some(1.0),
+            centre_offset_b_um: Some(2.0),
+            offset_a_shift_um: Some(3.0),
+            offset_b_shift_um: Some(4.0),
+            radius_change_um: Some(5.0),
+            global_scale_um: Some(6.0),
+            scale_mismatch_um: Some(7.0),
+            scale_error_a_ppm: Some(8.0),
+            scale_error_b_ppm: Some(9.0),
+            squareness_um_per_m: Some(10.0),
+            ..ErrorValues::default()
+        };
+        let why = || "trades".to_string();
+        let mut e = all.clone();
+        withhold_traded_set_up(&mut e, &[]);
+        assert_eq!(e, all);
+
+        let mut e = all.clone();
+        withhold_traded_set_up(&mut e, &[(Term::Centre, why())]);
+        let centre_withheld = ErrorValues {
+            centre_offset_a_um: None,
+            centre_offset_b_um: None,
+            offset_a_shift_um: None,
+            offset_b_shift_um: None,
+            ..all.clone()
+        };
+        assert_eq!(e, centre_withheld);
+
+        let mut e = all.clone();
+        withhold_traded_set_up(&mut e, &[(Term::Radius, why()), (Term::Centre, why())]);
+        let both_withheld = ErrorValues {
+            radius_change_um: None,
+            global_scale_um: None,
+            scale_error_a_ppm: None,
+            scale_error_b_ppm: None,
+            ..centre_withheld
+        };
+        // The scale mismatch (cos 2θ) and squareness do not rest on them.
+        assert_eq!(e, both_withheld);
+        assert_eq!(e.scale_mismatch_um, Some(7.0));
+    }
+}

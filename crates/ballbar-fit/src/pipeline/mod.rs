@@ -173,3 +173,20 @@ fn fit_planned(
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Recipe, recipe};
+
+    #[test]
+    fn a_full_circle_shapes_its_reversal_and_cyclic_columns_only() {
+        let Recipe { params, .. } = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let count = |k: Kind| params.iter().filter(|p| kind(p) == k).count();
+        // Radius and centre per run, the six harmonics, two lateral plays
+        // and the drift; two reversals per axis; a sine and a cosine per
+        // axis and run.
+        let counts = [Kind::Geometry, Kind::Backlash, Kind::Spike, Kind::Cyclic].map(count);
+        assert_eq!(counts, [15, 4, 4, 8]);
+    }
+}
