@@ -3,7 +3,8 @@
 //! fit ([`steps`]) and the report ([`crate::influence`],
 //! [`crate::values`]).
 //!
-//! The fit's steps, in order, each a method of [`steps::Fit`]:
+//! The steps, in order (1 to 6 are methods of [`steps::Fit`], 7 is the end
+//! of [`fit_planned`]):
 //!
 //! 1. **Base fit**: the geometry-only columns (factored once in the plan)
 //!    with the plain backlash steps, solved twice, the second time with the
@@ -24,16 +25,19 @@
 //!    ([`crate::values`]), the model traces and the parameters.
 //!
 //! Adding a parameter to the model (its `Param`, `Term`, basis and recipe
-//! in `model.rs`) takes, here:
+//! in `model.rs`; a new term's priority and words in `identify.rs`; its
+//! Renishaw feature in `renishaw.rs`) takes, here, three edits:
 //!
 //! - its arm in [`kind`], which says which step shapes its column (the
 //!   match has no catch-all, so the compiler asks for it);
-//! - its field in [`crate::ErrorValues`] (`report.rs`), and the line that
-//!   derives it in [`crate::values::error_values`] (the struct is built
-//!   whole, so the compiler asks for that too);
-//! - for a column shaped by a constant found from the data, a new [`Kind`]
-//!   and its search: a method of [`steps::Fit`] and its call in
-//!   [`fit_planned`].
+//! - its field in [`crate::ErrorValues`] (`report.rs`);
+//! - the line that derives it in [`crate::values::error_values`] (the
+//!   struct is built whole, so the compiler asks for it).
+//!
+//! The steps, the influence, ranking and what-if, and the identifiability
+//! loop read every parameter from the fit and need no edit. Only a column shaped by a new kind of
+//! constant found from the data takes more: a [`Kind`] for it and its search,
+//! a method of [`steps::Fit`] called from [`fit_planned`].
 
 mod plan;
 mod runs;
