@@ -1,8 +1,6 @@
 //! Black-box tests of the `ballbar` command: exit codes, output, JSON
 //! members, a bad-input case for each subcommand.
 
-use std::path::PathBuf;
-
 mod support;
 
 use support::{ballbar, fails_with, fixture, stdout_of};

@@ -137,10 +137,10 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
     // square roots and divisions are correctly rounded either way, and no
     // multiply-add is formed, so the bits do not change).
     struct Lanes<'a, F>(&'a [f64], &'a [f64], &'a [f64], F);
-    impl<F: Fn(f64, f64, f64) -> [f64; 8]> pulp::WithSimd for Lanes<'_, F> {
+    impl<F: Fn(f64, f64, f64) -> [f64; 8]> crate::kernels::Kernel for Lanes<'_, F> {
         type Output = [[f64; 4]; 8];
         #[inline(always)]
-        fn with_simd<S: pulp::Simd>(self, _: S) -> [[f64; 4]; 8] {
+        fn run<S: pulp::Simd>(self, _: S) -> [[f64; 4]; 8] {
             let Lanes(cs, sn, dv, terms) = self;
             let mut acc = [[0.0f64; 4]; 8];
             // Blocks of four by chunks, which the compiler sees are in bounds.
@@ -156,7 +156,7 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
             acc
         }
     }
-    let acc = pulp::Arch::new().dispatch(Lanes(cs, sn, dv, terms));
+    let acc = crate::kernels::dispatch(Lanes(cs, sn, dv, terms));
     let mut out = acc.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
     let full = n / 4 * 4;
     for i in full..n {

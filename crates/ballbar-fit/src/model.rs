@@ -33,7 +33,7 @@
 //! the axis held by static friction while the other moves on (the radial
 //! error grows as `R·(1 − cos φ)`) until it breaks away at `φ_b`. The
 //! decay φ₀, the breakaway φ_b and the cyclic pitches p are found by
-//! searches that keep the rest linear (`fit.rs`).
+//! searches that keep the rest linear (`search/`).
 
 use serde::{Deserialize, Serialize};
 
