@@ -259,7 +259,8 @@ mod tests {
         #[test]
         fn random_f64_text_reads_back_bit_for_bit(bits in any::<u64>()) {
             let v = f64::from_bits(bits);
-            for text in [format!("{v}"), format!("{v:e}"), format!("{v:.30e}"), format!("{v:.3e}")] {
+            let texts = [format!("{v}"), format!("{v:e}"), format!("{v:.30e}"), format!("{v:.3e}")];
+            for text in texts {
                 prop_assert_eq!(ours(&text), reference(&text), "{:?}", text);
             }
         }

@@ -378,9 +378,9 @@ fn refuse_disallowed(doc: &str, at: usize, text: &str) -> Result<(), Error> {
 
 /// Whether the bytes may hold a character outside XML's `Char` or a line end
 /// to normalise: a control below U+0020 other than tab and LF, or a
-/// character from U+F000 on (the lead byte 0xEF of U+FFFE and U+FFFF). The blocks are folded without
-/// branches, which the compiler vectorises; the exact check of
-/// [`check_chars`] runs only on the rare text flagged here.
+/// character from U+F000 on (the lead byte 0xEF of U+FFFE and U+FFFF). The
+/// blocks are folded without branches, which the compiler vectorises; the
+/// exact check runs only on the rare text flagged here.
 fn may_hold_disallowed(bytes: &[u8]) -> bool {
     let flagged = |b: u8| u8::from(((b < 0x20) & (b != b'\t') & (b != b'\n')) | (b == 0xEF));
     let fold = |block: &[u8]| block.iter().fold(0, |seen, &b| seen | flagged(b)) != 0;
