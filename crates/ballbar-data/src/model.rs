@@ -669,16 +669,19 @@ impl Run {
     ///
     /// Overshoot readings get the same rule extended (`k < 0` or `k ≥ n`).
     pub fn angle_of_deg(&self, i: usize, arc: ArcSpec) -> f64 {
-        // Explicit angles cover every reading; past them the rule extends.
-        if let Some(a) = self.angles_deg.as_ref().and_then(|a| a.get(i)) {
-            return *a;
-        }
+        self.angle_rule(arc).at(i)
+    }
+
+    /// The per-run constants of [`Run::angle_of_deg`], computed once for a
+    /// pass over many readings (`span_deg` takes a remainder).
+    fn angle_rule(&self, arc: ArcSpec) -> AngleRule<'_> {
         let n = self.arc_len().max(1) as f64;
-        let k = i as f64 - self.start_index as f64;
-        let step = arc.span_deg() / n;
-        match self.direction {
-            Direction::Ccw => arc.start_angle_deg + (k + 0.5) * step,
-            Direction::Cw => arc.end_angle_deg - (k + 0.5) * step,
+        AngleRule {
+            explicit: self.angles_deg.as_deref(),
+            start_index: self.start_index as f64,
+            step_deg: arc.span_deg() / n,
+            direction: self.direction,
+            arc,
         }
     }
 
@@ -710,14 +713,38 @@ impl Run {
     }
 
     fn samples_in(&self, range: std::ops::RangeInclusive<usize>, arc: ArcSpec) -> Vec<ArcSample> {
+        let rule = self.angle_rule(arc);
         range
             .map(|i| ArcSample {
                 reading_index: i,
-                angle_deg: self.angle_of_deg(i, arc),
+                angle_deg: rule.at(i),
                 deviation_um: self.readings_mm[i] * 1000.0,
                 time_s: self.time_of_s(i),
             })
             .collect()
+    }
+}
+
+/// [`Run::angle_of_deg`]'s rule with its per-run constants.
+struct AngleRule<'a> {
+    explicit: Option<&'a [f64]>,
+    start_index: f64,
+    step_deg: f64,
+    direction: Direction,
+    arc: ArcSpec,
+}
+
+impl AngleRule<'_> {
+    fn at(&self, i: usize) -> f64 {
+        // Explicit angles cover every reading; past them the rule extends.
+        if let Some(a) = self.explicit.and_then(|a| a.get(i)) {
+            return *a;
+        }
+        let k = i as f64 - self.start_index;
+        match self.direction {
+            Direction::Ccw => self.arc.start_angle_deg + (k + 0.5) * self.step_deg,
+            Direction::Cw => self.arc.end_angle_deg - (k + 0.5) * self.step_deg,
+        }
     }
 }
 
