@@ -535,7 +535,6 @@ pub(crate) fn cyclic_columns(
     shape: &Shape,
 ) -> (Vec<f64>, Vec<f64>) {
     let n = samples.len();
-    let (mut sin_col, mut cos_col) = (vec![0.0; n], vec![0.0; n]);
     // The run's samples are consecutive (as the design lays them out);
     // samples of the other run inside its range are left at zero.
     let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
@@ -543,7 +542,7 @@ pub(crate) fn cyclic_columns(
     let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
     let run = &samples[lo..hi];
     let pitch = shape.pitch_mm[axis as usize];
-    let (proj, arg): (Vec<f64>, Vec<f64>) = run
+    let (mut proj, mut arg): (Vec<f64>, Vec<f64>) = run
         .iter()
         .map(|s| {
             let (c, sn) = shape.lag.turn(s);
@@ -551,6 +550,13 @@ pub(crate) fn cyclic_columns(
             (pr, std::f64::consts::TAU * (shape.radius_mm * pr) / pitch)
         })
         .unzip();
+    // Samples of one run only (the cache passes a run's window): the
+    // columns are the products made in place, no zeros to fill.
+    if hi - lo == n && run.iter().all(on_run) && crate::kernels::times_sin_cos(&mut arg, &mut proj)
+    {
+        return (proj, arg);
+    }
+    let (mut sin_col, mut cos_col) = (vec![0.0; n], vec![0.0; n]);
     let (mut sv, mut cv) = (vec![0.0; arg.len()], vec![0.0; arg.len()]);
     crate::kernels::sin_cos_slice(&arg, &mut sv, &mut cv);
     for (j, s) in run.iter().enumerate() {
@@ -705,6 +711,14 @@ mod tests {
                         let b = |cos| basis(Param::Cyclic { axis, d, cos }, smp, &shape);
                         assert_eq!(sc[i].to_bits(), b(false).to_bits(), "sin at {i}");
                         assert_eq!(cc[i].to_bits(), b(true).to_bits(), "cos at {i}");
+                    }
+                    // The columns of the run's own window (made in place)
+                    // are the same bits.
+                    let lo = if d > 0 { 0 } else { 200 };
+                    let (ws, wc) = cyclic_columns(axis, d, &samples[lo..lo + 200], &shape);
+                    for j in 0..200 {
+                        assert_eq!(ws[j].to_bits(), sc[lo + j].to_bits(), "window sin at {j}");
+                        assert_eq!(wc[j].to_bits(), cc[lo + j].to_bits(), "window cos at {j}");
                     }
                 }
             }

@@ -41,7 +41,7 @@ mod trig;
 
 pub(crate) use cyclic::{by, cyclic_sums};
 pub(crate) use simd::{Dot, add_scaled, dot, map3, min_max, recentred_min_max, sub_scaled, sum};
-pub(crate) use trig::{sin_cos, sin_cos_slice};
+pub(crate) use trig::{sin_cos, sin_cos_slice, times_sin_cos};
 
 /// A loop compiled inside [`dispatch`], with the target features of the
 /// processor's widest lanes: [`Kernel::run`] either computes on the lanes

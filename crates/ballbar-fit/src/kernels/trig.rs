@@ -144,6 +144,37 @@ fn kernel(r: f64) -> (f64, f64) {
     (sin, cos)
 }
 
+/// `p·sin x` into `p` and `p·cos x` into `x`, element by element (equal
+/// lengths): [`sin_cos_slice`] and the products, without buffers of their
+/// own for the cyclic columns. The same bits as those two steps; `false`,
+/// with nothing changed, where an element lies beyond the reduction's
+/// range (the caller then takes them).
+pub(crate) fn times_sin_cos(x: &mut [f64], p: &mut [f64]) -> bool {
+    // (NaN fails the test too.)
+    if !x.iter().all(|x| x.abs() < LIMIT) || x.len() != p.len() {
+        return false;
+    }
+    struct Op<'a>(&'a mut [f64], &'a mut [f64]);
+    impl Kernel for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<S: pulp::Simd>(self, simd: S) {
+            let (xh, xt) = S::as_mut_simd_f64s(self.0);
+            let (ph, pt) = S::as_mut_simd_f64s(self.1);
+            for (x, p) in xh.iter_mut().zip(ph) {
+                let (s, c) = core_simd(simd, *x);
+                (*p, *x) = (simd.mul_f64s(*p, s), simd.mul_f64s(*p, c));
+            }
+            for (x, p) in xt.iter_mut().zip(pt) {
+                let (s, c) = core(*x);
+                (*p, *x) = (*p * s, *p * c);
+            }
+        }
+    }
+    dispatch(Op(x, p));
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,6 +206,23 @@ mod tests {
             let (s1, c1) = sin_cos(*x);
             assert!(s1.to_bits() == s[i].to_bits() && c1.to_bits() == c[i].to_bits(), "at {x}");
         }
+    }
+
+    #[test]
+    fn the_products_in_place_give_the_bits_of_the_slice_form() {
+        let xs: Vec<f64> = (0..5003).map(|i| (i as f64 * 0.37).sin() * 3e3).collect();
+        let ps: Vec<f64> = (0..5003).map(|i| (i as f64 * 0.11).cos() - 0.25).collect();
+        let (mut s, mut c) = (vec![0.0; xs.len()], vec![0.0; xs.len()]);
+        sin_cos_slice(&xs, &mut s, &mut c);
+        let (mut x, mut p) = (xs.clone(), ps.clone());
+        assert!(times_sin_cos(&mut x, &mut p));
+        for i in 0..xs.len() {
+            let (ws, wc) = (ps[i] * s[i], ps[i] * c[i]);
+            assert!(ws.to_bits() == p[i].to_bits() && wc.to_bits() == x[i].to_bits(), "at {i}");
+        }
+        // Beyond the reduction's range nothing is changed.
+        let (mut x, mut p) = (vec![1.0, 2e6], vec![1.0, 1.0]);
+        assert!(!times_sin_cos(&mut x, &mut p) && x == [1.0, 2e6] && p == [1.0, 1.0]);
     }
 
     #[test]

@@ -62,8 +62,13 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
             });
         }
         let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
-        let (mut sin, mut cos) = (vec![0.0; theta.len()], vec![0.0; theta.len()]);
-        crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
+        // cos θ made in place of θ, sin θ in place of ones (1·x is x): no
+        // zeroed buffers; angles beyond the fast reduction take the slice form.
+        let mut cos: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
+        let mut sin = vec![1.0; theta.len()];
+        if !crate::kernels::times_sin_cos(&mut cos, &mut sin) {
+            crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
+        }
         out.push(RunPoints {
             direction: run.direction(),
             theta,

@@ -3,6 +3,8 @@
 //! nonzero rows against the rest of the model held fixed ([`Fixed`]).
 
 use std::borrow::Cow;
+use std::cell::RefCell;
+use std::rc::Rc;
 
 use super::golden_min;
 use crate::error::FitError;
@@ -76,6 +78,34 @@ impl<'c> Near<'c> {
     }
 }
 
+/// What a candidate column of [`scan_spike_shape`] is made from: its
+/// reversal, its shape's kind and constant (bits), and whether from the
+/// fixed model's rows ([`Fixed::prepare_rows`], other roundings than
+/// [`Fixed::prepare`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Made {
+    reversal: usize,
+    stick: bool,
+    constant_bits: u64,
+    from_rows: bool,
+}
+
+impl Made {
+    fn of(reversal: usize, spike: SpikeShape, rows: bool) -> Made {
+        let (stick, c) = match spike {
+            SpikeShape::Decay { width_deg } => (false, width_deg),
+            SpikeShape::Stick { breakaway_deg } => (true, breakaway_deg),
+        };
+        // Decays never read rows.
+        Made { reversal, stick, constant_bits: c.to_bits(), from_rows: rows && stick }
+    }
+}
+
+/// The candidates made, for [`Fixed::rss_with`].
+fn refs(cols: &[Option<Rc<Prepared>>]) -> Vec<&Prepared> {
+    cols.iter().flatten().map(|p| &**p).collect()
+}
+
 /// How far past its reversal (rad) any candidate of the spike search
 /// reaches: DECAY_REACH widths or the widest breakaway bracket.
 pub(crate) fn spike_reach(widths_deg: &[f64], breakaways_deg: &[f64]) -> f64 {
@@ -139,12 +169,17 @@ pub(crate) fn scan_spike_shape<'y>(
         near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
     };
     let radius_um = shape.radius_mm * 1000.0;
+    // Every candidate column made, by reversal, shape and whether from
+    // rows: the searches ask again for the shapes they keep (the other
+    // axis's best, the grid's decays), and the same inputs give the same
+    // bits.
+    let made: RefCell<Vec<(Made, Option<Rc<Prepared>>)>> = RefCell::new(Vec::new());
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
     let cols = |spike: [SpikeShape; 2],
                 axes: &dyn Fn(usize) -> bool,
                 rows: &[Option<Vec<f64>>]|
-     -> Vec<Option<Prepared>> {
+     -> Vec<Option<Rc<Prepared>>> {
         near.iter()
             .zip(&near_stick)
             .enumerate()
@@ -152,10 +187,15 @@ pub(crate) fn scan_spike_shape<'y>(
                 if !axes(n.axis) {
                     return None;
                 }
+                let rows = rows.get(r).and_then(Option::as_deref);
+                let key = Made::of(r, spike[n.axis], rows.is_some());
+                if let Some((_, p)) = made.borrow().iter().find(|(k, _)| *k == key) {
+                    return p.clone();
+                }
                 // A shape that reaches too few samples would fit their
                 // noise: such a candidate leaves its spike out.
                 let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
-                match (spike[n.axis], rows.get(r).and_then(Option::as_deref)) {
+                let p = match (spike[n.axis], rows) {
                     (SpikeShape::Stick { .. }, Some(rows)) => {
                         let (col, at) = ns.column(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
@@ -169,7 +209,10 @@ pub(crate) fn scan_spike_shape<'y>(
                         let col = n.column(spike[n.axis], radius_um).0;
                         enough(&col).then(|| fixed.prepare(col))
                     }
-                }
+                };
+                let p = p.map(Rc::new);
+                made.borrow_mut().push((key, p.clone()));
+                p
             })
             .collect()
     };
@@ -177,7 +220,7 @@ pub(crate) fn scan_spike_shape<'y>(
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
         let c = [SpikeShape::Decay { width_deg: w }; 2];
-        let r = fixed.rss_with(&cols(c, &|_| true, &[]).iter().flatten().collect::<Vec<_>>());
+        let r = fixed.rss_with(&refs(&cols(c, &|_| true, &[])));
         if r < best.1 {
             best = (c, r);
         }
@@ -205,9 +248,9 @@ pub(crate) fn scan_spike_shape<'y>(
         let rows = rows_of(&|a| a == axis);
         let rss = |b: f64| {
             let mine = cols(at(b), &|a| a == axis, &rows);
-            let both: Vec<&Prepared> =
-                theirs.iter().zip(&mine).filter_map(|(t, m)| t.as_ref().or(m.as_ref())).collect();
-            fixed.rss_with(&both)
+            let both: Vec<Option<Rc<Prepared>>> =
+                theirs.iter().zip(mine).map(|(t, m)| t.clone().or(m)).collect();
+            fixed.rss_with(&refs(&both))
         };
         let mut grid_best = None;
         for (k, &b) in breakaways_deg.iter().enumerate() {

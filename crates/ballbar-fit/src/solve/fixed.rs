@@ -116,7 +116,8 @@ impl<'a> Fixed<'a> {
             .take(self.k)
             .collect();
         let w = self.k + 1;
-        let mut rows = vec![0.0; idx.len() * w];
+        // Every value is written, row after row: pushed, not zeroed first.
+        let mut rows = Vec::with_capacity(idx.len() * w);
         // By runs of consecutive samples: each column's values there as one
         // slice where it keeps them so (else gathered), then row by row.
         let mut gathered: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
@@ -138,11 +139,11 @@ impl<'a> Fixed<'a> {
                     }
                 })
                 .collect();
-            for (k, row) in rows[t * w..e * w].chunks_exact_mut(w).enumerate() {
-                for ((r, v), sc) in row.iter_mut().zip(&vals).zip(&self.scale) {
-                    *r = v[k] * sc;
-                }
-                row[self.k] = self.residual[lo + k];
+            for k in 0..e - t {
+                let start = rows.len();
+                rows.extend(vals.iter().zip(&self.scale).map(|(v, sc)| v[k] * sc));
+                rows.resize(start + self.k, 0.0);
+                rows.push(self.residual[lo + k]);
             }
             t = e;
         }
