@@ -220,8 +220,12 @@ impl Stored {
         match &self.values {
             Values::Made { p, x } => fill(*p, x, lo, hi, out),
             _ => {
+                // The pieces come in order: only the gaps are zeroed.
+                self.for_pieces(lo, hi, |s, v| {
+                    out.resize(s - lo, 0.0);
+                    out.extend_from_slice(v);
+                });
                 out.resize(hi - lo, 0.0);
-                self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
             }
         }
     }
@@ -229,8 +233,12 @@ impl Stored {
     /// [`Stored::range_to_vec`] into `out`, its allocation reused.
     pub(in crate::solve) fn range_into(&self, lo: usize, hi: usize, out: &mut Vec<f64>) {
         out.clear();
+        // The pieces come in order: only the gaps are zeroed.
+        self.for_pieces(lo, hi, |s, v| {
+            out.resize(s - lo, 0.0);
+            out.extend_from_slice(v);
+        });
         out.resize(hi - lo, 0.0);
-        self.for_pieces(lo, hi, |s, v| out[s - lo..s - lo + v.len()].copy_from_slice(v));
     }
 
     /// The whole column.
