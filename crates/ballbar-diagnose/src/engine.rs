@@ -2,7 +2,7 @@
 //! [`diagnose`], which turns observations into ranked findings.
 
 use ballbar_data::{Direction, Test};
-use ballbar_fit::{Analysis, Param, Term};
+use ballbar_fit::{Analysis, Axis, Param, Term};
 use serde::{Deserialize, Serialize};
 
 use crate::finding::{Finding, Remedy, WhatIf};
@@ -76,9 +76,9 @@ impl<'a> Context<'a> {
         }
     }
 
-    /// The name of axis 0 (A) or 1 (B).
-    pub fn axis_name(&self, axis: usize) -> &str {
-        &self.axis_names[axis.min(1)]
+    /// The name of an axis in the test's plane.
+    pub fn axis_name(&self, axis: Axis) -> &str {
+        &self.axis_names[axis.index()]
     }
 
     /// The standard error of a fitted parameter.
@@ -125,8 +125,8 @@ pub(crate) fn wrap_deg(x: f64) -> f64 {
 /// What a rule saw in one place (an axis, or the whole test).
 #[derive(Clone, Debug)]
 pub struct Observation {
-    /// Axis 0 (A) or 1 (B), for per-axis errors.
-    pub axis: Option<usize>,
+    /// The axis, for per-axis errors.
+    pub axis: Option<Axis>,
     /// The measured values.
     pub values: Vec<crate::finding::Measured>,
     /// The size compared with the rule's threshold, in its unit.

@@ -6,7 +6,7 @@
 //!
 //! The paper's three groups come first and use its wording.
 
-use ballbar_fit::{Param, SpikeShape, Term};
+use ballbar_fit::{Axis, End, Param, SpikeShape, Term};
 
 use crate::engine::{Context, Observation, remedy, wrap_deg};
 use crate::finding::Category;
@@ -335,16 +335,11 @@ fn measured(name: &str, value: f64, unit: &str, std_err: Option<f64>) -> crate::
     crate::finding::Measured { name: name.to_string(), value, unit: unit.into(), std_err }
 }
 
-/// The fitted term of a per-axis error on axis 0 (A) or 1 (B).
-fn axis_term(a: Term, b: Term, axis: usize) -> Term {
-    if axis == 0 { a } else { b }
-}
-
 fn cyclic_error(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let mut out = Vec::new();
-    for axis in 0..2 {
-        let (pitch, runs) = if axis == 0 {
+    for axis in Axis::ALL {
+        let (pitch, runs) = if axis == Axis::A {
             (e.cyclic_pitch_a_mm, [e.cyclic_a_fwd, e.cyclic_a_rev])
         } else {
             (e.cyclic_pitch_b_mm, [e.cyclic_b_fwd, e.cyclic_b_rev])
@@ -364,7 +359,7 @@ fn cyclic_error(cx: &Context<'_>) -> Vec<Observation> {
         }
         // The pitch tells which part: the screw's lead, or another period.
         let rule = &RULES[0];
-        let (causes, pitch_note) = match cx.tolerances.screw_lead_mm[axis] {
+        let (causes, pitch_note) = match cx.tolerances.screw_lead_mm[axis.index()] {
             Some(lead) if (pitch / lead - 1.0).abs() <= 0.03 => (
                 rule.causes.iter().map(|c| c.to_string()).collect(),
                 format!(
@@ -391,7 +386,7 @@ fn cyclic_error(cx: &Context<'_>) -> Vec<Observation> {
             axis: Some(axis),
             values,
             magnitude: amplitude,
-            term: Some(axis_term(Term::CyclicErrorA, Term::CyclicErrorB, axis)),
+            term: Some(Term::cyclic_error(axis)),
             causes: Some(causes),
             remedies: vec![remedy(
                 format!(
@@ -410,21 +405,23 @@ fn cyclic_error(cx: &Context<'_>) -> Vec<Observation> {
 fn backlash(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let mut out = Vec::new();
-    for axis in 0..2u8 {
-        let (pos, neg) = if axis == 0 {
+    for axis in Axis::ALL {
+        let (pos, neg) = if axis == Axis::A {
             (e.backlash_a_pos_um, e.backlash_a_neg_um)
         } else {
             (e.backlash_b_pos_um, e.backlash_b_neg_um)
         };
-        let halves: Vec<(i8, f64)> =
-            [(1i8, pos), (-1, neg)].into_iter().filter_map(|(end, v)| Some((end, v?))).collect();
+        let halves: Vec<(End, f64)> = [(End::Plus, pos), (End::Minus, neg)]
+            .into_iter()
+            .filter_map(|(end, v)| Some((end, v?)))
+            .collect();
         if halves.is_empty() {
             continue;
         }
-        let name = cx.axis_name(axis as usize);
+        let name = cx.axis_name(axis);
         let mut values = Vec::new();
         for &(end, v) in &halves {
-            let key = if end > 0 { "backlash_pos_um" } else { "backlash_neg_um" };
+            let key = if end == End::Plus { "backlash_pos_um" } else { "backlash_neg_um" };
             values.push(um(key, v, cx.std_err(Param::Backlash { axis, end })));
         }
         // The paper enters the maximum value; its sign says whether to add
@@ -432,7 +429,7 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
         let (_, worst) = halves
             .iter()
             .copied()
-            .fold((0, 0.0f64), |acc, h| if h.1.abs() > acc.1.abs() { h } else { acc });
+            .fold((End::Plus, 0.0f64), |acc, h| if h.1.abs() > acc.1.abs() { h } else { acc });
         let remedies = if worst >= 0.0 {
             vec![remedy(
                 format!(
@@ -456,10 +453,10 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
             )]
         };
         out.push(Observation {
-            axis: Some(axis as usize),
+            axis: Some(axis),
             values,
             magnitude: worst.abs(),
-            term: Some(axis_term(Term::BacklashA, Term::BacklashB, axis as usize)),
+            term: Some(Term::backlash(axis)),
             causes: None,
             remedies,
             note: None,
@@ -468,19 +465,22 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
     out
 }
 
-fn spike_heights(cx: &Context<'_>, axis: usize) -> Vec<(i8, f64)> {
+fn spike_heights(cx: &Context<'_>, axis: Axis) -> Vec<(End, f64)> {
     let e = &cx.analysis.fit.errors;
-    let (pos, neg) = if axis == 0 {
+    let (pos, neg) = if axis == Axis::A {
         (e.reversal_spikes_a_pos_um, e.reversal_spikes_a_neg_um)
     } else {
         (e.reversal_spikes_b_pos_um, e.reversal_spikes_b_neg_um)
     };
-    [(1i8, pos), (-1, neg)].into_iter().filter_map(|(end, v)| Some((end, v?))).collect()
+    [(End::Plus, pos), (End::Minus, neg)]
+        .into_iter()
+        .filter_map(|(end, v)| Some((end, v?)))
+        .collect()
 }
 
 fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
     let mut out = Vec::new();
-    for axis in 0..2usize {
+    for axis in Axis::ALL {
         let heights = spike_heights(cx, axis);
         if heights.is_empty() {
             continue;
@@ -489,8 +489,8 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
         let values = heights
             .iter()
             .map(|&(end, v)| {
-                let key = if end > 0 { "spike_pos_um" } else { "spike_neg_um" };
-                um(key, v, cx.std_err(Param::Spike { axis: axis as u8, end }))
+                let key = if end == End::Plus { "spike_pos_um" } else { "spike_neg_um" };
+                um(key, v, cx.std_err(Param::Spike { axis, end }))
             })
             .collect();
         let worst =
@@ -532,7 +532,7 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
             axis: Some(axis),
             values,
             magnitude: worst.abs(),
-            term: Some(axis_term(Term::ReversalSpikesA, Term::ReversalSpikesB, axis)),
+            term: Some(Term::reversal_spikes(axis)),
             causes: None,
             remedies,
             note: None,
@@ -545,7 +545,7 @@ fn squareness(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let Some(sq) = e.squareness_um_per_m else { return vec![] };
     let se = cx.std_err(Param::Sin2).map(|s| 2.0 * s / (cx.radius_mm / 1000.0));
-    let (a, b) = (cx.axis_name(0), cx.axis_name(1));
+    let (a, b) = (cx.axis_name(Axis::A), cx.axis_name(Axis::B));
     vec![Observation {
         axis: None,
         values: vec![measured("squareness_um_per_m", sq, "µm/m", se)],
@@ -588,9 +588,9 @@ fn scale_mismatch(cx: &Context<'_>) -> Vec<Observation> {
             format!(
                 "{} travels {:.1} ppm more than {} over the test diameter: laser-calibrate both axes and \
                  correct their linear compensation",
-                cx.axis_name(0),
+                cx.axis_name(Axis::A),
                 ppm,
-                cx.axis_name(1)
+                cx.axis_name(Axis::B)
             ),
             Some(ppm),
             "ppm",
@@ -603,15 +603,15 @@ fn straightness(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let mut out = Vec::new();
     for (axis, v, p) in [
-        (0usize, e.straightness_a_um, Param::StraightA),
-        (1, e.straightness_b_um, Param::StraightB),
+        (Axis::A, e.straightness_a_um, Param::StraightA),
+        (Axis::B, e.straightness_b_um, Param::StraightB),
     ] {
         let Some(v) = v else { continue };
         out.push(Observation {
             axis: Some(axis),
             values: vec![um("straightness_um", v, cx.std_err(p))],
             magnitude: v.abs(),
-            term: Some(axis_term(Term::StraightnessA, Term::StraightnessB, axis)),
+            term: Some(Term::straightness(axis)),
             causes: None,
             remedies: vec![remedy(
                 format!(
@@ -636,9 +636,9 @@ fn servo_mismatch(cx: &Context<'_>) -> Vec<Observation> {
     let se = cx.std_err(Param::DirSin2).filter(|_| feed_mm_s > 0.0).map(|s| 2.0 * s / feed_mm_s);
     // Δt = 1/K_A − 1/K_B: the gain ratio that removes it at a usual K_A.
     let (lead, lag) = if ms > 0.0 {
-        (cx.axis_name(1), cx.axis_name(0))
+        (cx.axis_name(Axis::B), cx.axis_name(Axis::A))
     } else {
-        (cx.axis_name(0), cx.axis_name(1))
+        (cx.axis_name(Axis::A), cx.axis_name(Axis::B))
     };
     vec![Observation {
         axis: None,
@@ -664,17 +664,13 @@ fn servo_mismatch(cx: &Context<'_>) -> Vec<Observation> {
 fn lateral_play(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let mut out = Vec::new();
-    for (axis, v) in [(0usize, e.lateral_play_a_um), (1, e.lateral_play_b_um)] {
+    for (axis, v) in [(Axis::A, e.lateral_play_a_um), (Axis::B, e.lateral_play_b_um)] {
         let Some(v) = v else { continue };
         out.push(Observation {
             axis: Some(axis),
-            values: vec![um(
-                "lateral_play_um",
-                v,
-                cx.std_err(Param::LateralPlay { axis: axis as u8 }),
-            )],
+            values: vec![um("lateral_play_um", v, cx.std_err(Param::LateralPlay { axis }))],
             magnitude: v.abs(),
-            term: Some(if axis == 0 { Term::LateralPlayA } else { Term::LateralPlayB }),
+            term: Some(Term::lateral_play(axis)),
             causes: None,
             remedies: vec![remedy(
                 format!(
@@ -692,8 +688,8 @@ fn lateral_play(cx: &Context<'_>) -> Vec<Observation> {
 
 fn stick_slip(cx: &Context<'_>) -> Vec<Observation> {
     let mut out = Vec::new();
-    for axis in 0..2usize {
-        let SpikeShape::Stick { breakaway_deg } = cx.analysis.fit.spike_shape[axis] else {
+    for axis in Axis::ALL {
+        let SpikeShape::Stick { breakaway_deg } = cx.analysis.fit.spike_shape[axis.index()] else {
             continue;
         };
         let heights = spike_heights(cx, axis);
@@ -843,9 +839,9 @@ fn centring(cx: &Context<'_>) -> Vec<Observation> {
                 "move the pivot by {:+.1} µm along {} and {:+.1} µm along {}, onto the circle's centre, \
                  and repeat",
                 a,
-                cx.axis_name(0),
+                cx.axis_name(Axis::A),
                 b,
-                cx.axis_name(1)
+                cx.axis_name(Axis::B)
             ),
             Some(off),
             "µm",

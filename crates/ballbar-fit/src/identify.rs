@@ -254,6 +254,7 @@ pub(crate) fn structure_of_gram(gram: &[f64], k: usize) -> Option<(Vec<f64>, Vec
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ballbar_data::Direction;
 
     fn structure<'a>(params: &'a [Param], inflation: &'a [f64], corr: &'a [f64]) -> Structure<'a> {
         Structure { params, inflation, corr }
@@ -274,7 +275,7 @@ mod tests {
 
     #[test]
     fn the_lower_priority_term_of_a_trading_pair_is_dropped() {
-        let params = [Param::Radius { d: 1 }, Param::DirSin2, Param::Drift];
+        let params = [Param::Radius { run: Direction::Ccw }, Param::DirSin2, Param::Drift];
         let inflation = [2.0, 500.0, 800.0];
         let corr = [1.0, 0.1, 0.2, 0.1, 1.0, -0.998, 0.2, -0.998, 1.0];
         let v = judge(&structure(&params, &inflation, &corr), &[]);
@@ -285,7 +286,11 @@ mod tests {
 
     #[test]
     fn a_term_trading_with_the_set_up_is_dropped_and_set_up_pairs_are_flagged() {
-        let params = [Param::Radius { d: 1 }, Param::CentreA { d: 1 }, Param::Sin2];
+        let params = [
+            Param::Radius { run: Direction::Ccw },
+            Param::CentreA { run: Direction::Ccw },
+            Param::Sin2,
+        ];
         let corr = [1.0, 0.3, 0.9995, 0.3, 1.0, 0.2, 0.9995, 0.2, 1.0];
         let v = judge(&structure(&params, &[1000.0, 3.0, 900.0], &corr), &[]);
         assert!(matches!(v, Verdict::Drop { term: Term::Squareness, .. }), "{v:?}");

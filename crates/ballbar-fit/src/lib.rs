@@ -22,6 +22,7 @@
 
 #![deny(missing_docs)]
 
+mod axis;
 mod config;
 mod error;
 mod identify;
@@ -36,6 +37,7 @@ mod search;
 mod solve;
 mod values;
 
+pub use axis::{Axis, End, NotAValue};
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};

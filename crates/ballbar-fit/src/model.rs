@@ -35,7 +35,10 @@
 //! decay φ₀, the breakaway φ_b and the cyclic pitches p are found by
 //! searches that keep the rest linear (`search/`).
 
+use ballbar_data::Direction;
 use serde::{Deserialize, Serialize};
+
+use crate::axis::{Axis, End, PerAxis, PerReversal};
 
 /// A group of parameters reported, ranked and removed together.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -105,6 +108,69 @@ impl Term {
         !matches!(self, Term::Radius | Term::Centre | Term::Drift | Term::Sin4Theta)
     }
 
+    /// The straightness term of `axis`.
+    pub fn straightness(axis: Axis) -> Term {
+        match axis {
+            Axis::A => Term::StraightnessA,
+            Axis::B => Term::StraightnessB,
+        }
+    }
+
+    /// The backlash term of `axis`.
+    pub fn backlash(axis: Axis) -> Term {
+        match axis {
+            Axis::A => Term::BacklashA,
+            Axis::B => Term::BacklashB,
+        }
+    }
+
+    /// The lateral play term of `axis`.
+    pub fn lateral_play(axis: Axis) -> Term {
+        match axis {
+            Axis::A => Term::LateralPlayA,
+            Axis::B => Term::LateralPlayB,
+        }
+    }
+
+    /// The reversal spike term of `axis`.
+    pub fn reversal_spikes(axis: Axis) -> Term {
+        match axis {
+            Axis::A => Term::ReversalSpikesA,
+            Axis::B => Term::ReversalSpikesB,
+        }
+    }
+
+    /// The cyclic error term of `axis`.
+    pub fn cyclic_error(axis: Axis) -> Term {
+        match axis {
+            Axis::A => Term::CyclicErrorA,
+            Axis::B => Term::CyclicErrorB,
+        }
+    }
+
+    /// The axis a term belongs to, if it is one axis's.
+    pub fn axis(self) -> Option<Axis> {
+        match self {
+            Term::StraightnessA
+            | Term::BacklashA
+            | Term::LateralPlayA
+            | Term::ReversalSpikesA
+            | Term::CyclicErrorA => Some(Axis::A),
+            Term::StraightnessB
+            | Term::BacklashB
+            | Term::LateralPlayB
+            | Term::ReversalSpikesB
+            | Term::CyclicErrorB => Some(Axis::B),
+            Term::Radius
+            | Term::Centre
+            | Term::ScaleMismatch
+            | Term::Squareness
+            | Term::ServoMismatch
+            | Term::Sin4Theta
+            | Term::Drift => None,
+        }
+    }
+
     /// Renishaw's feature stem (`AF_…`), for ranked terms and the others.
     pub fn renishaw_name(self) -> &'static str {
         match self {
@@ -135,18 +201,21 @@ impl Term {
 pub enum Param {
     /// Radius offset of one run.
     Radius {
-        /// The run: +1 CCW, −1 CW.
-        d: i8,
+        /// The run (`"d"`: 1 CCW, −1 CW).
+        #[serde(rename = "d", with = "run_sign")]
+        run: Direction,
     },
     /// Centre of one run along A.
     CentreA {
         /// The run.
-        d: i8,
+        #[serde(rename = "d", with = "run_sign")]
+        run: Direction,
     },
     /// Centre of one run along B.
     CentreB {
         /// The run.
-        d: i8,
+        #[serde(rename = "d", with = "run_sign")]
+        run: Direction,
     },
     /// `c2·cos 2θ`.
     Cos2,
@@ -162,29 +231,30 @@ pub enum Param {
     Sin4,
     /// Backlash step at a reversal.
     Backlash {
-        /// 0 = A, 1 = B.
-        axis: u8,
-        /// +1 at the + end, −1 at the − end.
-        end: i8,
+        /// The axis (0 = A, 1 = B).
+        axis: Axis,
+        /// The reversal (1 = +, −1 = −).
+        end: End,
     },
     /// Lateral play.
     LateralPlay {
-        /// 0 = A, 1 = B.
-        axis: u8,
+        /// The axis.
+        axis: Axis,
     },
     /// Reversal spike at one reversal.
     Spike {
-        /// 0 = A, 1 = B.
-        axis: u8,
-        /// +1 at the + end, −1 at the − end.
-        end: i8,
+        /// The axis.
+        axis: Axis,
+        /// The reversal.
+        end: End,
     },
     /// Cyclic error, sine or cosine part, one run.
     Cyclic {
-        /// 0 = A, 1 = B.
-        axis: u8,
+        /// The axis.
+        axis: Axis,
         /// The run.
-        d: i8,
+        #[serde(rename = "d", with = "run_sign")]
+        run: Direction,
         /// false: sine part, true: cosine part.
         cos: bool,
     },
@@ -204,15 +274,30 @@ impl Param {
             Param::StraightA => Term::StraightnessA,
             Param::StraightB => Term::StraightnessB,
             Param::Sin4 => Term::Sin4Theta,
-            Param::Backlash { axis: 0, .. } => Term::BacklashA,
-            Param::Backlash { .. } => Term::BacklashB,
-            Param::LateralPlay { axis: 0 } => Term::LateralPlayA,
-            Param::LateralPlay { .. } => Term::LateralPlayB,
-            Param::Spike { axis: 0, .. } => Term::ReversalSpikesA,
-            Param::Spike { .. } => Term::ReversalSpikesB,
-            Param::Cyclic { axis: 0, .. } => Term::CyclicErrorA,
-            Param::Cyclic { .. } => Term::CyclicErrorB,
+            Param::Backlash { axis, .. } => Term::backlash(axis),
+            Param::LateralPlay { axis } => Term::lateral_play(axis),
+            Param::Spike { axis, .. } => Term::reversal_spikes(axis),
+            Param::Cyclic { axis, .. } => Term::cyclic_error(axis),
             Param::Drift => Term::Drift,
+        }
+    }
+}
+
+/// A run in a [`Param`] on the wire: `1` CCW, `−1` CW, the model's `d`.
+mod run_sign {
+    use ballbar_data::Direction;
+    use serde::de::Error;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub(super) fn serialize<S: Serializer>(run: &Direction, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_i8(if *run == Direction::Ccw { 1 } else { -1 })
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Direction, D::Error> {
+        match i8::deserialize(d)? {
+            1 => Ok(Direction::Ccw),
+            -1 => Ok(Direction::Cw),
+            v => Err(D::Error::custom(format_args!("run {v} is neither 1 (CCW) nor -1 (CW)"))),
         }
     }
 }
@@ -223,6 +308,8 @@ pub(crate) struct Sample {
     pub theta: f64,
     pub cos: f64,
     pub sin: f64,
+    /// The run's `Direction::sign()`, kept as a number because the bases
+    /// multiply by it in the passes over the samples.
     pub d: f64,
     pub t_min: f64,
 }
@@ -372,17 +459,17 @@ impl Lag {
 pub(crate) struct Shape {
     pub radius_mm: f64,
     /// The spike shape of each axis.
-    pub spike: [SpikeShape; 2],
+    pub spike: PerAxis<SpikeShape>,
     /// The servo lag as an angle of travel, rad: the table is where the
     /// command was `φ_lag` earlier, so a cyclic error, bound to the axis
     /// position, is seen at `θ − d·φ_lag`. (The reversal terms are left at
     /// the commanded angle, as Renishaw's are: on the shared file lagging
     /// them too moved A's backlash further from Renishaw's value.)
     pub lag: Lag,
-    pub pitch_mm: [f64; 2],
-    /// Lost motion (µm) at each reversal `[axis][end: 0 = +, 1 = −]` from the
-    /// previous iteration, which shapes the take-up zone of the backlash step.
-    pub backlash_um: [[f64; 2]; 2],
+    pub pitch_mm: PerAxis<f64>,
+    /// Lost motion (µm) at each reversal from the previous iteration, which
+    /// shapes the take-up zone of the backlash step.
+    pub backlash_um: PerReversal<f64>,
 }
 
 /// The sign of `v`, zero at zero (the step of a backlash column is zero
@@ -401,14 +488,17 @@ pub(crate) fn sign(v: f64) -> f64 {
 /// The axis error per unit of lost motion at a reversal, with the take-up
 /// zone: after the reversal the table stands still until the nut has come
 /// back by the lost motion `b`, which takes `R·(1 − cos φ) = b`.
-fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
+fn backlash_error(s: &Sample, axis: Axis, end: End, shape: &Shape) -> f64 {
     // The step basis: the table lags the nut by half the lost motion.
-    let e = if axis == 0 { 0.5 * s.d * sign(s.sin) } else { -0.5 * s.d * sign(s.cos) };
-    let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+    let e = match axis {
+        Axis::A => 0.5 * s.d * sign(s.sin),
+        Axis::B => -0.5 * s.d * sign(s.cos),
+    };
+    let b = shape.backlash_um[(axis, end)];
     if b <= 0.0 {
         return e;
     }
-    let at = reversal_angle(axis, end);
+    let at = axis.reversal_rad(end);
     let phi = wrap_tau(s.d * (s.theta - at) + std::f64::consts::PI) - std::f64::consts::PI;
     let radius_um = shape.radius_mm * 1000.0;
     // 1 − cos φ ≥ 2(φ/π)² on [0, π]: past that bound the take-up is over,
@@ -420,26 +510,16 @@ fn backlash_error(s: &Sample, axis: u8, end: i8, shape: &Shape) -> f64 {
         // the value after it, which is ½ at the + end and −½ at the − end
         // in either direction. Decided by φ, so a sample exactly at the
         // reversal is "not yet moved".
-        let after = 0.5 * end as f64;
+        let after = 0.5 * end.sign();
         -after + 2.0 * after * travel_um / b
     } else {
         e
     }
 }
 
-/// The angle of a reversal: A at 0° (+ end) and 180°, B at 90° and 270°.
-pub(crate) fn reversal_angle(axis: u8, end: i8) -> f64 {
-    match (axis, end > 0) {
-        (0, true) => 0.0,
-        (0, false) => std::f64::consts::PI,
-        (_, true) => std::f64::consts::FRAC_PI_2,
-        (_, false) => 1.5 * std::f64::consts::PI,
-    }
-}
-
 /// The travel past a reversal, rad in `[0, 2π)`, in the run's direction.
-pub(crate) fn spike_phi(axis: u8, end: i8, s: &Sample) -> f64 {
-    wrap_tau(s.d * (s.theta - reversal_angle(axis, end)))
+pub(crate) fn spike_phi(axis: Axis, end: End, s: &Sample) -> f64 {
+    wrap_tau(s.d * (s.theta - axis.reversal_rad(end)))
 }
 
 /// `x.rem_euclid(2π)`, bit for bit ([`wrap`]).
@@ -471,7 +551,7 @@ pub(crate) fn wrap(x: f64, period: f64) -> f64 {
 /// costs four times the evaluation).
 #[inline(always)]
 pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
-    let run = |d: i8| if (d > 0) == (s.d > 0.0) { 1.0 } else { 0.0 };
+    let run = |run: Direction| if (run == Direction::Ccw) == (s.d > 0.0) { 1.0 } else { 0.0 };
     // The cyclic terms see the sample where the table actually is (the
     // harmonics they do not use are left as they are).
     let lagged;
@@ -483,41 +563,40 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         s
     };
     match p {
-        Param::Radius { d } => run(d),
-        Param::CentreA { d } => s.cos * run(d),
-        Param::CentreB { d } => s.sin * run(d),
+        Param::Radius { run: r } => run(r),
+        Param::CentreA { run: r } => s.cos * run(r),
+        Param::CentreB { run: r } => s.sin * run(r),
         Param::Cos2 => s.h()[0],
         Param::Sin2 => s.h()[1],
         Param::DirSin2 => s.d * s.h()[1],
         Param::StraightA => -s.h()[2] / 4.0,
         Param::StraightB => s.h()[3] / 4.0,
         Param::Sin4 => s.h()[4],
-        Param::Backlash { axis: 0, end } => {
-            let side = if s.cos != 0.0 && (s.cos > 0.0) == (end > 0) { 1.0 } else { 0.0 };
-            backlash_error(s, 0, end, shape) * s.cos * side
+        Param::Backlash { axis: Axis::A, end } => {
+            let side = if s.cos != 0.0 && (s.cos > 0.0) == (end == End::Plus) { 1.0 } else { 0.0 };
+            backlash_error(s, Axis::A, end, shape) * s.cos * side
         }
-        Param::Backlash { end, .. } => {
-            let side = if s.sin != 0.0 && (s.sin > 0.0) == (end > 0) { 1.0 } else { 0.0 };
-            backlash_error(s, 1, end, shape) * s.sin * side
+        Param::Backlash { axis: Axis::B, end } => {
+            let side = if s.sin != 0.0 && (s.sin > 0.0) == (end == End::Plus) { 1.0 } else { 0.0 };
+            backlash_error(s, Axis::B, end, shape) * s.sin * side
         }
-        Param::LateralPlay { axis: 0 } => 0.5 * s.d * s.cos.abs(),
-        Param::LateralPlay { .. } => 0.5 * s.d * s.sin.abs(),
+        Param::LateralPlay { axis: Axis::A } => 0.5 * s.d * s.cos.abs(),
+        Param::LateralPlay { axis: Axis::B } => 0.5 * s.d * s.sin.abs(),
         Param::Spike { axis, end } => {
             let phi = spike_phi(axis, end, s);
-            let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
-            shape.spike[axis as usize].at(phi, shape.radius_mm * 1000.0, b)
+            let b = shape.backlash_um[(axis, end)];
+            shape.spike[axis].at(phi, shape.radius_mm * 1000.0, b)
         }
-        Param::Cyclic { axis, d, cos } => {
+        Param::Cyclic { axis, run: r, cos } => {
             // Zero on the other run; skip its trigonometry.
-            if run(d) == 0.0 {
+            if run(r) == 0.0 {
                 return 0.0;
             }
-            let (proj, pos) = if axis == 0 {
-                (s.cos, shape.radius_mm * s.cos)
-            } else {
-                (s.sin, shape.radius_mm * s.sin)
+            let (proj, pos) = match axis {
+                Axis::A => (s.cos, shape.radius_mm * s.cos),
+                Axis::B => (s.sin, shape.radius_mm * s.sin),
             };
-            let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis as usize];
+            let arg = std::f64::consts::TAU * pos / shape.pitch_mm[axis];
             let (sin, cos_) = crate::kernels::sin_cos(arg);
             proj * if cos { cos_ } else { sin }
         }
@@ -525,12 +604,12 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
     }
 }
 
-/// The sine and cosine columns of one axis's cyclic error on run `d`
+/// The sine and cosine columns of one axis's cyclic error on `run`
 /// together, the trigonometry vectorised: the same values as [`basis`]
-/// gives for `Param::Cyclic { axis, d, cos: false / true }`.
+/// gives for `Param::Cyclic { axis, run, cos: false / true }`.
 pub(crate) fn cyclic_columns(
-    axis: u8,
-    d: i8,
+    axis: Axis,
+    run: Direction,
     samples: &[Sample],
     shape: &Shape,
 ) -> (Vec<f64>, Vec<f64>) {
@@ -538,22 +617,22 @@ pub(crate) fn cyclic_columns(
     let (mut sin_col, mut cos_col) = (vec![0.0; n], vec![0.0; n]);
     // The run's samples are consecutive (as the design lays them out);
     // samples of the other run inside its range are left at zero.
-    let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
+    let on_run = |s: &Sample| (run == Direction::Ccw) == (s.d > 0.0);
     let lo = samples.iter().position(on_run).unwrap_or(n);
     let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
-    let run = &samples[lo..hi];
-    let pitch = shape.pitch_mm[axis as usize];
-    let (proj, arg): (Vec<f64>, Vec<f64>) = run
+    let of_run = &samples[lo..hi];
+    let pitch = shape.pitch_mm[axis];
+    let (proj, arg): (Vec<f64>, Vec<f64>) = of_run
         .iter()
         .map(|s| {
             let (c, sn) = shape.lag.turn(s);
-            let pr = if axis == 0 { c } else { sn };
+            let pr = if axis == Axis::A { c } else { sn };
             (pr, std::f64::consts::TAU * (shape.radius_mm * pr) / pitch)
         })
         .unzip();
     let (mut sv, mut cv) = (vec![0.0; arg.len()], vec![0.0; arg.len()]);
     crate::kernels::sin_cos_slice(&arg, &mut sv, &mut cv);
-    for (j, s) in run.iter().enumerate() {
+    for (j, s) in of_run.iter().enumerate() {
         if on_run(s) {
             sin_col[lo + j] = proj[j] * sv[j];
             cos_col[lo + j] = proj[j] * cv[j];
@@ -584,19 +663,19 @@ fn covers(start_deg: f64, span_deg: f64, at_rad: f64, margin_deg: f64) -> bool {
 
 /// Decides the parameters for a test with these runs and this arc.
 pub(crate) fn recipe(
-    dirs: &[i8],
+    dirs: &[Direction],
     start_deg: f64,
     span_deg: f64,
     wanted: &dyn Fn(Term) -> bool,
 ) -> Recipe {
     let full = span_deg >= 360.0 - 1e-9;
-    let both = dirs.contains(&1) && dirs.contains(&-1);
+    let both = dirs.contains(&Direction::Ccw) && dirs.contains(&Direction::Cw);
     let mut params = Vec::new();
     let mut out: Vec<(Term, String)> = Vec::new();
-    for &d in dirs {
-        params.push(Param::Radius { d });
-        params.push(Param::CentreA { d });
-        params.push(Param::CentreB { d });
+    for &run in dirs {
+        params.push(Param::Radius { run });
+        params.push(Param::CentreA { run });
+        params.push(Param::CentreB { run });
     }
     let mut add = |term: Term, ps: Vec<Param>, why_not: Option<String>| {
         if !wanted(term) {
@@ -618,29 +697,26 @@ pub(crate) fn recipe(
     add(Term::StraightnessB, vec![Param::StraightB], partial.clone());
     add(Term::Sin4Theta, vec![Param::Sin4], None);
     // Reversal terms need the reversal inside the arc, with room either side.
-    for axis in 0..2u8 {
-        let ends: Vec<i8> = [1i8, -1]
+    for axis in Axis::ALL {
+        let ends: Vec<End> = End::ALL
             .into_iter()
-            .filter(|&end| covers(start_deg, span_deg, reversal_angle(axis, end), 10.0))
+            .filter(|&end| covers(start_deg, span_deg, axis.reversal_rad(end), 10.0))
             .collect();
         let none =
             ends.is_empty().then(|| "no reversal of this axis inside the data arc".to_string());
-        let (bt, st, lt) = if axis == 0 {
-            (Term::BacklashA, Term::ReversalSpikesA, Term::LateralPlayA)
-        } else {
-            (Term::BacklashB, Term::ReversalSpikesB, Term::LateralPlayB)
-        };
-        add(bt, ends.iter().map(|&end| Param::Backlash { axis, end }).collect(), none.clone());
-        add(st, ends.iter().map(|&end| Param::Spike { axis, end }).collect(), none.clone());
-        add(lt, vec![Param::LateralPlay { axis }], partial.clone().or(one_run.clone()));
+        let backlash = ends.iter().map(|&end| Param::Backlash { axis, end }).collect();
+        add(Term::backlash(axis), backlash, none.clone());
+        let spikes = ends.iter().map(|&end| Param::Spike { axis, end }).collect();
+        add(Term::reversal_spikes(axis), spikes, none.clone());
+        let play = vec![Param::LateralPlay { axis }];
+        add(Term::lateral_play(axis), play, partial.clone().or(one_run.clone()));
     }
-    for axis in 0..2u8 {
-        let term = if axis == 0 { Term::CyclicErrorA } else { Term::CyclicErrorB };
+    for axis in Axis::ALL {
         let ps = dirs
             .iter()
-            .flat_map(|&d| [false, true].map(|cos| Param::Cyclic { axis, d, cos }))
+            .flat_map(|&run| [false, true].map(|cos| Param::Cyclic { axis, run, cos }))
             .collect();
-        add(term, ps, None);
+        add(Term::cyclic_error(axis), ps, None);
     }
     add(Term::Drift, vec![Param::Drift], None);
     Recipe { params, not_identifiable: out }
@@ -666,7 +742,7 @@ mod tests {
 
     #[test]
     fn full_circle_recipe_has_every_term() {
-        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let r = recipe(&Direction::ALL, 45.0, 360.0, &|_| true);
         assert!(r.not_identifiable.is_empty());
         assert_eq!(r.params.len(), 6 + 6 + 4 + 4 + 2 + 8 + 1);
     }
@@ -674,12 +750,12 @@ mod tests {
     #[test]
     fn partial_arc_recipe_leaves_out_what_it_cannot_see() {
         // 220° from −20°: A reverses at 0° and 180°, B only at 90°.
-        let r = recipe(&[1, -1], -20.0, 220.0, &|_| true);
+        let r = recipe(&Direction::ALL, -20.0, 220.0, &|_| true);
         let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
         assert!(out.contains(&Term::ScaleMismatch) && out.contains(&Term::StraightnessA));
-        assert!(r.params.contains(&Param::Backlash { axis: 1, end: 1 }));
-        assert!(!r.params.contains(&Param::Backlash { axis: 1, end: -1 }));
-        assert!(r.params.contains(&Param::Spike { axis: 0, end: -1 }));
+        assert!(r.params.contains(&Param::Backlash { axis: Axis::B, end: End::Plus }));
+        assert!(!r.params.contains(&Param::Backlash { axis: Axis::B, end: End::Minus }));
+        assert!(r.params.contains(&Param::Spike { axis: Axis::A, end: End::Minus }));
     }
 
     #[test]
@@ -693,16 +769,16 @@ mod tests {
         for lag in [0.0, 0.004] {
             let shape = Shape {
                 radius_mm: 150.0,
-                spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+                spike: PerAxis::both(SpikeShape::Decay { width_deg: 1.0 }),
                 lag: Lag::new(lag),
-                pitch_mm: [5.0, 7.3],
-                backlash_um: [[0.0; 2]; 2],
+                pitch_mm: PerAxis::new(5.0, 7.3),
+                backlash_um: PerReversal::all(0.0),
             };
-            for axis in 0..2u8 {
-                for d in [1i8, -1] {
-                    let (sc, cc) = cyclic_columns(axis, d, &samples, &shape);
+            for axis in Axis::ALL {
+                for run in Direction::ALL {
+                    let (sc, cc) = cyclic_columns(axis, run, &samples, &shape);
                     for (i, smp) in samples.iter().enumerate() {
-                        let b = |cos| basis(Param::Cyclic { axis, d, cos }, smp, &shape);
+                        let b = |cos| basis(Param::Cyclic { axis, run, cos }, smp, &shape);
                         assert_eq!(sc[i].to_bits(), b(false).to_bits(), "sin at {i}");
                         assert_eq!(cc[i].to_bits(), b(true).to_bits(), "cos at {i}");
                     }
@@ -712,10 +788,47 @@ mod tests {
     }
 
     #[test]
+    fn params_keep_their_wire_format_and_refuse_what_is_not_a_value() {
+        let wire = [
+            (
+                Param::Backlash { axis: Axis::A, end: End::Plus },
+                r#"{"kind":"backlash","axis":0,"end":1}"#,
+            ),
+            (
+                Param::Spike { axis: Axis::B, end: End::Minus },
+                r#"{"kind":"spike","axis":1,"end":-1}"#,
+            ),
+            (Param::LateralPlay { axis: Axis::B }, r#"{"kind":"lateral_play","axis":1}"#),
+            (Param::Radius { run: Direction::Ccw }, r#"{"kind":"radius","d":1}"#),
+            (Param::CentreB { run: Direction::Cw }, r#"{"kind":"centre_b","d":-1}"#),
+            (
+                Param::Cyclic { axis: Axis::A, run: Direction::Cw, cos: true },
+                r#"{"kind":"cyclic","axis":0,"d":-1,"cos":true}"#,
+            ),
+        ];
+        for (p, json) in wire {
+            assert_eq!(serde_json::to_string(&p).unwrap(), json);
+            assert_eq!(serde_json::from_str::<Param>(json).unwrap(), p);
+        }
+        for bad in [
+            r#"{"kind":"backlash","axis":7,"end":1}"#,
+            r#"{"kind":"backlash","axis":-1,"end":1}"#,
+            r#"{"kind":"backlash","axis":0,"end":0}"#,
+            r#"{"kind":"spike","axis":1,"end":2}"#,
+            r#"{"kind":"lateral_play","axis":2}"#,
+            r#"{"kind":"radius","d":2}"#,
+            r#"{"kind":"radius","d":0}"#,
+            r#"{"kind":"cyclic","axis":0,"d":-2,"cos":false}"#,
+        ] {
+            assert!(serde_json::from_str::<Param>(bad).is_err(), "{bad} was read");
+        }
+    }
+
+    #[test]
     fn one_run_cannot_separate_direction_terms() {
-        let r = recipe(&[1], 0.0, 360.0, &|_| true);
+        let r = recipe(&[Direction::Ccw], 0.0, 360.0, &|_| true);
         let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
         assert!(out.contains(&Term::ServoMismatch) && out.contains(&Term::LateralPlayA));
-        assert!(r.params.contains(&Param::Backlash { axis: 0, end: 1 }));
+        assert!(r.params.contains(&Param::Backlash { axis: Axis::A, end: End::Plus }));
     }
 }

@@ -1,8 +1,9 @@
 //! The error values derived from the final fit in Renishaw's units and
 //! signs (`docs/fit.md`, "Reported values and Renishaw's conventions").
 
-use ballbar_data::Test;
+use ballbar_data::{Direction, Test};
 
+use crate::axis::{Axis, End, PerAxis};
 use crate::iso::RunPoints;
 use crate::kernels::min_max;
 use crate::model::{Param, Shape, SpikeShape, Term};
@@ -32,27 +33,27 @@ pub(crate) fn error_values(
     runs: &[RunPoints],
     ranges: &[std::ops::Range<usize>],
     shape: &Shape,
-    pitches: [Option<f64>; 2],
+    pitches: PerAxis<Option<f64>>,
 ) -> ErrorValues {
     let v = |p| value(sol, p);
     // The final design's columns (the basis at every sample).
     let col = |p: Param| sol.params.iter().position(|q| *q == p).map(|j| &sol.columns[j]);
     let r_mm = test.test_radius_mm;
     let feed_mm_s = test.programmed_feed_mm_per_min / 60.0;
-    let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<f64> {
-        runs.iter().filter_map(|r| v(f(r.direction.sign() as i8))).collect()
+    let per_run = |f: &dyn Fn(Direction) -> Param| -> Vec<f64> {
+        runs.iter().filter_map(|r| v(f(r.direction))).collect()
     };
     let mean = |xs: Vec<f64>| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    let shift = |f: &dyn Fn(i8) -> Param| Some(v(f(-1))? - v(f(1))?);
-    let global = mean(per_run(&|d| Param::Radius { d }));
+    let shift = |f: &dyn Fn(Direction) -> Param| Some(v(f(Direction::Cw))? - v(f(Direction::Ccw))?);
+    let global = mean(per_run(&|run| Param::Radius { run }));
     let mismatch = v(Param::Cos2).map(|c2| 4.0 * c2);
-    let cyclic = |axis: u8, d: i8| -> Option<CyclicValues> {
-        let s = v(Param::Cyclic { axis, d, cos: false })?;
-        let c = v(Param::Cyclic { axis, d, cos: true })?;
-        let k = runs.iter().position(|r| r.direction.sign() as i8 == d)?;
+    let cyclic = |axis: Axis, run: Direction| -> Option<CyclicValues> {
+        let s = v(Param::Cyclic { axis, run, cos: false })?;
+        let c = v(Param::Cyclic { axis, run, cos: true })?;
+        let k = runs.iter().position(|r| r.direction == run)?;
         let (cs, cc) = (
-            col(Param::Cyclic { axis, d, cos: false })?,
-            col(Param::Cyclic { axis, d, cos: true })?,
+            col(Param::Cyclic { axis, run, cos: false })?,
+            col(Param::Cyclic { axis, run, cos: true })?,
         );
         let on = ranges.get(k)?.clone();
         let contrib: Vec<f64> =
@@ -66,20 +67,20 @@ pub(crate) fn error_values(
     };
     // A stick's unit is its value at the breakaway, which lies between
     // samples: its height is the largest value the samples reach.
-    let spike = |axis: u8, end: i8| -> Option<f64> {
+    let spike = |axis: Axis, end: End| -> Option<f64> {
         let p = Param::Spike { axis, end };
         let h = v(p)?;
-        Some(match shape.spike[axis as usize] {
+        Some(match shape.spike[axis] {
             SpikeShape::Decay { .. } => h,
             SpikeShape::Stick { .. } => h * col(p)?.iter().copied().fold(0.0, f64::max),
         })
     };
     ErrorValues {
-        centre_offset_a_um: Some(mean(per_run(&|d| Param::CentreA { d }))),
-        centre_offset_b_um: Some(mean(per_run(&|d| Param::CentreB { d }))),
-        offset_a_shift_um: shift(&|d| Param::CentreA { d }),
-        offset_b_shift_um: shift(&|d| Param::CentreB { d }),
-        radius_change_um: shift(&|d| Param::Radius { d }),
+        centre_offset_a_um: Some(mean(per_run(&|run| Param::CentreA { run }))),
+        centre_offset_b_um: Some(mean(per_run(&|run| Param::CentreB { run }))),
+        offset_a_shift_um: shift(&|run| Param::CentreA { run }),
+        offset_b_shift_um: shift(&|run| Param::CentreB { run }),
+        radius_change_um: shift(&|run| Param::Radius { run }),
         global_scale_um: Some(global),
         scale_mismatch_um: mismatch,
         // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
@@ -92,30 +93,30 @@ pub(crate) fn error_values(
             .filter(|_| feed_mm_s > 0.0)
             .map(|m2| 2.0 * m2 / feed_mm_s),
         sin_4_theta_um: v(Param::Sin4),
-        backlash_a_pos_um: v(Param::Backlash { axis: 0, end: 1 }),
-        backlash_a_neg_um: v(Param::Backlash { axis: 0, end: -1 }),
-        backlash_b_pos_um: v(Param::Backlash { axis: 1, end: 1 }),
-        backlash_b_neg_um: v(Param::Backlash { axis: 1, end: -1 }),
-        lateral_play_a_um: v(Param::LateralPlay { axis: 0 }),
-        lateral_play_b_um: v(Param::LateralPlay { axis: 1 }),
-        reversal_spikes_a_pos_um: spike(0, 1),
-        reversal_spikes_a_neg_um: spike(0, -1),
-        reversal_spikes_b_pos_um: spike(1, 1),
-        reversal_spikes_b_neg_um: spike(1, -1),
-        cyclic_pitch_a_mm: pitches[0].filter(|_| {
-            v(Param::Cyclic { axis: 0, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 0, d: -1, cos: false }))
+        backlash_a_pos_um: v(Param::Backlash { axis: Axis::A, end: End::Plus }),
+        backlash_a_neg_um: v(Param::Backlash { axis: Axis::A, end: End::Minus }),
+        backlash_b_pos_um: v(Param::Backlash { axis: Axis::B, end: End::Plus }),
+        backlash_b_neg_um: v(Param::Backlash { axis: Axis::B, end: End::Minus }),
+        lateral_play_a_um: v(Param::LateralPlay { axis: Axis::A }),
+        lateral_play_b_um: v(Param::LateralPlay { axis: Axis::B }),
+        reversal_spikes_a_pos_um: spike(Axis::A, End::Plus),
+        reversal_spikes_a_neg_um: spike(Axis::A, End::Minus),
+        reversal_spikes_b_pos_um: spike(Axis::B, End::Plus),
+        reversal_spikes_b_neg_um: spike(Axis::B, End::Minus),
+        cyclic_pitch_a_mm: pitches[Axis::A].filter(|_| {
+            v(Param::Cyclic { axis: Axis::A, run: Direction::Ccw, cos: false })
+                .or(v(Param::Cyclic { axis: Axis::A, run: Direction::Cw, cos: false }))
                 .is_some()
         }),
-        cyclic_pitch_b_mm: pitches[1].filter(|_| {
-            v(Param::Cyclic { axis: 1, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 1, d: -1, cos: false }))
+        cyclic_pitch_b_mm: pitches[Axis::B].filter(|_| {
+            v(Param::Cyclic { axis: Axis::B, run: Direction::Ccw, cos: false })
+                .or(v(Param::Cyclic { axis: Axis::B, run: Direction::Cw, cos: false }))
                 .is_some()
         }),
-        cyclic_a_fwd: cyclic(0, 1),
-        cyclic_a_rev: cyclic(0, -1),
-        cyclic_b_fwd: cyclic(1, 1),
-        cyclic_b_rev: cyclic(1, -1),
+        cyclic_a_fwd: cyclic(Axis::A, Direction::Ccw),
+        cyclic_a_rev: cyclic(Axis::A, Direction::Cw),
+        cyclic_b_fwd: cyclic(Axis::B, Direction::Ccw),
+        cyclic_b_rev: cyclic(Axis::B, Direction::Cw),
         drift_um_per_min: v(Param::Drift),
     }
 }

@@ -170,7 +170,7 @@ fn fit_planned(
             errors,
             residual_rms_um: sol.rms,
             condition_number: sol.condition,
-            spike_shape: shape.spike,
+            spike_shape: shape.spike.into_array(),
             lag_deg: shape.lag.rad.to_degrees(),
             samples: samples.len(),
             model_trace,
@@ -185,7 +185,7 @@ mod tests {
 
     #[test]
     fn a_full_circle_shapes_its_reversal_and_cyclic_columns_only() {
-        let Recipe { params, .. } = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let Recipe { params, .. } = recipe(&ballbar_data::Direction::ALL, 45.0, 360.0, &|_| true);
         let count = |k: Kind| params.iter().filter(|p| kind(p) == k).count();
         // Radius and centre per run, the six harmonics, two lateral plays
         // and the drift; two reversals per axis; a sine and a cosine per

@@ -3,10 +3,11 @@
 //! the geometry-only terms that trade), reused across tests of that
 //! geometry.
 
-use ballbar_data::Test;
+use ballbar_data::{Direction, Test};
 
 use super::runs::{MIN_FIT_SAMPLES, run_points, samples_of};
 use super::{fit_planned, is_shaped};
+use crate::axis::{PerAxis, PerReversal};
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::identify;
@@ -27,7 +28,7 @@ pub struct AnalysisPlan {
     feed_bits: u64,
     pub(super) samples: Vec<Sample>,
     pub(super) run_of: Vec<usize>,
-    pub(super) dirs: Vec<i8>,
+    pub(super) dirs: Vec<Direction>,
     /// The parameters the recipe and the geometry leave in, in design
     /// order.
     pub(super) params: Vec<Param>,
@@ -56,7 +57,7 @@ impl AnalysisPlan {
         runs: &[RunPoints],
     ) -> Result<AnalysisPlan, FitError> {
         let (samples, _, run_of) = samples_of(runs);
-        let dirs: Vec<i8> = runs.iter().map(|r| r.direction.sign() as i8).collect();
+        let dirs: Vec<Direction> = runs.iter().map(|r| r.direction).collect();
         let arc = test.arc();
         let Recipe { mut params, mut not_identifiable } =
             recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
@@ -158,11 +159,11 @@ pub(super) fn settle(
 pub(super) fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
     Shape {
         radius_mm: test.test_radius_mm,
-        spike: [SpikeShape::Decay {
+        spike: PerAxis::both(SpikeShape::Decay {
             width_deg: config.spike_widths_deg.first().copied().unwrap_or(2.0),
-        }; 2],
-        pitch_mm: [config.pitch_range_mm.0; 2],
-        backlash_um: [[0.0; 2]; 2],
+        }),
+        pitch_mm: PerAxis::both(config.pitch_range_mm.0),
+        backlash_um: PerReversal::all(0.0),
         lag: Lag::new(0.0),
     }
 }

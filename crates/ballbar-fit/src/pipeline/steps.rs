@@ -6,6 +6,7 @@ use ballbar_data::Test;
 
 use super::plan::{AnalysisPlan, base_shape, settle};
 use super::{Kind, is_shaped, kind};
+use crate::axis::{Axis, End, PerAxis};
 use crate::error::FitError;
 use crate::identify;
 use crate::iso::RunPoints;
@@ -126,7 +127,7 @@ impl<'a, 'y> Fit<'a, 'y> {
         &mut self,
         unlagged: Option<&Unlagged<'_>>,
         residual: &[f64],
-    ) -> [Option<f64>; 2] {
+    ) -> PerAxis<Option<f64>> {
         let config = &self.plan.config;
         // The shortest pitch keeps four samples per period where the axis
         // moves fastest.
@@ -135,13 +136,13 @@ impl<'a, 'y> Fit<'a, 'y> {
             4.0 * self.test.test_radius_mm * self.test.arc().span_deg().to_radians() / n_min;
         let range = (config.pitch_range_mm.0.max(nyquist_mm), config.pitch_range_mm.1);
         let on_axis =
-            |p: &Param, axis: u8| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis);
-        let mut pitches: [Option<f64>; 2] = [None, None];
-        for axis in (0..2u8).filter(|_| unlagged.is_some()) {
+            |p: &Param, axis: Axis| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis);
+        let mut pitches: PerAxis<Option<f64>> = PerAxis::both(None);
+        for axis in Axis::ALL.into_iter().filter(|_| unlagged.is_some()) {
             if let Some(un) = unlagged
                 && self.extra.iter().any(|p| on_axis(p, axis))
             {
-                pitches[axis as usize] = scan_pitch(
+                pitches[axis] = scan_pitch(
                     axis,
                     un,
                     &self.plan.dirs,
@@ -151,13 +152,13 @@ impl<'a, 'y> Fit<'a, 'y> {
                     range,
                 );
             }
-            if let Some(p) = pitches[axis as usize] {
-                self.shape.pitch_mm[axis as usize] = p;
+            if let Some(p) = pitches[axis] {
+                self.shape.pitch_mm[axis] = p;
             }
         }
-        for (axis, term) in [(0u8, Term::CyclicErrorA), (1, Term::CyclicErrorB)] {
+        for axis in Axis::ALL {
             let fitted = self.extra.iter().any(|p| on_axis(p, axis));
-            if fitted && pitches[axis as usize].is_none() {
+            if fitted && pitches[axis].is_none() {
                 let why = if range.0 >= range.1 {
                     format!(
                         "the samples are too sparse for a cyclic pitch up to {} mm (four samples a period where the axis moves fastest resolve {:.1} mm and longer)",
@@ -166,11 +167,11 @@ impl<'a, 'y> Fit<'a, 'y> {
                 } else {
                     format!("no cyclic pitch found between {:.1} and {} mm", range.0, range.1)
                 };
-                self.not_identifiable.push((term, why));
+                self.not_identifiable.push((Term::cyclic_error(axis), why));
             }
         }
         self.extra.retain(|p| match p {
-            Param::Cyclic { axis, .. } => pitches[*axis as usize].is_some(),
+            Param::Cyclic { axis, .. } => pitches[*axis].is_some(),
             _ => true,
         });
         pitches
@@ -184,7 +185,7 @@ impl<'a, 'y> Fit<'a, 'y> {
         &mut self,
         unlagged: Option<&Unlagged<'_>>,
         residual: &[f64],
-        pitches: [Option<f64>; 2],
+        pitches: PerAxis<Option<f64>>,
     ) {
         let max_lag_deg = self.plan.config.max_lag_deg;
         if let Some(un) = unlagged
@@ -229,7 +230,7 @@ impl<'a, 'y> Fit<'a, 'y> {
             &mut self.cache,
             Stats::Coefficients,
         )?;
-        if self.shape.backlash_um.iter().flatten().any(|b| *b > 0.0) {
+        if self.shape.backlash_um.values().any(|b| b > 0.0) {
             take_up(&sol, &mut self.shape);
         }
         Ok(())
@@ -288,9 +289,9 @@ impl<'a, 'y> Fit<'a, 'y> {
 /// of `sol` (none where not fitted, and never negative): it shapes the
 /// take-up zone of the next solve's backlash steps.
 fn take_up(sol: &Solution, shape: &mut Shape) {
-    for axis in 0..2u8 {
-        for (k, end) in [1i8, -1].into_iter().enumerate() {
-            shape.backlash_um[axis as usize][k] =
+    for axis in Axis::ALL {
+        for end in End::ALL {
+            shape.backlash_um[(axis, end)] =
                 value(sol, Param::Backlash { axis, end }).unwrap_or(0.0).max(0.0);
         }
     }

@@ -6,7 +6,10 @@
 
 use std::borrow::Cow;
 
+use ballbar_data::Direction;
+
 use super::{golden_min, newton_min};
+use crate::axis::Axis;
 use crate::iso::RunPoints;
 use crate::kernels::{by, cyclic_sums};
 use crate::model::Lag;
@@ -32,7 +35,7 @@ pub(super) struct CyclicScan<'a> {
 struct Block<'a> {
     lo: usize,
     hi: usize,
-    d: i8,
+    d: Direction,
     first: Cow<'a, [f64]>,
     second: Cow<'a, [f64]>,
 }
@@ -56,9 +59,8 @@ impl<'a> Unlagged<'a> {
     pub(crate) fn of_runs(runs: &'a [RunPoints]) -> Unlagged<'a> {
         let mut blocks = Vec::new();
         let mut lo = 0;
-        for group in runs.chunk_by(|a, b| (a.direction.sign() < 0.0) == (b.direction.sign() < 0.0))
-        {
-            let d = if group[0].direction.sign() < 0.0 { -1 } else { 1 };
+        for group in runs.chunk_by(|a, b| a.direction == b.direction) {
+            let d = group[0].direction;
             let n: usize = group.iter().map(|r| r.theta.len()).sum();
             let (cos, sin) = match group {
                 [r] => {
@@ -85,7 +87,7 @@ impl<'a> Unlagged<'a> {
         let mut blocks = Vec::new();
         let mut lo = 0;
         for run in samples.chunk_by(|a, b| (a.d < 0.0) == (b.d < 0.0)) {
-            let d = if run[0].d < 0.0 { -1 } else { 1 };
+            let d = if run[0].d < 0.0 { Direction::Cw } else { Direction::Ccw };
             let cos = Cow::Owned(run.iter().map(|s| s.cos).collect());
             let sin = Cow::Owned(run.iter().map(|s| s.sin).collect());
             blocks.push(Block { lo, hi: lo + run.len(), d, first: cos, second: sin });
@@ -98,7 +100,7 @@ impl<'a> Unlagged<'a> {
 impl<'a> CyclicScan<'a> {
     #[cfg(test)]
     pub(super) fn new(
-        axis: u8,
+        axis: Axis,
         samples: &[Sample],
         y: &'a [f64],
         radius_mm: f64,
@@ -120,7 +122,7 @@ impl<'a> CyclicScan<'a> {
     /// the lag where `by_lag`.
     pub(super) fn at_lag(
         un: &'a Unlagged<'_>,
-        axis: u8,
+        axis: Axis,
         y: &'a [f64],
         radius_mm: f64,
         lag: Lag,
@@ -132,10 +134,10 @@ impl<'a> CyclicScan<'a> {
             .iter()
             .map(|b| {
                 let (cos, sin) = (&b.first[..], &b.second[..]);
-                let (u, w) = if axis == 0 { (cos, sin) } else { (sin, cos) };
+                let (u, w) = if axis == Axis::A { (cos, sin) } else { (sin, cos) };
                 // v = d·sin θ for A, −(d·cos θ) for B: a product by ±1,
                 // exact either way, so (−d)·cos θ has the same bits.
-                let dv = if axis == 0 { f64::from(b.d) } else { -f64::from(b.d) };
+                let dv = if axis == Axis::A { b.d.sign() } else { -b.d.sign() };
                 let v = |w: f64| dv * w;
                 let (proj, dproj): (Cow<'a, [f64]>, Cow<'a, [f64]>) = if lag.rad == 0.0 {
                     let dproj = if by_lag { w.iter().map(|&w| v(w)).collect() } else { Vec::new() };
@@ -161,7 +163,7 @@ impl<'a> CyclicScan<'a> {
         for b in &self.blocks {
             let dproj = if M == by::PROJ { &b.second[..] } else { &[][..] };
             let got = cyclic_sums::<M>(&b.first, dproj, &self.y[b.lo..b.hi], omega);
-            for (acc, v) in sums[usize::from(b.d < 0)].iter_mut().zip(got) {
+            for (acc, v) in sums[usize::from(b.d == Direction::Cw)].iter_mut().zip(got) {
                 *acc += v;
             }
         }
@@ -170,7 +172,7 @@ impl<'a> CyclicScan<'a> {
 
     /// The residual sum of squares of the runs `dirs` after the cyclic term
     /// of pitch `pitch_mm`.
-    pub(super) fn rss(&self, dirs: &[i8], pitch_mm: f64) -> f64 {
+    pub(super) fn rss(&self, dirs: &[Direction], pitch_mm: f64) -> f64 {
         self.rss_d::<{ by::NONE }>(dirs, self.omega(pitch_mm)).0
     }
 
@@ -184,11 +186,11 @@ impl<'a> CyclicScan<'a> {
     /// [`by::NONE`]): per run `E = N/D` with `N = B·U² − 2C·U·V + S·V²`
     /// and `D = S·B − C²` (S = Σa², C = Σab, B = Σb², U = Σya, V = Σyb),
     /// differentiated by the product rule.
-    pub(super) fn rss_d<const M: u8>(&self, dirs: &[i8], omega: f64) -> (f64, f64, f64) {
+    pub(super) fn rss_d<const M: u8>(&self, dirs: &[Direction], omega: f64) -> (f64, f64, f64) {
         let sums = self.sums::<M>(omega);
         let (mut rss, mut g, mut h) = (0.0, 0.0, 0.0);
         for &d in dirs {
-            let t = sums[usize::from(d < 0)];
+            let t = sums[usize::from(d == Direction::Cw)];
             let [s, c, b, u, v, yy] = [t[0], t[1], t[2], t[3], t[4], t[5]];
             rss += yy;
             let den = s * b - c * c;
@@ -227,7 +229,7 @@ impl<'a> CyclicScan<'a> {
 
     /// The residual and its first two derivatives by ω at the phase rate
     /// of pitch `pitch_mm` ([`CyclicScan::rss_d`]).
-    pub(super) fn at_pitch(&self, dirs: &[i8], pitch_mm: f64) -> (f64, f64, f64) {
+    pub(super) fn at_pitch(&self, dirs: &[Direction], pitch_mm: f64) -> (f64, f64, f64) {
         self.rss_d::<{ by::OMEGA }>(dirs, self.omega(pitch_mm))
     }
 
@@ -238,7 +240,7 @@ impl<'a> CyclicScan<'a> {
     /// leaves the bracket.
     pub(super) fn refine_pitch(
         &self,
-        dirs: &[i8],
+        dirs: &[Direction],
         start_mm: f64,
         at_start: Option<(f64, f64, f64)>,
         (lo_mm, hi_mm): (f64, f64),
@@ -274,8 +276,8 @@ mod tests {
                 s.cos * (std::f64::consts::TAU * x / 3.7 + 0.4 * s.d).sin() + 0.3 * s.h()[1]
             })
             .collect();
-        let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
-        let dirs = [1i8, -1];
+        let scan = CyclicScan::new(Axis::A, &samples, &y, 100.0, Lag::new(0.0));
+        let dirs = Direction::ALL;
         for pitch in [3.65, 3.7, 3.74, 5.0] {
             let w = scan.omega(pitch);
             let (rss, g, h) = scan.rss_d::<{ by::OMEGA }>(&dirs, w);
@@ -335,16 +337,16 @@ mod tests {
         };
         let (un, of_runs) = (Unlagged::of_samples(&samples), Unlagged::of_runs(&runs));
         assert!(of_runs.blocks.iter().all(|b| matches!(b.first, Cow::Borrowed(_))));
-        for axis in 0..2u8 {
+        for axis in Axis::ALL {
             for rad in [0.0, 0.013, -0.4, 1.1] {
                 let lag = Lag::new(rad);
                 let scan = CyclicScan::at_lag(&un, axis, &y, 100.0, lag, true);
                 let (proj, dproj) = (flat(&scan, false), flat(&scan, true));
                 for (i, smp) in samples.iter().enumerate() {
                     let (c, s) = lag.turn(smp);
-                    let (p, dp) = if axis == 0 { (c, smp.d * s) } else { (s, -(smp.d * c)) };
-                    assert_eq!(proj[i].to_bits(), p.to_bits(), "axis {axis}, lag {rad}, {i}");
-                    assert_eq!(dproj[i].to_bits(), dp.to_bits(), "axis {axis}, lag {rad}, {i}");
+                    let (p, dp) = if axis == Axis::A { (c, smp.d * s) } else { (s, -(smp.d * c)) };
+                    assert_eq!(proj[i].to_bits(), p.to_bits(), "axis {axis:?}, lag {rad}, {i}");
+                    assert_eq!(dproj[i].to_bits(), dp.to_bits(), "axis {axis:?}, lag {rad}, {i}");
                 }
                 let borrowed = CyclicScan::at_lag(&of_runs, axis, &y, 100.0, lag, true);
                 let same = |a: Vec<f64>, b: Vec<f64>| {

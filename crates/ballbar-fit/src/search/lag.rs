@@ -1,8 +1,11 @@
 //! The servo lag of the cyclic terms: Newton's method on the residual the
 //! lagged cyclic columns leave, each axis's a 2×2 problem per run.
 
+use ballbar_data::Direction;
+
 use super::cyclic::{CyclicScan, Unlagged};
 use super::{golden_min, newton_min};
+use crate::axis::{Axis, PerAxis};
 use crate::kernels::by;
 use crate::model::Lag;
 
@@ -15,19 +18,19 @@ use crate::model::Lag;
 /// by Newton where Newton cannot step. A lag is kept only where it leaves
 /// less than none.
 pub(crate) fn scan_lag(
-    dirs: &[i8],
+    dirs: &[Direction],
     unlagged: &Unlagged<'_>,
     y: &[f64],
     radius_mm: f64,
-    pitches: [Option<f64>; 2],
+    pitches: PerAxis<Option<f64>>,
     max_deg: f64,
 ) -> f64 {
     let k = 1f64.to_radians();
     let rss_d = |lag_deg: f64| -> (f64, f64, f64) {
         let lag = Lag::new(lag_deg * k);
         let mut out = (0.0, 0.0, 0.0);
-        for (axis, p) in (0..2u8).zip(pitches) {
-            let Some(p) = p else { continue };
+        for axis in Axis::ALL {
+            let Some(p) = pitches[axis] else { continue };
             let scan = CyclicScan::at_lag(unlagged, axis, y, radius_mm, lag, true);
             let (r, g, h) = scan.rss_d::<{ by::PROJ }>(dirs, scan.omega(p));
             // Derivatives by the lag in degrees.

@@ -2,7 +2,10 @@
 //! over axis position starts the search, Newton's method on the exact
 //! residual ([`CyclicScan`]) ends it.
 
+use ballbar_data::Direction;
+
 use super::cyclic::{CyclicScan, Unlagged};
+use crate::axis::Axis;
 use crate::model::{Sample, Shape};
 
 /// The pitch (mm) of one axis's cyclic error that explains most of `y`.
@@ -18,9 +21,9 @@ use crate::model::{Sample, Shape};
 /// on the exact residual, and the better kept: the spectrum only starts the
 /// search.
 pub(crate) fn scan_pitch(
-    axis: u8,
+    axis: Axis,
     unlagged: &Unlagged<'_>,
-    dirs: &[i8],
+    dirs: &[Direction],
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
@@ -62,8 +65,8 @@ pub(crate) fn scan_pitch(
 /// The spectrum and refinement of [`scan_pitch`], with its FFT and buffers.
 #[allow(clippy::type_complexity)] // the FFT with its two buffers
 fn pitch_spectrum(
-    (axis, unlagged): (u8, &Unlagged<'_>),
-    dirs: &[i8],
+    (axis, unlagged): (Axis, &Unlagged<'_>),
+    dirs: &[Direction],
     samples: &[Sample],
     y: &[f64],
     shape: &Shape,
@@ -94,10 +97,10 @@ fn pitch_spectrum(
     for pair in dirs.chunks(2) {
         buf.iter_mut().for_each(|c| *c = Complex::new(0.0, 0.0));
         for (s, &v) in samples.iter().zip(y) {
-            let Some(slot) = pair.iter().position(|&d| (s.d > 0.0) == (d > 0)) else {
+            let Some(slot) = pair.iter().position(|&d| (s.d > 0.0) == (d == Direction::Ccw)) else {
                 continue;
             };
-            let (proj, x) = if axis == 0 { (s.cos, r * s.cos) } else { (s.sin, r * s.sin) };
+            let (proj, x) = if axis == Axis::A { (s.cos, r * s.cos) } else { (s.sin, r * s.sin) };
             let k = (((x + r) / bin_mm) as usize).min(bins - 1);
             if slot == 0 {
                 buf[k].re += v * proj;
@@ -178,6 +181,7 @@ fn pitch_spectrum(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::axis::{PerAxis, PerReversal};
     use crate::model::{Lag, SpikeShape};
     use crate::solve::full_circle;
 
@@ -205,15 +209,15 @@ mod tests {
                 .collect();
             let shape = Shape {
                 radius_mm: 100.0,
-                spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+                spike: PerAxis::both(SpikeShape::Decay { width_deg: 1.0 }),
                 lag: Lag::new(0.0),
-                pitch_mm: [5.0, 5.0],
-                backlash_um: [[0.0; 2]; 2],
+                pitch_mm: PerAxis::new(5.0, 5.0),
+                backlash_um: PerReversal::all(0.0),
             };
-            let dirs = [1i8, -1];
+            let dirs = Direction::ALL;
             let un = Unlagged::of_samples(&samples);
-            let found = scan_pitch(0, &un, &dirs, &samples, &y, &shape, scan_range).unwrap();
-            let scan = CyclicScan::new(0, &samples, &y, 100.0, Lag::new(0.0));
+            let found = scan_pitch(Axis::A, &un, &dirs, &samples, &y, &shape, scan_range).unwrap();
+            let scan = CyclicScan::new(Axis::A, &samples, &y, 100.0, Lag::new(0.0));
             let best = [4.1, 6.3]
                 .map(|p: f64| {
                     crate::search::golden_min(&|q| scan.rss(&dirs, q), 0.98 * p, 1.02 * p, 60)

@@ -5,6 +5,7 @@
 use std::borrow::Cow;
 
 use super::golden_min;
+use crate::axis::{Axis, End, PerAxis};
 use crate::error::FitError;
 use crate::model::{DECAY_REACH, Param, Sample, Shape, SpikeShape};
 use crate::solve::{Base, Columns, Fixed, Prepared, Sparse};
@@ -15,7 +16,7 @@ use crate::solve::{Base, Columns, Fixed, Prepared, Sparse};
 /// lists, borrowed ([`Columns::near_lists`]); the sticks' a few of them.
 #[derive(Debug)]
 struct Near<'c> {
-    axis: usize,
+    axis: Axis,
     /// The samples, ascending, with their travel; only those whose travel
     /// is below `reach` are these.
     idx: Cow<'c, [usize]>,
@@ -37,11 +38,11 @@ impl<'c> Near<'c> {
     ) -> Near<'c> {
         let (Param::Spike { axis, end }, Some((idx, phi))) = (param, near) else {
             let (idx, phi) = (Cow::Borrowed(&[][..]), Cow::Borrowed(&[][..]));
-            return Near { axis: 0, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
+            return Near { axis: Axis::A, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
         };
-        let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+        let b_um = shape.backlash_um[(axis, end)];
         let (idx, phi) = (Cow::Borrowed(idx), Cow::Borrowed(phi));
-        Near { axis: axis as usize, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
+        Near { axis, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
     }
 
     /// The samples of these within `reach_rad` of the reversal, with their
@@ -103,8 +104,8 @@ pub(crate) fn scan_spike_shape<'y>(
     widths_deg: &[f64],
     breakaways_deg: &[f64],
     cache: &mut Columns<'y>,
-) -> Result<[SpikeShape; 2], FitError> {
-    let spikes_of = |axis: Option<u8>| -> Vec<Param> {
+) -> Result<PerAxis<SpikeShape>, FitError> {
+    let spikes_of = |axis: Option<Axis>| -> Vec<Param> {
         extra
             .iter()
             .copied()
@@ -117,7 +118,7 @@ pub(crate) fn scan_spike_shape<'y>(
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
     let reach = spike_reach(widths_deg, breakaways_deg);
-    let at: Vec<Option<(u8, i8)>> = all
+    let at: Vec<Option<(Axis, End)>> = all
         .iter()
         .map(|p| match *p {
             Param::Spike { axis, end } => Some((axis, end)),
@@ -135,14 +136,14 @@ pub(crate) fn scan_spike_shape<'y>(
     // reversals of the axes `axes` while their sticks are tried (every
     // reversal's at once would hold the fixed model's k values per sample
     // near all four).
-    let rows_of = |axes: &dyn Fn(usize) -> bool| -> Vec<Option<Vec<f64>>> {
+    let rows_of = |axes: &dyn Fn(Axis) -> bool| -> Vec<Option<Vec<f64>>> {
         near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
     };
     let radius_um = shape.radius_mm * 1000.0;
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
-    let cols = |spike: [SpikeShape; 2],
-                axes: &dyn Fn(usize) -> bool,
+    let cols = |spike: PerAxis<SpikeShape>,
+                axes: &dyn Fn(Axis) -> bool,
                 rows: &[Option<Vec<f64>>]|
      -> Vec<Option<Prepared>> {
         near.iter()
@@ -176,7 +177,7 @@ pub(crate) fn scan_spike_shape<'y>(
     let is_stick = |s: SpikeShape| matches!(s, SpikeShape::Stick { .. });
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
-        let c = [SpikeShape::Decay { width_deg: w }; 2];
+        let c = PerAxis::both(SpikeShape::Decay { width_deg: w });
         let r = fixed.rss_with(&cols(c, &|_| true, &[]).iter().flatten().collect::<Vec<_>>());
         if r < best.1 {
             best = (c, r);
@@ -184,9 +185,9 @@ pub(crate) fn scan_spike_shape<'y>(
     }
     // The rows of the axis last searched, for the next one's view of its
     // sticks.
-    let mut last: Option<(usize, Vec<Option<Vec<f64>>>)> = None;
-    for axis in 0..2usize {
-        let mine = spikes_of(Some(axis as u8));
+    let mut last: Option<(Axis, Vec<Option<Vec<f64>>>)> = None;
+    for axis in Axis::ALL {
+        let mine = spikes_of(Some(axis));
         if mine.is_empty() {
             continue;
         }

@@ -14,6 +14,7 @@ use super::cache::Col;
 use super::design::{Coordinates, column, geometry_column, step_column};
 use super::linear::{Dependent, cholesky};
 use super::stored::{MADE_PIECE, Stored, dot_on, extent, within};
+use crate::axis::{Axis, End};
 use crate::error::FitError;
 use crate::kernels::Dot;
 use crate::model::{Param, Sample, Shape};
@@ -35,7 +36,7 @@ pub(crate) struct Base {
     /// The plain backlash step (no take-up zone) of each reversal, made
     /// here from the coordinates as arrays and shared with the column
     /// cache, which keeps no coordinates of its own.
-    pub(super) steps: Vec<((u8, i8), Arc<Stored>)>,
+    pub(super) steps: Vec<((Axis, End), Arc<Stored>)>,
     /// Whether the columns are made where read ([`MADE_ABOVE`]): then the
     /// passes over them make every column a piece of samples at a time
     /// ([`Base::by_pieces`]), reading the coordinates once for all.
@@ -158,8 +159,9 @@ impl Base {
                 None => Stored::from_vec(column(p, samples, shape)),
             })
             .collect();
-        let steps = (0..2u8)
-            .flat_map(|axis| [1i8, -1].map(|end| (axis, end)))
+        let steps = Axis::ALL
+            .into_iter()
+            .flat_map(|axis| End::ALL.map(|end| (axis, end)))
             .map(|(axis, end)| {
                 let step = if made {
                     Stored::made(Param::Backlash { axis, end }, &coords)

@@ -8,10 +8,13 @@
 
 use std::sync::Arc;
 
+use ballbar_data::Direction;
+
 use super::base::Base;
 use super::design::{Coordinates, column, step_column};
 use super::products::Products;
 use super::stored::{MADE_PIECE, Stored};
+use crate::axis::{Axis, End};
 use crate::model::{
     DECAY_REACH, Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi,
 };
@@ -31,7 +34,7 @@ pub(crate) struct Columns<'y> {
     /// Each backlash column as a plain step.
     steps: Vec<(Param, Col)>,
     /// The plain steps the base made, shared.
-    base_steps: Vec<((u8, i8), Arc<Stored>)>,
+    base_steps: Vec<((Axis, End), Arc<Stored>)>,
     /// The samples near each reversal with their travel φ past it
     /// ([`spike_phi`]), in order, and the reach they were kept for
     /// ([`Columns::near`]).
@@ -48,24 +51,19 @@ impl<'y> Columns<'y> {
     /// columns and their products as they were.
     fn key(p: Param, shape: &Shape) -> [f64; 3] {
         match p {
-            Param::Backlash { axis, end } => {
-                [shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }], 0.0, 0.0]
-            }
+            Param::Backlash { axis, end } => [shape.backlash_um[(axis, end)], 0.0, 0.0],
             Param::Spike { axis, end } => {
-                let [a, b] = shape.spike[axis as usize]
-                    .key(shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }]);
+                let [a, b] = shape.spike[axis].key(shape.backlash_um[(axis, end)]);
                 [a, b, 0.0]
             }
-            Param::Cyclic { axis, .. } => {
-                [shape.pitch_mm[axis as usize], shape.radius_mm, shape.lag.rad]
-            }
+            Param::Cyclic { axis, .. } => [shape.pitch_mm[axis], shape.radius_mm, shape.lag.rad],
             _ => [0.0; 3],
         }
     }
 
     /// The samples whose travel past reversal (axis, end) is below `reach`
     /// rad, in order.
-    fn within(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> Vec<usize> {
+    fn within(&mut self, axis: Axis, end: End, samples: &[Sample], reach: f64) -> Vec<usize> {
         let (idx, phi) = self.near(axis, end, samples, reach);
         idx.iter().zip(phi).filter(|(_, p)| **p < reach).map(|(i, _)| *i).collect()
     }
@@ -75,7 +73,7 @@ impl<'y> Columns<'y> {
     /// for that reversal where it reaches as far, else made once more from
     /// every sample (twice as wide as asked, or [`Columns::keep_reach`]):
     /// only these samples' travel is kept, not every sample's.
-    fn near(&mut self, axis: u8, end: i8, samples: &[Sample], reach: f64) -> (&[usize], &[f64]) {
+    fn near(&mut self, axis: Axis, end: End, samples: &[Sample], reach: f64) -> (&[usize], &[f64]) {
         // The shortest list kept that reaches as far.
         let kept = (self.near.iter().enumerate())
             .filter(|(_, l)| l.at == (axis, end) && l.reach >= reach)
@@ -126,7 +124,7 @@ impl<'y> Columns<'y> {
     /// borrowed together.
     pub(crate) fn near_lists(
         &mut self,
-        at: &[Option<(u8, i8)>],
+        at: &[Option<(Axis, End)>],
         samples: &[Sample],
         reach: f64,
     ) -> Vec<Option<(&[usize], &[f64])>> {
@@ -159,7 +157,7 @@ impl<'y> Columns<'y> {
         let margin = reach_margin;
         match p {
             Param::Backlash { axis, end } => {
-                let b = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+                let b = shape.backlash_um[(axis, end)];
                 let step = match self.steps.iter().position(|(q, _)| *q == p) {
                     Some(at) => self.steps[at].1.clone(),
                     None => {
@@ -200,7 +198,7 @@ impl<'y> Columns<'y> {
                 self.wrap(col, Some(Patch { of: step, delta }))
             }
             Param::Spike { axis, end } => {
-                let reach = match shape.spike[axis as usize] {
+                let reach = match shape.spike[axis] {
                     SpikeShape::Decay { width_deg } => DECAY_REACH * width_deg.to_radians(),
                     SpikeShape::Stick { breakaway_deg } => breakaway_deg.to_radians(),
                 };
@@ -237,10 +235,10 @@ impl<'y> Columns<'y> {
                 {
                     return c.clone();
                 }
-                if let Param::Cyclic { axis, d, cos } = p {
+                if let Param::Cyclic { axis, run, cos } = p {
                     // Both parts at once; the other is asked for next.
-                    let (sc, cc) = cyclic_pair(axis, d, samples, shape);
-                    let other = Param::Cyclic { axis, d, cos: !cos };
+                    let (sc, cc) = cyclic_pair(axis, run, samples, shape);
+                    let other = Param::Cyclic { axis, run, cos: !cos };
                     self.cols.retain(|(q, _, _)| *q != p && *q != other);
                     let (mine, theirs) = if cos { (cc, sc) } else { (sc, cc) };
                     let theirs = self.wrap(theirs, None);
@@ -268,7 +266,7 @@ impl<'y> Columns<'y> {
 #[derive(Debug)]
 struct NearList {
     /// The reversal (axis, end).
-    at: (u8, i8),
+    at: (Axis, End),
     /// Every sample whose travel past it is below this (rad) is listed.
     reach: f64,
     idx: Vec<usize>,
@@ -282,22 +280,22 @@ fn reach_margin(r: f64) -> f64 {
     r * (1.0 + 1e-9) + 1e-12
 }
 
-/// The sine and cosine columns of one axis's cyclic error on run `d`
+/// The sine and cosine columns of one axis's cyclic error on `run`
 /// ([`cyclic_columns`]'s values), kept over the run's samples alone and
 /// computed a piece of the run at a time, so that the trigonometry's
 /// scratch stays small beside the columns.
-fn cyclic_pair(axis: u8, d: i8, samples: &[Sample], shape: &Shape) -> (Stored, Stored) {
+fn cyclic_pair(axis: Axis, run: Direction, samples: &[Sample], shape: &Shape) -> (Stored, Stored) {
     const PIECE: usize = 1 << 14;
     let n = samples.len();
-    let on_run = |s: &Sample| (d > 0) == (s.d > 0.0);
+    let on_run = |s: &Sample| (run == Direction::Ccw) == (s.d > 0.0);
     let lo = samples.iter().position(on_run).unwrap_or(n);
     let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
     let (sc, cc) = if hi - lo <= PIECE {
-        cyclic_columns(axis, d, &samples[lo..hi], shape)
+        cyclic_columns(axis, run, &samples[lo..hi], shape)
     } else {
         let (mut sc, mut cc) = (Vec::with_capacity(hi - lo), Vec::with_capacity(hi - lo));
         for a in (lo..hi).step_by(PIECE) {
-            let (s, c) = cyclic_columns(axis, d, &samples[a..(a + PIECE).min(hi)], shape);
+            let (s, c) = cyclic_columns(axis, run, &samples[a..(a + PIECE).min(hi)], shape);
             sc.extend_from_slice(&s);
             cc.extend_from_slice(&c);
         }
@@ -342,6 +340,7 @@ impl std::ops::Deref for Col {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::axis::{PerAxis, PerReversal};
     use crate::model::Lag;
     use crate::solve::full_circle;
     use crate::solve::stored::support;
@@ -357,24 +356,29 @@ mod tests {
         // itself or taken from the base.
         let n = 700;
         let samples = full_circle(n);
-        let geometry = [Param::Radius { d: 1 }, Param::Radius { d: -1 }, Param::Sin2];
+        let geometry = [
+            Param::Radius { run: Direction::Ccw },
+            Param::Radius { run: Direction::Cw },
+            Param::Sin2,
+        ];
         let base_shape = Shape {
             radius_mm: 100.0,
-            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            spike: PerAxis::both(SpikeShape::Decay { width_deg: 1.0 }),
             lag: Lag::new(0.0),
-            pitch_mm: [5.0, 7.0],
-            backlash_um: [[0.0; 2]; 2],
+            pitch_mm: PerAxis::new(5.0, 7.0),
+            backlash_um: PerReversal::all(0.0),
         };
         let base = Base::new(&geometry, &samples, &base_shape).unwrap();
         let mut caches = [Columns::default(), Columns::for_base(&base)];
         caches[1].keep_near(0.3);
-        let params: Vec<Param> = (0..2u8)
+        let params: Vec<Param> = Axis::ALL
+            .into_iter()
             .flat_map(|axis| {
-                [1i8, -1].into_iter().flat_map(move |end| {
+                End::ALL.into_iter().zip(Direction::ALL).flat_map(move |(end, run)| {
                     [
                         Param::Backlash { axis, end },
                         Param::Spike { axis, end },
-                        Param::Cyclic { axis, d: end, cos: end > 0 },
+                        Param::Cyclic { axis, run, cos: end == End::Plus },
                     ]
                 })
             })
@@ -387,10 +391,10 @@ mod tests {
         ] {
             let shape = Shape {
                 radius_mm: 100.0,
-                spike: [spike; 2],
+                spike: PerAxis::both(spike),
                 lag: Lag::new(if b > 10.0 { 0.003 } else { 0.0 }),
-                pitch_mm: [5.0, 7.0],
-                backlash_um: [[b, 0.5 * b], [2.0 * b, b]],
+                pitch_mm: PerAxis::new(5.0, 7.0),
+                backlash_um: PerReversal::new([[b, 0.5 * b], [2.0 * b, b]]),
             };
             for cache in &mut caches {
                 let got = cache.get(&params, &samples, &shape);

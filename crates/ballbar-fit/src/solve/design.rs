@@ -4,6 +4,9 @@
 //! ([`Coordinates`], [`fill`]), bit for bit the basis (tested), in loops
 //! the compiler vectorises.
 
+use ballbar_data::Direction;
+
+use crate::axis::{Axis, End};
 use crate::kernels::{Kernel, dispatch};
 use crate::model::{Param, Sample, Shape, basis};
 
@@ -23,9 +26,9 @@ pub(super) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
         }};
     }
     match p {
-        Param::Radius { d } => of!(Param::Radius { d }),
-        Param::CentreA { d } => of!(Param::CentreA { d }),
-        Param::CentreB { d } => of!(Param::CentreB { d }),
+        Param::Radius { run } => of!(Param::Radius { run }),
+        Param::CentreA { run } => of!(Param::CentreA { run }),
+        Param::CentreB { run } => of!(Param::CentreB { run }),
         Param::Cos2 => of!(Param::Cos2),
         Param::Sin2 => of!(Param::Sin2),
         Param::DirSin2 => of!(Param::DirSin2),
@@ -35,7 +38,7 @@ pub(super) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
         Param::Backlash { axis, end } => of!(Param::Backlash { axis, end }),
         Param::LateralPlay { axis } => of!(Param::LateralPlay { axis }),
         Param::Spike { axis, end } => of!(Param::Spike { axis, end }),
-        Param::Cyclic { axis, d, cos } => of!(Param::Cyclic { axis, d, cos }),
+        Param::Cyclic { axis, run, cos } => of!(Param::Cyclic { axis, run, cos }),
         Param::Drift => of!(Param::Drift),
     }
 }
@@ -99,32 +102,32 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
                     out.extend(c.iter().zip(s).map(|(&$c, &$s)| $e))
                 };
             }
-            let run = |dir: i8| if (dir > 0) == (d > 0.0) { 1.0 } else { 0.0 };
+            let on = |run: Direction| if (run == Direction::Ccw) == (d > 0.0) { 1.0 } else { 0.0 };
             match p {
-                Param::Radius { d: dir } => out.resize(out.len() + c.len(), run(dir)),
-                Param::CentreA { d: dir } => each!(|c, _s, _t| c * run(dir)),
-                Param::CentreB { d: dir } => each!(|_c, s, _t| s * run(dir)),
+                Param::Radius { run } => out.resize(out.len() + c.len(), on(run)),
+                Param::CentreA { run } => each!(|c, _s, _t| c * on(run)),
+                Param::CentreB { run } => each!(|_c, s, _t| s * on(run)),
                 Param::Cos2 => each!(|c, _s, _t| 2.0 * c * c - 1.0),
                 Param::Sin2 => each!(|c, s, _t| 2.0 * s * c),
                 Param::DirSin2 => each!(|c, s, _t| d * (2.0 * s * c)),
                 Param::StraightA => each!(|_c, s, _t| -(s * (3.0 - 4.0 * s * s)) / 4.0),
                 Param::StraightB => each!(|c, _s, _t| c * (4.0 * c * c - 3.0) / 4.0),
                 Param::Sin4 => each!(|c, s, _t| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
-                Param::LateralPlay { axis: 0 } => each!(|c, _s, _t| 0.5 * d * c.abs()),
-                Param::LateralPlay { .. } => each!(|_c, s, _t| 0.5 * d * s.abs()),
+                Param::LateralPlay { axis: Axis::A } => each!(|c, _s, _t| 0.5 * d * c.abs()),
+                Param::LateralPlay { axis: Axis::B } => each!(|_c, s, _t| 0.5 * d * s.abs()),
                 Param::Drift => out.extend_from_slice(t),
                 Param::Backlash { axis, end } => {
                     // The axis's own projection and the other's, whose sign
                     // the step takes.
-                    let half = if axis == 0 { 0.5 } else { -0.5 };
+                    let half = if axis == Axis::A { 0.5 } else { -0.5 };
+                    let plus = end == End::Plus;
                     let step = |own: f64, other: f64| {
-                        let side = if own != 0.0 && (own > 0.0) == (end > 0) { 1.0 } else { 0.0 };
+                        let side = if own != 0.0 && (own > 0.0) == plus { 1.0 } else { 0.0 };
                         half * d * sign(other) * own * side
                     };
-                    if axis == 0 {
-                        each!(|c, s, _t| step(c, s));
-                    } else {
-                        each!(|c, s, _t| step(s, c));
+                    match axis {
+                        Axis::A => each!(|c, s, _t| step(c, s)),
+                        Axis::B => each!(|c, s, _t| step(s, c)),
                     }
                 }
                 Param::Spike { .. } | Param::Cyclic { .. } => out.resize(out.len() + c.len(), 0.0),
@@ -152,7 +155,7 @@ pub(super) fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
 
 /// The backlash column of (`axis`, `end`) as a plain step (no take-up
 /// zone) ([`fill`]).
-pub(super) fn step_column(axis: u8, end: i8, x: &Coordinates) -> Vec<f64> {
+pub(super) fn step_column(axis: Axis, end: End, x: &Coordinates) -> Vec<f64> {
     let mut v = Vec::with_capacity(x.len());
     fill(Param::Backlash { axis, end }, x, 0, x.len(), &mut v);
     v
@@ -174,6 +177,7 @@ pub(crate) fn full_circle(n: usize) -> Vec<Sample> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::axis::{PerAxis, PerReversal};
     use crate::model::{Lag, SpikeShape, recipe};
 
     #[test]
@@ -184,12 +188,12 @@ mod tests {
         let coords = Coordinates::of(&samples);
         let shape = Shape {
             radius_mm: 100.0,
-            spike: [SpikeShape::Decay { width_deg: 1.0 }; 2],
+            spike: PerAxis::both(SpikeShape::Decay { width_deg: 1.0 }),
             lag: Lag::new(0.01),
-            pitch_mm: [5.0, 7.0],
-            backlash_um: [[0.0; 2]; 2],
+            pitch_mm: PerAxis::new(5.0, 7.0),
+            backlash_um: PerReversal::all(0.0),
         };
-        let recipe = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let recipe = recipe(&Direction::ALL, 45.0, 360.0, &|_| true);
         let mut seen = 0;
         for p in recipe.params {
             let Some(got) = geometry_column(p, &coords) else {
@@ -205,8 +209,8 @@ mod tests {
             seen += 1;
         }
         assert!(seen >= 15, "{seen} geometry columns");
-        for axis in 0..2u8 {
-            for end in [1i8, -1] {
+        for axis in Axis::ALL {
+            for end in End::ALL {
                 let got = step_column(axis, end, &coords);
                 let want = column(Param::Backlash { axis, end }, &samples, &shape);
                 assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));

@@ -271,6 +271,7 @@ impl Sparse {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::axis::{PerAxis, PerReversal};
     use crate::model::{Lag, SpikeShape, recipe};
     use crate::solve::{Stats, full_circle, solve_with};
 
@@ -313,13 +314,13 @@ mod tests {
         // from columns made where read equal those from columns kept.
         let n = 900;
         let samples = full_circle(n);
-        let r = recipe(&[1, -1], 45.0, 360.0, &|_| true);
+        let r = recipe(&ballbar_data::Direction::ALL, 45.0, 360.0, &|_| true);
         let shape = Shape {
             radius_mm: 100.0,
-            spike: [SpikeShape::Stick { breakaway_deg: 2.0 }; 2],
+            spike: PerAxis::both(SpikeShape::Stick { breakaway_deg: 2.0 }),
             lag: Lag::new(0.002),
-            pitch_mm: [5.0, 7.0],
-            backlash_um: [[2.0, 1.0], [0.5, 0.0]],
+            pitch_mm: PerAxis::new(5.0, 7.0),
+            backlash_um: PerReversal::new([[2.0, 1.0], [0.5, 0.0]]),
         };
         let shaped = |p: &Param| {
             matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
