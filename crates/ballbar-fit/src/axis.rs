@@ -229,10 +229,14 @@ mod tests {
 
     #[test]
     fn per_reversal_reads_what_was_written_where() {
-        let mut v = PerReversal::new([[1.0, 2.0], [3.0, 4.0]]);
-        assert_eq!(v[(Axis::A, End::Minus)], 2.0);
-        assert_eq!(v[(Axis::B, End::Plus)], 3.0);
-        v[(Axis::B, End::Minus)] = 5.0;
-        assert_eq!(v.values().collect::<Vec<_>>(), [1.0, 2.0, 3.0, 5.0]);
+        let mut v = PerReversal::new([[1, 2], [3, 4]]);
+        assert_eq!(v[(Axis::A, End::Minus)], 2);
+        assert_eq!(v[(Axis::B, End::Plus)], 3);
+        v[(Axis::B, End::Minus)] = 5;
+        assert_eq!(v.values().collect::<Vec<_>>(), [1, 2, 3, 5]);
+        let mut w = PerAxis::both(0);
+        w[Axis::B] = 7;
+        assert_eq!((w[Axis::A], w[Axis::B], w.into_array()), (0, 7, [0, 7]));
+        assert_eq!((Axis::A.other(), Axis::B.other()), (Axis::B, Axis::A));
     }
 }

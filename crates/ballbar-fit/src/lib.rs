@@ -35,18 +35,20 @@ mod renishaw;
 mod report;
 mod search;
 mod solve;
+mod term;
 mod values;
 
 pub use axis::{Axis, End, NotAValue};
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
-pub use model::{Param, Recipe, SpikeShape, Term};
+pub use model::{Param, Recipe, SpikeShape};
 pub use pipeline::AnalysisPlan;
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
 pub use report::{
     Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
 };
+pub use term::Term;
 
 /// Analyses a test: the ISO evaluation and the error-term fit.
 ///
