@@ -7,6 +7,7 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use super::golden_min;
+use crate::axis::{Axis, End, PerAxis};
 use crate::error::FitError;
 use crate::model::{DECAY_REACH, Param, Sample, Shape, SpikeShape};
 use crate::solve::{Base, Columns, Fixed, Prepared, Sparse};
@@ -17,7 +18,7 @@ use crate::solve::{Base, Columns, Fixed, Prepared, Sparse};
 /// lists, borrowed ([`Columns::near_lists`]); the sticks' a few of them.
 #[derive(Debug)]
 struct Near<'c> {
-    axis: usize,
+    axis: Axis,
     /// The samples, ascending, with their travel; only those whose travel
     /// is below `reach` are these.
     idx: Cow<'c, [usize]>,
@@ -39,11 +40,11 @@ impl<'c> Near<'c> {
     ) -> Near<'c> {
         let (Param::Spike { axis, end }, Some((idx, phi))) = (param, near) else {
             let (idx, phi) = (Cow::Borrowed(&[][..]), Cow::Borrowed(&[][..]));
-            return Near { axis: 0, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
+            return Near { axis: Axis::A, idx, phi, reach: 0.0, cos_phi: Vec::new(), b_um: 0.0 };
         };
-        let b_um = shape.backlash_um[axis as usize][if end > 0 { 0 } else { 1 }];
+        let b_um = shape.backlash_um[(axis, end)];
         let (idx, phi) = (Cow::Borrowed(idx), Cow::Borrowed(phi));
-        Near { axis: axis as usize, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
+        Near { axis, idx, phi, reach: reach_rad, cos_phi: Vec::new(), b_um }
     }
 
     /// The samples of these within `reach_rad` of the reversal, with their
@@ -133,8 +134,8 @@ pub(crate) fn scan_spike_shape<'y>(
     widths_deg: &[f64],
     breakaways_deg: &[f64],
     cache: &mut Columns<'y>,
-) -> Result<[SpikeShape; 2], FitError> {
-    let spikes_of = |axis: Option<u8>| -> Vec<Param> {
+) -> Result<PerAxis<SpikeShape>, FitError> {
+    let spikes_of = |axis: Option<Axis>| -> Vec<Param> {
         extra
             .iter()
             .copied()
@@ -147,7 +148,7 @@ pub(crate) fn scan_spike_shape<'y>(
     let all = spikes_of(None);
     let fixed = Fixed::new(base, &others(&all), samples, y, shape, cache);
     let reach = spike_reach(widths_deg, breakaways_deg);
-    let at: Vec<Option<(u8, i8)>> = all
+    let at: Vec<Option<(Axis, End)>> = all
         .iter()
         .map(|p| match *p {
             Param::Spike { axis, end } => Some((axis, end)),
@@ -165,7 +166,7 @@ pub(crate) fn scan_spike_shape<'y>(
     // reversals of the axes `axes` while their sticks are tried (every
     // reversal's at once would hold the fixed model's k values per sample
     // near all four).
-    let rows_of = |axes: &dyn Fn(usize) -> bool| -> Vec<Option<Vec<f64>>> {
+    let rows_of = |axes: &dyn Fn(Axis) -> bool| -> Vec<Option<Vec<f64>>> {
         near_stick.iter().map(|n| axes(n.axis).then(|| fixed.rows(&n.idx))).collect()
     };
     let radius_um = shape.radius_mm * 1000.0;
@@ -176,8 +177,8 @@ pub(crate) fn scan_spike_shape<'y>(
     let made: RefCell<Vec<(Made, Option<Rc<Prepared>>)>> = RefCell::new(Vec::new());
     // The columns of the spikes on `axes` under `spike`, by reversal, with
     // their products against the fixed model.
-    let cols = |spike: [SpikeShape; 2],
-                axes: &dyn Fn(usize) -> bool,
+    let cols = |spike: PerAxis<SpikeShape>,
+                axes: &dyn Fn(Axis) -> bool,
                 rows: &[Option<Vec<f64>>]|
      -> Vec<Option<Rc<Prepared>>> {
         near.iter()
@@ -219,7 +220,7 @@ pub(crate) fn scan_spike_shape<'y>(
     let is_stick = |s: SpikeShape| matches!(s, SpikeShape::Stick { .. });
     let mut best = (shape.spike, f64::MAX);
     for &w in widths_deg {
-        let c = [SpikeShape::Decay { width_deg: w }; 2];
+        let c = PerAxis::both(SpikeShape::Decay { width_deg: w });
         let r = fixed.rss_with(&refs(&cols(c, &|_| true, &[])));
         if r < best.1 {
             best = (c, r);
@@ -227,9 +228,9 @@ pub(crate) fn scan_spike_shape<'y>(
     }
     // The rows of the axis last searched, for the next one's view of its
     // sticks.
-    let mut last: Option<(usize, Vec<Option<Vec<f64>>>)> = None;
-    for axis in 0..2usize {
-        let mine = spikes_of(Some(axis as u8));
+    let mut last: Option<(Axis, Vec<Option<Vec<f64>>>)> = None;
+    for axis in Axis::ALL {
+        let mine = spikes_of(Some(axis));
         if mine.is_empty() {
             continue;
         }
