@@ -2,7 +2,7 @@
 //! [`diagnose`], which turns observations into ranked findings.
 
 use ballbar_data::{Direction, Test};
-use ballbar_fit::{Analysis, Param, Term};
+use ballbar_fit::{Analysis, Term};
 use serde::{Deserialize, Serialize};
 
 use crate::finding::{Finding, Remedy, WhatIf};
@@ -79,17 +79,6 @@ impl<'a> Context<'a> {
     /// The name of axis 0 (A) or 1 (B).
     pub fn axis_name(&self, axis: usize) -> &str {
         &self.axis_names[axis.min(1)]
-    }
-
-    /// The standard error of a fitted parameter.
-    pub fn std_err(&self, p: Param) -> Option<f64> {
-        self.analysis
-            .fit
-            .parameters
-            .iter()
-            .find(|q| q.param == p)
-            .map(|q| q.std_err)
-            .filter(|s| s.is_finite())
     }
 
     /// Each run's residual (measured − model) as (θ in degrees, µm).

@@ -6,7 +6,7 @@
 //!
 //! The paper's three groups come first and use its wording.
 
-use ballbar_fit::{Param, SpikeShape, Term};
+use ballbar_fit::{SpikeShape, Term};
 
 use crate::engine::{Context, Observation, remedy, wrap_deg};
 use crate::finding::Category;
@@ -408,31 +408,37 @@ fn cyclic_error(cx: &Context<'_>) -> Vec<Observation> {
 }
 
 fn backlash(cx: &Context<'_>) -> Vec<Observation> {
-    let e = &cx.analysis.fit.errors;
+    let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
     let mut out = Vec::new();
     for axis in 0..2u8 {
-        let (pos, neg) = if axis == 0 {
-            (e.backlash_a_pos_um, e.backlash_a_neg_um)
+        let [pos, neg] = if axis == 0 {
+            [
+                (e.backlash_a_pos_um, se.backlash_a_pos_um),
+                (e.backlash_a_neg_um, se.backlash_a_neg_um),
+            ]
         } else {
-            (e.backlash_b_pos_um, e.backlash_b_neg_um)
+            [
+                (e.backlash_b_pos_um, se.backlash_b_pos_um),
+                (e.backlash_b_neg_um, se.backlash_b_neg_um),
+            ]
         };
-        let halves: Vec<(i8, f64)> =
-            [(1i8, pos), (-1, neg)].into_iter().filter_map(|(end, v)| Some((end, v?))).collect();
+        let halves: Vec<(i8, f64, Option<f64>)> = [(1i8, pos), (-1, neg)]
+            .into_iter()
+            .filter_map(|(end, (v, s))| Some((end, v?, s)))
+            .collect();
         if halves.is_empty() {
             continue;
         }
         let name = cx.axis_name(axis as usize);
         let mut values = Vec::new();
-        for &(end, v) in &halves {
+        for &(end, v, s) in &halves {
             let key = if end > 0 { "backlash_pos_um" } else { "backlash_neg_um" };
-            values.push(um(key, v, cx.std_err(Param::Backlash { axis, end })));
+            values.push(um(key, v, s));
         }
         // The paper enters the maximum value; its sign says whether to add
         // compensation or take some away.
-        let (_, worst) = halves
-            .iter()
-            .copied()
-            .fold((0, 0.0f64), |acc, h| if h.1.abs() > acc.1.abs() { h } else { acc });
+        let worst =
+            halves.iter().map(|h| h.1).fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
         let remedies = if worst >= 0.0 {
             vec![remedy(
                 format!(
@@ -468,14 +474,21 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
     out
 }
 
-fn spike_heights(cx: &Context<'_>, axis: usize) -> Vec<(i8, f64)> {
-    let e = &cx.analysis.fit.errors;
-    let (pos, neg) = if axis == 0 {
-        (e.reversal_spikes_a_pos_um, e.reversal_spikes_a_neg_um)
+/// Each reversal's spike height with its standard error, + end first.
+fn spike_heights(cx: &Context<'_>, axis: usize) -> Vec<(i8, f64, Option<f64>)> {
+    let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
+    let [pos, neg] = if axis == 0 {
+        [
+            (e.reversal_spikes_a_pos_um, se.reversal_spikes_a_pos_um),
+            (e.reversal_spikes_a_neg_um, se.reversal_spikes_a_neg_um),
+        ]
     } else {
-        (e.reversal_spikes_b_pos_um, e.reversal_spikes_b_neg_um)
+        [
+            (e.reversal_spikes_b_pos_um, se.reversal_spikes_b_pos_um),
+            (e.reversal_spikes_b_neg_um, se.reversal_spikes_b_neg_um),
+        ]
     };
-    [(1i8, pos), (-1, neg)].into_iter().filter_map(|(end, v)| Some((end, v?))).collect()
+    [(1i8, pos), (-1, neg)].into_iter().filter_map(|(end, (v, s))| Some((end, v?, s))).collect()
 }
 
 fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
@@ -488,9 +501,9 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
         let name = cx.axis_name(axis);
         let values = heights
             .iter()
-            .map(|&(end, v)| {
+            .map(|&(end, v, s)| {
                 let key = if end > 0 { "spike_pos_um" } else { "spike_neg_um" };
-                um(key, v, cx.std_err(Param::Spike { axis: axis as u8, end }))
+                um(key, v, s)
             })
             .collect();
         let worst =
@@ -544,7 +557,7 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
 fn squareness(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let Some(sq) = e.squareness_um_per_m else { return vec![] };
-    let se = cx.std_err(Param::Sin2).map(|s| 2.0 * s / (cx.radius_mm / 1000.0));
+    let se = cx.analysis.fit.errors_std_err.squareness_um_per_m;
     let (a, b) = (cx.axis_name(0), cx.axis_name(1));
     vec![Observation {
         axis: None,
@@ -572,7 +585,8 @@ fn squareness(cx: &Context<'_>) -> Vec<Observation> {
 fn scale_mismatch(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let Some(m) = e.scale_mismatch_um else { return vec![] };
-    let mut values = vec![um("scale_mismatch_um", m, cx.std_err(Param::Cos2).map(|s| 4.0 * s))];
+    let se = cx.analysis.fit.errors_std_err.scale_mismatch_um;
+    let mut values = vec![um("scale_mismatch_um", m, se)];
     if let (Some(a), Some(b)) = (e.scale_error_a_ppm, e.scale_error_b_ppm) {
         values.push(measured("scale_error_a_ppm", a, "ppm", None));
         values.push(measured("scale_error_b_ppm", b, "ppm", None));
@@ -600,16 +614,16 @@ fn scale_mismatch(cx: &Context<'_>) -> Vec<Observation> {
 }
 
 fn straightness(cx: &Context<'_>) -> Vec<Observation> {
-    let e = &cx.analysis.fit.errors;
+    let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
     let mut out = Vec::new();
-    for (axis, v, p) in [
-        (0usize, e.straightness_a_um, Param::StraightA),
-        (1, e.straightness_b_um, Param::StraightB),
+    for (axis, v, s) in [
+        (0usize, e.straightness_a_um, se.straightness_a_um),
+        (1, e.straightness_b_um, se.straightness_b_um),
     ] {
         let Some(v) = v else { continue };
         out.push(Observation {
             axis: Some(axis),
-            values: vec![um("straightness_um", v, cx.std_err(p))],
+            values: vec![um("straightness_um", v, s)],
             magnitude: v.abs(),
             term: Some(axis_term(Term::StraightnessA, Term::StraightnessB, axis)),
             causes: None,
@@ -632,8 +646,7 @@ fn straightness(cx: &Context<'_>) -> Vec<Observation> {
 fn servo_mismatch(cx: &Context<'_>) -> Vec<Observation> {
     let e = &cx.analysis.fit.errors;
     let Some(ms) = e.servo_mismatch_ms else { return vec![] };
-    let feed_mm_s = cx.feed_mm_per_min / 60.0;
-    let se = cx.std_err(Param::DirSin2).filter(|_| feed_mm_s > 0.0).map(|s| 2.0 * s / feed_mm_s);
+    let se = cx.analysis.fit.errors_std_err.servo_mismatch_ms;
     // Δt = 1/K_A − 1/K_B: the gain ratio that removes it at a usual K_A.
     let (lead, lag) = if ms > 0.0 {
         (cx.axis_name(1), cx.axis_name(0))
@@ -662,17 +675,16 @@ fn servo_mismatch(cx: &Context<'_>) -> Vec<Observation> {
 }
 
 fn lateral_play(cx: &Context<'_>) -> Vec<Observation> {
-    let e = &cx.analysis.fit.errors;
+    let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
     let mut out = Vec::new();
-    for (axis, v) in [(0usize, e.lateral_play_a_um), (1, e.lateral_play_b_um)] {
+    for (axis, v, s) in [
+        (0usize, e.lateral_play_a_um, se.lateral_play_a_um),
+        (1, e.lateral_play_b_um, se.lateral_play_b_um),
+    ] {
         let Some(v) = v else { continue };
         out.push(Observation {
             axis: Some(axis),
-            values: vec![um(
-                "lateral_play_um",
-                v,
-                cx.std_err(Param::LateralPlay { axis: axis as u8 }),
-            )],
+            values: vec![um("lateral_play_um", v, s)],
             magnitude: v.abs(),
             term: Some(if axis == 0 { Term::LateralPlayA } else { Term::LateralPlayB }),
             causes: None,
@@ -884,7 +896,12 @@ fn drift(cx: &Context<'_>) -> Vec<Observation> {
     vec![Observation {
         axis: None,
         values: vec![
-            measured("drift_um_per_min", rate, "µm/min", cx.std_err(Param::Drift)),
+            measured(
+                "drift_um_per_min",
+                rate,
+                "µm/min",
+                cx.analysis.fit.errors_std_err.drift_um_per_min,
+            ),
             um("drift_over_test_um", over_run, None),
         ],
         magnitude: over_run.abs(),

@@ -11,7 +11,7 @@ use crate::iso::{Fitted, RunPoints};
 use crate::kernels::{dot, min_max, recentred_min_max, sum};
 use crate::model::{Sample, Term};
 use crate::report::{Correlation, TermReport};
-use crate::solve::Solution;
+use crate::solve::{Solution, Statistics};
 
 /// Each run's samples, consecutive in the design (`run_of` gives each
 /// sample's run).
@@ -27,8 +27,10 @@ pub(crate) fn run_ranges(run_of: &[usize], runs: usize) -> Vec<Range<usize>> {
 /// What the report of the terms reads: the final fit, its runs and where
 /// their samples lie in the design, and why a term is not reported.
 pub(crate) struct Inputs<'a> {
-    /// The final fit, its columns still in it.
+    /// The final fit's coefficients.
     pub sol: &'a Solution,
+    /// Its statistics, the columns still in them.
+    pub stats: &'a Statistics,
     /// The runs, each with its own geometric circle from the ISO evaluation.
     pub runs: &'a [RunPoints],
     /// See `runs`.
@@ -49,8 +51,8 @@ pub(crate) struct Inputs<'a> {
 /// The report of every term not excluded, in [`Term::ALL`]'s order: the
 /// identifiable ones with their influence, what-if, rank and share.
 pub(crate) fn term_reports(i: &Inputs<'_>) -> Vec<TermReport> {
-    let sol = i.sol;
-    let structure = Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
+    let (sol, stats) = (i.sol, i.stats);
+    let structure = Structure { params: &sol.params, inflation: &stats.vif, corr: &stats.corr };
     let what_if = WhatIf::new(i.runs, i.own_circles, i.samples, i.ranges);
     let not_reported = |term: Term, reason: String| TermReport {
         term,
@@ -84,7 +86,7 @@ pub(crate) fn term_reports(i: &Inputs<'_>) -> Vec<TermReport> {
             terms.push(not_reported(term, reason));
             continue;
         }
-        let e = contribution(sol, term, &mut c);
+        let e = contribution(sol, stats, term, &mut c);
         terms.push(TermReport {
             term,
             identifiable: true,
@@ -126,13 +128,13 @@ fn rank(terms: &mut [TermReport]) {
 /// Adds the term's contribution at each sample, from the final design, to
 /// `out` (zero on entry; the caller zeroes the range again after use), and
 /// returns the range of samples outside which it is zero.
-fn contribution(sol: &Solution, term: Term, out: &mut [f64]) -> Range<usize> {
+fn contribution(sol: &Solution, stats: &Statistics, term: Term, out: &mut [f64]) -> Range<usize> {
     let (mut lo, mut hi) = (out.len(), 0);
     for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
-        let e = sol.extents[j].clone();
+        let e = stats.extents[j].clone();
         if p.term() == term && !e.is_empty() {
             (lo, hi) = (lo.min(e.start), hi.max(e.end));
-            let col = &sol.columns[j];
+            let col = &stats.columns[j];
             for &(a, b) in col.sup() {
                 col.add_scaled_to(a, b, *c, out);
             }

@@ -39,11 +39,12 @@ mod values;
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
-pub use model::{Param, Recipe, SpikeShape, Term};
+pub use model::{SpikeShape, Term};
 pub use pipeline::AnalysisPlan;
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
 pub use report::{
-    Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
+    Analysis, CentreAxis, CyclicPart, CyclicValues, ErrorValues, FitReport, FittedParameter,
+    ModelTrace, ReversalEnd, TermReport,
 };
 
 /// Analyses a test: the ISO evaluation and the error-term fit.

@@ -129,10 +129,10 @@ impl Term {
     }
 }
 
-/// One column of the design: a parameter of the model.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
-pub enum Param {
+/// One column of the design: a parameter of the model (the report names
+/// it by its term: `report::FittedParameter`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Param {
     /// Radius offset of one run.
     Radius {
         /// The run: +1 CCW, −1 CW.
@@ -564,8 +564,8 @@ pub(crate) fn cyclic_columns(
 
 /// The recipe: which parameters a test can identify, and why the others
 /// are left out. Pure data, decided before any numerics.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Recipe {
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Recipe {
     /// The parameters fitted, in column order.
     pub params: Vec<Param>,
     /// Terms left out, with the reason.

@@ -15,16 +15,101 @@ use crate::values::mean2;
 
 /// A fitted parameter with its standard error: one coefficient of the
 /// model's design (`docs/fit.md`, "The error model"), in the model's sign
-/// (not Renishaw's: [`ErrorValues`] carries those).
+/// (not Renishaw's: [`ErrorValues`] carries those), named by its term and,
+/// where the term has several, which of them: its run, its axis (the
+/// centre's), its reversal or its part (a cyclic error's sine or cosine).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FittedParameter {
-    /// Which parameter.
-    pub param: Param,
-    /// Its coefficient: µm of radial deviation per unit of its basis
-    /// function, or µm/min for drift.
+    /// The term it belongs to.
+    pub term: Term,
+    /// The run, for the radius, centre and cyclic terms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<Direction>,
+    /// The axis, for the centre.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<CentreAxis>,
+    /// The reversal, for backlash and spikes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<ReversalEnd>,
+    /// The part, for cyclic errors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub part: Option<CyclicPart>,
+    /// Its coefficient, in `unit`: radial deviation per unit of its basis
+    /// function.
     pub value: f64,
     /// Its standard error, same unit.
     pub std_err: f64,
+    /// `µm`, or `µm/min` for drift.
+    pub unit: String,
+}
+
+/// The axis of a centre coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreAxis {
+    /// Along A.
+    A,
+    /// Along B.
+    B,
+}
+
+/// The reversal of an axis: at its + end or its − end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ReversalEnd {
+    /// At the + end (+A at θ = 0°, +B at 90°).
+    #[serde(rename = "+")]
+    Plus,
+    /// At the − end.
+    #[serde(rename = "-")]
+    Minus,
+}
+
+/// The sine or cosine part of a cyclic error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CyclicPart {
+    /// The coefficient of `sin(2πx/p)`.
+    Sin,
+    /// The coefficient of `cos(2πx/p)`.
+    Cos,
+}
+
+impl FittedParameter {
+    /// The report of parameter `p`, its coefficient and standard error.
+    pub(crate) fn new(p: Param, value: f64, std_err: f64) -> FittedParameter {
+        let run = |d: i8| Some(if d > 0 { Direction::Ccw } else { Direction::Cw });
+        let end = |e: i8| Some(if e > 0 { ReversalEnd::Plus } else { ReversalEnd::Minus });
+        let (run, axis, end, part) = match p {
+            Param::Radius { d } => (run(d), None, None, None),
+            Param::CentreA { d } => (run(d), Some(CentreAxis::A), None, None),
+            Param::CentreB { d } => (run(d), Some(CentreAxis::B), None, None),
+            Param::Backlash { end: e, .. } | Param::Spike { end: e, .. } => {
+                (None, None, end(e), None)
+            }
+            Param::Cyclic { d, cos, .. } => {
+                (run(d), None, None, Some(if cos { CyclicPart::Cos } else { CyclicPart::Sin }))
+            }
+            Param::Cos2
+            | Param::Sin2
+            | Param::DirSin2
+            | Param::StraightA
+            | Param::StraightB
+            | Param::Sin4
+            | Param::LateralPlay { .. }
+            | Param::Drift => (None, None, None, None),
+        };
+        let unit = if p == Param::Drift { "µm/min" } else { "µm" };
+        FittedParameter {
+            term: p.term(),
+            run,
+            axis,
+            end,
+            part,
+            value,
+            std_err,
+            unit: unit.to_string(),
+        }
+    }
 }
 
 /// One term's standing: identifiable or not, its influence, its rank.
@@ -71,14 +156,14 @@ impl From<identify::Trade> for Correlation {
 
 /// Cyclic error of one axis in one run.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CyclicValues {
+pub struct CyclicValues<T = f64> {
     /// Amplitude of `A·sin(2πx/p + φ)` along the axis, µm.
-    pub amplitude_um: f64,
+    pub amplitude_um: T,
     /// Phase φ, degrees in [0, 360), position x from the test centre.
-    pub phase_deg: f64,
+    pub phase_deg: T,
     /// Peak-to-valley of its contribution to the trace in that run, µm
     /// (Renishaw's `AF_CYCLIC_ERROR_*`).
-    pub peak_to_valley_um: f64,
+    pub peak_to_valley_um: T,
 }
 
 /// The error values in the units and signs Renishaw writes
@@ -86,107 +171,190 @@ pub struct CyclicValues {
 /// test does not identify is absent (`None`, and left out of JSON); its
 /// term's [`TermReport`] says why.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ErrorValues {
+pub struct ErrorValues<T = f64> {
     /// Mean centre along A over the runs, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub centre_offset_a_um: Option<f64>,
+    pub centre_offset_a_um: Option<T>,
     /// Mean centre along B over the runs, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub centre_offset_b_um: Option<f64>,
+    pub centre_offset_b_um: Option<T>,
     /// Centre shift CW − CCW along A, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_a_shift_um: Option<f64>,
+    pub offset_a_shift_um: Option<T>,
     /// Centre shift CW − CCW along B, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset_b_shift_um: Option<f64>,
+    pub offset_b_shift_um: Option<T>,
     /// Radius change CW − CCW, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub radius_change_um: Option<f64>,
+    pub radius_change_um: Option<T>,
     /// Global scale: the mean radius offset, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub global_scale_um: Option<f64>,
+    pub global_scale_um: Option<T>,
     /// Scale mismatch `(s_A − s_B)·2R = 4·c2`, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_mismatch_um: Option<f64>,
+    pub scale_mismatch_um: Option<T>,
     /// Scale error of A, `(r₀ + mismatch/4)/R` with r₀ the global scale,
     /// ppm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_error_a_ppm: Option<f64>,
+    pub scale_error_a_ppm: Option<T>,
     /// Scale error of B, `(r₀ − mismatch/4)/R`, ppm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub scale_error_b_ppm: Option<f64>,
+    pub scale_error_b_ppm: Option<T>,
     /// Squareness `−2·s2/R`, µm/m: Renishaw's sign, so positive is an obtuse
     /// angle between +A and +B (`docs/conventions.md`, "Squareness").
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub squareness_um_per_m: Option<f64>,
+    pub squareness_um_per_m: Option<T>,
     /// Straightness of A, µm: −δ for the bow δ of the model's
     /// `−(δ/4)·sin 3θ` (Renishaw's sign).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub straightness_a_um: Option<f64>,
+    pub straightness_a_um: Option<T>,
     /// Straightness of B, µm: −δ for the bow δ of `(δ/4)·cos 3θ`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub straightness_b_um: Option<f64>,
+    pub straightness_b_um: Option<T>,
     /// Servo mismatch `2·m2/F` (F in mm/s), ms: the lag of A less that of
     /// B (`docs/conventions.md`, "Servo mismatch").
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub servo_mismatch_ms: Option<f64>,
+    pub servo_mismatch_ms: Option<T>,
     /// The sin 4θ coefficient, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sin_4_theta_um: Option<f64>,
+    pub sin_4_theta_um: Option<T>,
     /// Backlash of A at the +A and −A reversals, µm: the lost motion,
     /// positive when the trace steps from inside to outside in the
     /// direction of travel (`docs/conventions.md`, "Backlash sign").
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_a_pos_um: Option<f64>,
+    pub backlash_a_pos_um: Option<T>,
     /// See `backlash_a_pos_um`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_a_neg_um: Option<f64>,
+    pub backlash_a_neg_um: Option<T>,
     /// Backlash of B at the +B and −B reversals, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_b_pos_um: Option<f64>,
+    pub backlash_b_pos_um: Option<T>,
     /// See `backlash_b_pos_um`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub backlash_b_neg_um: Option<f64>,
+    pub backlash_b_neg_um: Option<T>,
     /// Lateral play of A: the coefficient of `½·d·|cos θ|`, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lateral_play_a_um: Option<f64>,
+    pub lateral_play_a_um: Option<T>,
     /// Lateral play of B: the coefficient of `½·d·|sin θ|`, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lateral_play_b_um: Option<f64>,
+    pub lateral_play_b_um: Option<T>,
     /// Reversal spike height at the +A / −A reversal, µm, outward positive.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_a_pos_um: Option<f64>,
+    pub reversal_spikes_a_pos_um: Option<T>,
     /// See `reversal_spikes_a_pos_um`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_a_neg_um: Option<f64>,
+    pub reversal_spikes_a_neg_um: Option<T>,
     /// Reversal spike height at the +B / −B reversal, µm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_b_pos_um: Option<f64>,
+    pub reversal_spikes_b_pos_um: Option<T>,
     /// See `reversal_spikes_b_pos_um`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reversal_spikes_b_neg_um: Option<f64>,
+    pub reversal_spikes_b_neg_um: Option<T>,
     /// Cyclic pitch of A found by the pitch search, mm; absent when no
     /// cyclic error of A is fitted.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_pitch_a_mm: Option<f64>,
+    pub cyclic_pitch_a_mm: Option<T>,
     /// Cyclic pitch of B, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_pitch_b_mm: Option<f64>,
+    pub cyclic_pitch_b_mm: Option<T>,
     /// Cyclic error of A in the CCW (forward) and CW (reverse) runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_a_fwd: Option<CyclicValues>,
+    pub cyclic_a_fwd: Option<CyclicValues<T>>,
     /// See `cyclic_a_fwd`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_a_rev: Option<CyclicValues>,
+    pub cyclic_a_rev: Option<CyclicValues<T>>,
     /// Cyclic error of B, forward.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_b_fwd: Option<CyclicValues>,
+    pub cyclic_b_fwd: Option<CyclicValues<T>>,
     /// Cyclic error of B, reverse.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub cyclic_b_rev: Option<CyclicValues>,
+    pub cyclic_b_rev: Option<CyclicValues<T>>,
     /// Drift, µm/min, time from each run's middle sample.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub drift_um_per_min: Option<f64>,
+    pub drift_um_per_min: Option<T>,
+}
+
+impl<T> ErrorValues<T> {
+    /// The same members, each mapped by `f`; a member is absent where `f`
+    /// gives none (a cyclic run's where any of its three does).
+    pub(crate) fn map<U>(&self, f: impl Fn(&T) -> Option<U>) -> ErrorValues<U> {
+        // Every member named, so that a new one is not left out unseen.
+        let ErrorValues {
+            centre_offset_a_um,
+            centre_offset_b_um,
+            offset_a_shift_um,
+            offset_b_shift_um,
+            radius_change_um,
+            global_scale_um,
+            scale_mismatch_um,
+            scale_error_a_ppm,
+            scale_error_b_ppm,
+            squareness_um_per_m,
+            straightness_a_um,
+            straightness_b_um,
+            servo_mismatch_ms,
+            sin_4_theta_um,
+            backlash_a_pos_um,
+            backlash_a_neg_um,
+            backlash_b_pos_um,
+            backlash_b_neg_um,
+            lateral_play_a_um,
+            lateral_play_b_um,
+            reversal_spikes_a_pos_um,
+            reversal_spikes_a_neg_um,
+            reversal_spikes_b_pos_um,
+            reversal_spikes_b_neg_um,
+            cyclic_pitch_a_mm,
+            cyclic_pitch_b_mm,
+            cyclic_a_fwd,
+            cyclic_a_rev,
+            cyclic_b_fwd,
+            cyclic_b_rev,
+            drift_um_per_min,
+        } = self;
+        let o = |x: &Option<T>| x.as_ref().and_then(&f);
+        let c = |x: &Option<CyclicValues<T>>| {
+            let x = x.as_ref()?;
+            Some(CyclicValues {
+                amplitude_um: f(&x.amplitude_um)?,
+                phase_deg: f(&x.phase_deg)?,
+                peak_to_valley_um: f(&x.peak_to_valley_um)?,
+            })
+        };
+        ErrorValues {
+            centre_offset_a_um: o(centre_offset_a_um),
+            centre_offset_b_um: o(centre_offset_b_um),
+            offset_a_shift_um: o(offset_a_shift_um),
+            offset_b_shift_um: o(offset_b_shift_um),
+            radius_change_um: o(radius_change_um),
+            global_scale_um: o(global_scale_um),
+            scale_mismatch_um: o(scale_mismatch_um),
+            scale_error_a_ppm: o(scale_error_a_ppm),
+            scale_error_b_ppm: o(scale_error_b_ppm),
+            squareness_um_per_m: o(squareness_um_per_m),
+            straightness_a_um: o(straightness_a_um),
+            straightness_b_um: o(straightness_b_um),
+            servo_mismatch_ms: o(servo_mismatch_ms),
+            sin_4_theta_um: o(sin_4_theta_um),
+            backlash_a_pos_um: o(backlash_a_pos_um),
+            backlash_a_neg_um: o(backlash_a_neg_um),
+            backlash_b_pos_um: o(backlash_b_pos_um),
+            backlash_b_neg_um: o(backlash_b_neg_um),
+            lateral_play_a_um: o(lateral_play_a_um),
+            lateral_play_b_um: o(lateral_play_b_um),
+            reversal_spikes_a_pos_um: o(reversal_spikes_a_pos_um),
+            reversal_spikes_a_neg_um: o(reversal_spikes_a_neg_um),
+            reversal_spikes_b_pos_um: o(reversal_spikes_b_pos_um),
+            reversal_spikes_b_neg_um: o(reversal_spikes_b_neg_um),
+            cyclic_pitch_a_mm: o(cyclic_pitch_a_mm),
+            cyclic_pitch_b_mm: o(cyclic_pitch_b_mm),
+            cyclic_a_fwd: c(cyclic_a_fwd),
+            cyclic_a_rev: c(cyclic_a_rev),
+            cyclic_b_fwd: c(cyclic_b_fwd),
+            cyclic_b_rev: c(cyclic_b_rev),
+            drift_um_per_min: o(drift_um_per_min),
+        }
+    }
 }
 
 impl ErrorValues {
@@ -230,6 +398,10 @@ pub struct FitReport {
     pub terms: Vec<TermReport>,
     /// The error values in Renishaw's conventions.
     pub errors: ErrorValues,
+    /// The standard error of each of `errors`, same member and unit
+    /// (absent where the value is, and for the cyclic pitches, which a
+    /// search finds).
+    pub errors_std_err: ErrorValues,
     /// RMS of the residual, µm.
     pub residual_rms_um: f64,
     /// Condition number of the design with unit-norm columns.
@@ -313,6 +485,7 @@ mod tests {
                 term(Term::ServoMismatch, Some(3)),
             ],
             errors: ErrorValues::default(),
+            errors_std_err: ErrorValues::default(),
             residual_rms_um: 0.0,
             condition_number: 1.0,
             spike_shape: [SpikeShape::Decay { width_deg: 1.0 }; 2],

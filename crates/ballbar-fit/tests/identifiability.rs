@@ -131,9 +131,10 @@ fn sparse_samples_cannot_see_a_spike_between_them() {
     assert!(a.fit.errors.reversal_spikes_a_pos_um.is_none());
     // What the samples do support is still measured.
     let sq = a.fit.errors.squareness_um_per_m.unwrap();
-    let s2 = a.fit.parameters.iter().find(|p| p.param == ballbar_fit::Param::Sin2).unwrap();
+    let s2 = a.fit.parameters.iter().find(|p| p.term == Term::Squareness).unwrap();
     // squareness = −2·s2/R with R = 0.1 m, so its standard error is 20·σ(s2).
-    let sigma = 2.0 * s2.std_err / 0.1;
+    let sigma = a.fit.errors_std_err.squareness_um_per_m.unwrap();
+    assert_eq!(sigma.to_bits(), (2.0 * s2.std_err / 0.1).to_bits());
     assert!(sigma < 2.0 && (sq + 30.0).abs() < 4.0 * sigma, "squareness {sq} ± {sigma}");
 }
 
@@ -160,7 +161,7 @@ fn too_few_samples_fit_the_set_up_and_say_why_the_rest_is_not_fitted() {
         let why = r.reason.as_deref().unwrap_or("");
         assert!(why.contains("the CCW run has 10") || why.contains("reversal"), "{r:?}");
     }
-    assert!(a.fit.parameters.iter().all(|p| matches!(p.param.term(), Term::Radius | Term::Centre)));
+    assert!(a.fit.parameters.iter().all(|p| matches!(p.term, Term::Radius | Term::Centre)));
     // Four samples are too few even for a circle.
     let e = analyse(&few_samples(4), &AnalysisConfig::default()).unwrap_err();
     assert!(matches!(e, FitError::TooFewForCircle { samples: 4, needed: 5, .. }), "{e}");

@@ -114,21 +114,23 @@ fn fit_planned(
 ) -> Result<Analysis, FitError> {
     let (iso, own_circles) = evaluate(test, runs, plan.config.minimum_zone)?;
     let mut fit = steps::Fit::new(plan, test, runs, y);
-    let base = fit.base_fit()?;
+    let base_residual = fit.base_fit()?;
     // The runs' cos θ and sin θ (borrowed), from which the pitch and lag
     // searches make each axis's projections.
     let unlagged = fit.fits(Kind::Cyclic).then(|| Unlagged::of_runs(runs));
-    let pitches = fit.search_pitches(unlagged.as_ref(), &base.residual);
-    fit.search_lag(unlagged.as_ref(), &base.residual, pitches);
-    drop((unlagged, base));
+    let pitches = fit.search_pitches(unlagged.as_ref(), &base_residual);
+    fit.search_lag(unlagged.as_ref(), &base_residual, pitches);
+    drop((unlagged, base_residual));
     fit.search_spikes()?;
     fit.refine_take_up()?;
-    let steps::Final { mut sol, shape, not_identifiable, flagged } = fit.identify()?;
+    let steps::Final { sol, residual, mut stats, shape, not_identifiable, flagged } =
+        fit.identify()?;
 
     let samples = &plan.samples[..];
     let ranges = run_ranges(&plan.run_of, runs.len());
     let terms = term_reports(&Inputs {
         sol: &sol,
+        stats: &stats,
         runs,
         own_circles: &own_circles,
         samples,
@@ -137,30 +139,28 @@ fn fit_planned(
         not_identifiable: &not_identifiable,
         flagged: &flagged,
     });
-    let mut errors = error_values(test, &sol, runs, &ranges, &shape, pitches);
-    withhold_traded_set_up(&mut errors, &flagged);
+    let mut estimates = error_values(test, &sol, &stats, runs, &ranges, &shape, pitches);
+    withhold_traded_set_up(&mut estimates, &flagged);
+    let errors = estimates.map(|e| Some(e.v));
+    let errors_std_err = estimates.map(|e| e.std_err(&stats.corr));
     // Only the residual is read from here on: the columns go before the
     // model traces are made.
-    (sol.columns, sol.extents) = (Vec::new(), Vec::new());
+    (stats.columns, stats.extents) = (Vec::new(), Vec::new());
     let model_trace = runs
         .iter()
         .zip(&ranges)
         .map(|(r, at)| ModelTrace {
             direction: r.direction,
             angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),
-            model_um: y[at.clone()]
-                .iter()
-                .zip(&sol.residual[at.clone()])
-                .map(|(a, e)| a - e)
-                .collect(),
+            model_um: y[at.clone()].iter().zip(&residual[at.clone()]).map(|(a, e)| a - e).collect(),
             measured_um: r.dev_um.clone(),
         })
         .collect();
     let parameters = sol
         .params
         .iter()
-        .zip(sol.coef.iter().zip(&sol.std_err))
-        .map(|(p, (v, e))| FittedParameter { param: *p, value: *v, std_err: *e })
+        .zip(sol.coef.iter().zip(&stats.std_err))
+        .map(|(p, (v, e))| FittedParameter::new(*p, *v, *e))
         .collect();
     Ok(Analysis {
         iso230_4: iso,
@@ -168,8 +168,9 @@ fn fit_planned(
             parameters,
             terms,
             errors,
-            residual_rms_um: sol.rms,
-            condition_number: sol.condition,
+            errors_std_err,
+            residual_rms_um: stats.rms,
+            condition_number: stats.condition,
             spike_shape: shape.spike,
             lag_deg: shape.lag.rad.to_degrees(),
             samples: samples.len(),

@@ -11,7 +11,7 @@ use crate::identify;
 use crate::iso::RunPoints;
 use crate::model::{Lag, Param, Shape, Term};
 use crate::search::{Unlagged, scan_lag, scan_pitch, scan_spike_shape, spike_reach};
-use crate::solve::{Base, Columns, Solution, Stats, solve_with};
+use crate::solve::{Base, Columns, Solution, Statistics, Stats, solve_with};
 use crate::values::value;
 
 /// The fit between its steps: the shape constants found so far, the
@@ -36,8 +36,12 @@ pub(super) struct Fit<'a, 'y> {
 
 /// What the fit ends with.
 pub(super) struct Final {
-    /// The final solve, with its standard errors, condition and columns.
+    /// The final solve's coefficients.
     pub sol: Solution,
+    /// Its residual, µm.
+    pub residual: Vec<f64>,
+    /// Its standard errors, condition and columns.
+    pub stats: Statistics,
     /// The shape constants found.
     pub shape: Shape,
     /// Terms the test does not identify, with the reason.
@@ -85,9 +89,9 @@ impl<'a, 'y> Fit<'a, 'y> {
     /// Step 1, the base fit: the geometry-only columns with the plain
     /// backlash steps, solved twice, the second time with the take-up zone
     /// of the lost motion the first found. Sets the lost motion of the
-    /// shape; returns the solution, whose residual the pitch and lag
-    /// searches score.
-    pub(super) fn base_fit(&mut self) -> Result<Solution, FitError> {
+    /// shape; returns the residual, which the pitch and lag searches
+    /// score.
+    pub(super) fn base_fit(&mut self) -> Result<Vec<f64>, FitError> {
         let backlash: Vec<Param> =
             self.extra.iter().copied().filter(|p| kind(p) == Kind::Backlash).collect();
         let (base, samples) = (&self.plan.base, &self.plan.samples[..]);
@@ -114,7 +118,7 @@ impl<'a, 'y> Fit<'a, 'y> {
             Stats::Fast,
         )?;
         take_up(&sol, &mut self.shape);
-        Ok(sol)
+        sol.residual.ok_or(FitError::Numerical { what: "the base fit's residual" })
     }
 
     /// Step 2, the pitch search: the cyclic pitch of each axis with cyclic
@@ -244,9 +248,9 @@ impl<'a, 'y> Fit<'a, 'y> {
         let samples = &self.plan.samples[..];
         let mut flagged = self.plan.flagged.clone();
         let mut rebuilt: Option<Base> = None;
-        let sol = loop {
+        let (sol, stats, residual) = loop {
             let b = rebuilt.as_ref().unwrap_or(&self.plan.base);
-            let sol = solve_with(
+            let mut sol = solve_with(
                 b,
                 &self.extra,
                 samples,
@@ -255,17 +259,23 @@ impl<'a, 'y> Fit<'a, 'y> {
                 &mut self.cache,
                 Stats::Full,
             )?;
+            let (Some(stats), Some(residual)) = (sol.stats.take(), sol.residual.take()) else {
+                return Err(FitError::Numerical { what: "the final solve's statistics" });
+            };
             // Only the shaped columns act locally; a smooth geometry column
             // reaches every sample of its run.
             let thin =
                 sol.params.iter().enumerate().filter(|(_, p)| is_shaped(p)).find_map(|(j, p)| {
-                    let n = sol.columns[j].support_up_to(identify::MIN_SUPPORT);
+                    let n = stats.columns[j].support_up_to(identify::MIN_SUPPORT);
                     (n < identify::MIN_SUPPORT).then(|| (p.term(), identify::too_few(n)))
                 });
-            let s =
-                identify::Structure { params: &sol.params, inflation: &sol.vif, corr: &sol.corr };
+            let s = identify::Structure {
+                params: &sol.params,
+                inflation: &stats.vif,
+                corr: &stats.corr,
+            };
             let Some((term, reason)) = thin.or_else(|| settle(&s, &mut flagged)) else {
-                break sol;
+                break (sol, stats, residual);
             };
             self.not_identifiable.push((term, reason));
             if self.extra.iter().any(|p| p.term() == term) {
@@ -278,9 +288,10 @@ impl<'a, 'y> Fit<'a, 'y> {
                 rebuilt = Some(new);
             }
         };
-        // The final design's columns are in the solution; nothing else
+        // The final design's columns are in the statistics; nothing else
         // cached is needed.
-        Ok(Final { sol, shape: self.shape, not_identifiable: self.not_identifiable, flagged })
+        let not_identifiable = self.not_identifiable;
+        Ok(Final { sol, residual, stats, shape: self.shape, not_identifiable, flagged })
     }
 }
 

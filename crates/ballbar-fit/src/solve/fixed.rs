@@ -357,8 +357,8 @@ mod tests {
                 (
                     fast.coef,
                     full.coef,
-                    full.residual,
-                    full.std_err,
+                    full.residual.unwrap(),
+                    full.stats.unwrap().std_err,
                     fixed.rss,
                     w,
                     fixed.rows(&[3, 4, 700]),

@@ -6,14 +6,14 @@
 
 use faer::Mat;
 
-use super::base::{Base, Design, design};
+use super::base::{Base, design};
 use super::cache::Col;
 use super::condition::{condition_of, upper_inverse};
 use super::products::Products;
 use super::stored::{Stored, within};
-use super::{Solution, Stats};
+use super::{Solution, Statistics, Stats};
 use crate::error::FitError;
-use crate::kernels::{Dot, dot, sub_scaled};
+use crate::kernels::{Dot, sub_scaled};
 use crate::model::Param;
 
 /// What [`cholesky`] does with a near-dependent column: one whose pivot
@@ -328,29 +328,15 @@ pub(super) fn solve_qr(
                 });
             }
         }
-        let rss: f64 = dot(&residual, &residual);
-        let ((std_err, corr, vif), condition) = if stats == Stats::Full {
-            (std_errors(r.as_ref(), &norms, rss, n), condition_of(r.as_ref())?)
-        } else {
-            ((vec![f64::NAN; k], Vec::new(), Vec::new()), f64::NAN)
-        };
         let params: Vec<Param> = base.params.iter().chain(&extra).copied().collect();
         // The columns go out only with the final solution (for contributions).
-        let Design { columns, extents } =
-            if stats == Stats::Full { design(base, &ecols) } else { Design::default() };
-        return Ok(Solution {
-            columns,
-            extents,
-            params,
-            coef,
-            std_err,
-            corr,
-            vif,
-            rms: (rss / n as f64).sqrt(),
-            residual,
-            condition,
-            dropped,
-        });
+        let stats = if stats == Stats::Full {
+            let condition = condition_of(r.as_ref())?;
+            Some(Statistics::new(r.as_ref(), &norms, &residual, condition, design(base, &ecols)))
+        } else {
+            None
+        };
+        return Ok(Solution { params, coef, dropped, residual: Some(residual), stats });
     }
 }
 

@@ -65,33 +65,63 @@ use crate::model::{Param, Sample, Shape};
 /// Whether a solve also computes standard errors and the condition number.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Stats {
-    /// Coefficients only, the residual left empty and the RMS NaN (solves
-    /// whose coefficients shape the next one).
+    /// Coefficients only (solves whose coefficients shape the next one);
+    /// the residual only where the solve made it anyway (QR).
     Coefficients,
-    /// Coefficients and residual only (intermediate solves).
+    /// Coefficients and residual (intermediate solves).
     Fast,
-    /// Also standard errors and condition (the final solve).
+    /// Also the statistics (the final solve).
     Full,
 }
 
-/// The numeric result of one linear solve.
+/// The numeric result of one linear solve: what each [`Stats`] asks for,
+/// and nothing standing in for what it does not.
 #[derive(Clone, Debug)]
 pub(crate) struct Solution {
     pub params: Vec<Param>,
     pub coef: Vec<f64>,
+    /// Parameters left out as numerically dependent.
+    pub dropped: Vec<Param>,
+    /// `y` less the model at every sample, µm: for [`Stats::Fast`] and
+    /// [`Stats::Full`].
+    pub residual: Option<Vec<f64>>,
+    /// For [`Stats::Full`] only.
+    pub stats: Option<Statistics>,
+}
+
+/// What the final solve adds to its coefficients.
+#[derive(Clone, Debug)]
+pub(crate) struct Statistics {
     pub std_err: Vec<f64>,
-    /// The coefficients' correlation matrix (`k × k`, row-major; empty but
-    /// for [`Stats::Full`]).
+    /// The coefficients' correlation matrix (`k × k`, row-major).
     pub corr: Vec<f64>,
     pub vif: Vec<f64>,
-    pub residual: Vec<f64>,
+    /// RMS of the residual, µm.
     pub rms: f64,
     pub condition: f64,
-    pub dropped: Vec<Param>,
     /// The design's columns (unscaled, shared), for contributions.
     pub columns: Vec<Arc<Stored>>,
     /// The sample range outside which each column is zero.
     pub extents: Vec<std::ops::Range<usize>>,
+}
+
+impl Statistics {
+    /// The statistics of a solve whose unit-norm design has the R factor
+    /// `r` (columns of norm `norms`), the explicit `residual` and the
+    /// condition number `condition`, with its design's columns.
+    fn new(
+        r: faer::MatRef<'_, f64>,
+        norms: &[f64],
+        residual: &[f64],
+        condition: f64,
+        design: Design,
+    ) -> Statistics {
+        let n = residual.len();
+        let rss = dot(residual, residual);
+        let (std_err, corr, vif) = std_errors(r, norms, rss, n);
+        let Design { columns, extents } = design;
+        Statistics { std_err, corr, vif, rms: (rss / n as f64).sqrt(), condition, columns, extents }
+    }
 }
 
 /// Least squares of `y` on the base and the `extra` columns, by the
@@ -125,33 +155,15 @@ pub(crate) fn solve_with<'y>(
                 return Ok(Solution {
                     params,
                     coef: ne.coef,
-                    std_err: vec![f64::NAN; ne.k],
-                    corr: Vec::new(),
-                    vif: Vec::new(),
-                    rms: f64::NAN,
-                    residual: Vec::new(),
-                    condition: f64::NAN,
                     dropped,
-                    columns: Vec::new(),
-                    extents: Vec::new(),
+                    residual: None,
+                    stats: None,
                 });
             }
             let mut residual = ne.residual(base, &ecols, y);
             if stats == Stats::Fast {
-                let rss: f64 = dot(&residual, &residual);
-                return Ok(Solution {
-                    params,
-                    coef: ne.coef,
-                    std_err: vec![f64::NAN; ne.k],
-                    corr: Vec::new(),
-                    vif: Vec::new(),
-                    rms: (rss / n as f64).sqrt(),
-                    residual,
-                    condition: f64::NAN,
-                    dropped,
-                    columns: Vec::new(),
-                    extents: Vec::new(),
-                });
+                let residual = Some(residual);
+                return Ok(Solution { params, coef: ne.coef, dropped, residual, stats: None });
             }
             // The reported fit: Lᵀ is the R of the unit-norm design's QR.
             // Where its condition κ is at most 1e4 (κ²·ε ≤ 2·10⁻⁸), one
@@ -162,23 +174,11 @@ pub(crate) fn solve_with<'y>(
             let condition = condition_of_gram(&ne.g, k)?;
             if condition <= 1e4 {
                 ne.refine(base, &ecols, &mut residual);
-                let rss: f64 = dot(&residual, &residual);
                 let norms: Vec<f64> = ne.scale.iter().map(|s| 1.0 / s).collect();
-                let Design { columns, extents } = design(base, &ecols);
-                let (std_err, corr, vif) = std_errors(r.as_ref(), &norms, rss, n);
-                return Ok(Solution {
-                    params,
-                    std_err,
-                    corr,
-                    vif,
-                    coef: ne.coef,
-                    rms: (rss / n as f64).sqrt(),
-                    residual,
-                    condition,
-                    dropped,
-                    columns,
-                    extents,
-                });
+                let stats =
+                    Statistics::new(r.as_ref(), &norms, &residual, condition, design(base, &ecols));
+                let (residual, stats) = (Some(residual), Some(stats));
+                return Ok(Solution { params, coef: ne.coef, dropped, residual, stats });
             }
         }
     }
@@ -234,16 +234,19 @@ mod tests {
         let qr = solve_qr(&base, extra, ecols, &y, Vec::new(), Stats::Full).unwrap();
         assert_eq!(fast.params, full.params);
         assert_eq!(qr.params, full.params);
-        assert!(full.condition < 1e4, "the normal-equation path is taken: κ {}", full.condition);
+        let (fs, qs) = (full.stats.as_ref().unwrap(), qr.stats.as_ref().unwrap());
+        assert!(fast.stats.is_none() && fs.condition < 1e4, "the normal path: κ {}", fs.condition);
         for ((a, b), c) in fast.coef.iter().zip(&full.coef).zip(&qr.coef) {
             assert!((a - c).abs() < 1e-9 && (b - c).abs() < 1e-11, "{a}, {b} vs QR {c}");
         }
-        for (a, b) in full.std_err.iter().zip(&qr.std_err) {
+        for (a, b) in fs.std_err.iter().zip(&qs.std_err) {
             assert!(a.is_finite() && (a - b).abs() < 1e-9 * b, "{a} vs QR {b}");
         }
-        assert!((full.condition - qr.condition).abs() < 1e-8 * qr.condition);
-        assert!((fast.rms - qr.rms).abs() < 1e-12 && (full.rms - qr.rms).abs() < 1e-13);
-        for (a, b) in full.residual.iter().zip(&qr.residual) {
+        assert!((fs.condition - qs.condition).abs() < 1e-8 * qs.condition);
+        let fast_residual = fast.residual.unwrap();
+        let fast_rms = (dot(&fast_residual, &fast_residual) / samples.len() as f64).sqrt();
+        assert!((fast_rms - qs.rms).abs() < 1e-12 && (fs.rms - qs.rms).abs() < 1e-13);
+        for (a, b) in full.residual.unwrap().iter().zip(&qr.residual.unwrap()) {
             assert!((a - b).abs() < 1e-11, "{a} vs QR {b}");
         }
     }

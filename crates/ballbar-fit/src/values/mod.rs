@@ -1,13 +1,17 @@
 //! The error values derived from the final fit in Renishaw's units and
 //! signs (`docs/fit.md`, "Reported values and Renishaw's conventions").
 
+mod estimate;
+
 use ballbar_data::Test;
+
+pub(crate) use estimate::Estimate;
 
 use crate::iso::RunPoints;
 use crate::kernels::min_max;
 use crate::model::{Param, Shape, SpikeShape, Term};
 use crate::report::{CyclicValues, ErrorValues};
-use crate::solve::Solution;
+use crate::solve::{Solution, Statistics};
 
 /// The coefficient of `p` in `sol`, when fitted.
 pub(crate) fn value(sol: &Solution, p: Param) -> Option<f64> {
@@ -23,30 +27,34 @@ pub(crate) fn mean2(a: Option<f64>, b: Option<f64>) -> Option<f64> {
     }
 }
 
-/// The error values of the final fit `sol` (its columns still in it) of
-/// the `runs`, whose samples lie at `ranges` of the design, with the shape
-/// constants and the cyclic pitches found.
+/// The error values of the final fit `sol` (with its `stats`, whose
+/// columns are the final design's) of the `runs`, whose samples lie at
+/// `ranges` of the design, with the shape constants and the cyclic
+/// pitches found: each value as an [`Estimate`], so that its standard
+/// error comes from the same conversion.
 pub(crate) fn error_values(
     test: &Test,
     sol: &Solution,
+    stats: &Statistics,
     runs: &[RunPoints],
     ranges: &[std::ops::Range<usize>],
     shape: &Shape,
     pitches: [Option<f64>; 2],
-) -> ErrorValues {
-    let v = |p| value(sol, p);
+) -> ErrorValues<Estimate> {
+    let k = sol.params.len();
+    let at = |p: Param| sol.params.iter().position(|q| *q == p);
+    let v = |p: Param| at(p).map(|i| Estimate::coefficient(sol.coef[i], i, k, stats.std_err[i]));
     // The final design's columns (the basis at every sample).
-    let col = |p: Param| sol.params.iter().position(|q| *q == p).map(|j| &sol.columns[j]);
+    let col = |p: Param| at(p).map(|j| &stats.columns[j]);
     let r_mm = test.test_radius_mm;
     let feed_mm_s = test.programmed_feed_mm_per_min / 60.0;
-    let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<f64> {
+    let per_run = |f: &dyn Fn(i8) -> Param| -> Vec<Estimate> {
         runs.iter().filter_map(|r| v(f(r.direction.sign() as i8))).collect()
     };
-    let mean = |xs: Vec<f64>| xs.iter().sum::<f64>() / xs.len().max(1) as f64;
-    let shift = |f: &dyn Fn(i8) -> Param| Some(v(f(-1))? - v(f(1))?);
-    let global = mean(per_run(&|d| Param::Radius { d }));
-    let mismatch = v(Param::Cos2).map(|c2| 4.0 * c2);
-    let cyclic = |axis: u8, d: i8| -> Option<CyclicValues> {
+    let shift = |f: &dyn Fn(i8) -> Param| Some(v(f(-1))?.sub(&v(f(1))?));
+    let global = Estimate::mean(&per_run(&|d| Param::Radius { d }));
+    let mismatch = v(Param::Cos2).map(|c2| c2.scale(4.0));
+    let cyclic = |axis: u8, d: i8| -> Option<CyclicValues<Estimate>> {
         let s = v(Param::Cyclic { axis, d, cos: false })?;
         let c = v(Param::Cyclic { axis, d, cos: true })?;
         let k = runs.iter().position(|r| r.direction.sign() as i8 == d)?;
@@ -55,42 +63,62 @@ pub(crate) fn error_values(
             col(Param::Cyclic { axis, d, cos: true })?,
         );
         let on = ranges.get(k)?.clone();
-        let contrib: Vec<f64> =
-            cs[on.clone()].iter().zip(&cc[on]).map(|(a, b)| s * a + c * b).collect();
+        let (cs, cc) = (&cs[on.clone()], &cc[on]);
+        let contrib: Vec<f64> = cs.iter().zip(cc).map(|(a, b)| s.v * a + c.v * b).collect();
         let (lo, hi) = min_max(&contrib);
+        // Near the estimate the peak-to-valley moves with its two extreme
+        // samples.
+        let extreme = |o: std::cmp::Ordering| {
+            (0..contrib.len())
+                .reduce(|i, j| if contrib[j].total_cmp(&contrib[i]) == o { j } else { i })
+        };
+        let (ws, wc) =
+            match (extreme(std::cmp::Ordering::Greater), extreme(std::cmp::Ordering::Less)) {
+                (Some(t), Some(b)) => (cs[t] - cs[b], cc[t] - cc[b]),
+                _ => (0.0, 0.0),
+            };
         Some(CyclicValues {
-            amplitude_um: s.hypot(c),
-            phase_deg: c.atan2(s).to_degrees().rem_euclid(360.0),
-            peak_to_valley_um: hi - lo,
+            amplitude_um: Estimate::hypot(&s, &c),
+            phase_deg: Estimate::phase_deg(&s, &c),
+            peak_to_valley_um: Estimate::moving_as(hi - lo, &[(ws, &s), (wc, &c)]),
         })
     };
     // A stick's unit is its value at the breakaway, which lies between
     // samples: its height is the largest value the samples reach.
-    let spike = |axis: u8, end: i8| -> Option<f64> {
+    let spike = |axis: u8, end: i8| -> Option<Estimate> {
         let p = Param::Spike { axis, end };
         let h = v(p)?;
         Some(match shape.spike[axis as usize] {
             SpikeShape::Decay { .. } => h,
-            SpikeShape::Stick { .. } => h * col(p)?.iter().copied().fold(0.0, f64::max),
+            SpikeShape::Stick { .. } => h.scale(col(p)?.iter().copied().fold(0.0, f64::max)),
         })
     };
+    let fitted_cyclic = |axis: u8| {
+        at(Param::Cyclic { axis, d: 1, cos: false })
+            .or(at(Param::Cyclic { axis, d: -1, cos: false }))
+            .is_some()
+    };
     ErrorValues {
-        centre_offset_a_um: Some(mean(per_run(&|d| Param::CentreA { d }))),
-        centre_offset_b_um: Some(mean(per_run(&|d| Param::CentreB { d }))),
+        centre_offset_a_um: Some(Estimate::mean(&per_run(&|d| Param::CentreA { d }))),
+        centre_offset_b_um: Some(Estimate::mean(&per_run(&|d| Param::CentreB { d }))),
         offset_a_shift_um: shift(&|d| Param::CentreA { d }),
         offset_b_shift_um: shift(&|d| Param::CentreB { d }),
         radius_change_um: shift(&|d| Param::Radius { d }),
+        // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
+        scale_error_a_ppm: mismatch
+            .as_ref()
+            .map(|m| global.add(&m.div(4.0)).div(r_mm * 1000.0).scale(1e6)),
+        scale_error_b_ppm: mismatch
+            .as_ref()
+            .map(|m| global.sub(&m.div(4.0)).div(r_mm * 1000.0).scale(1e6)),
         global_scale_um: Some(global),
         scale_mismatch_um: mismatch,
-        // mean(s_A·R, s_B·R) = global and (s_A − s_B)·2R = mismatch.
-        scale_error_a_ppm: mismatch.map(|m| (global + m / 4.0) / (r_mm * 1000.0) * 1e6),
-        scale_error_b_ppm: mismatch.map(|m| (global - m / 4.0) / (r_mm * 1000.0) * 1e6),
-        squareness_um_per_m: v(Param::Sin2).map(|s2| -2.0 * s2 / (r_mm / 1000.0)),
-        straightness_a_um: v(Param::StraightA).map(|d| -d),
-        straightness_b_um: v(Param::StraightB).map(|d| -d),
+        squareness_um_per_m: v(Param::Sin2).map(|s2| s2.scale(-2.0).div(r_mm / 1000.0)),
+        straightness_a_um: v(Param::StraightA).map(|d| d.neg()),
+        straightness_b_um: v(Param::StraightB).map(|d| d.neg()),
         servo_mismatch_ms: v(Param::DirSin2)
             .filter(|_| feed_mm_s > 0.0)
-            .map(|m2| 2.0 * m2 / feed_mm_s),
+            .map(|m2| m2.scale(2.0).div(feed_mm_s)),
         sin_4_theta_um: v(Param::Sin4),
         backlash_a_pos_um: v(Param::Backlash { axis: 0, end: 1 }),
         backlash_a_neg_um: v(Param::Backlash { axis: 0, end: -1 }),
@@ -102,16 +130,8 @@ pub(crate) fn error_values(
         reversal_spikes_a_neg_um: spike(0, -1),
         reversal_spikes_b_pos_um: spike(1, 1),
         reversal_spikes_b_neg_um: spike(1, -1),
-        cyclic_pitch_a_mm: pitches[0].filter(|_| {
-            v(Param::Cyclic { axis: 0, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 0, d: -1, cos: false }))
-                .is_some()
-        }),
-        cyclic_pitch_b_mm: pitches[1].filter(|_| {
-            v(Param::Cyclic { axis: 1, d: 1, cos: false })
-                .or(v(Param::Cyclic { axis: 1, d: -1, cos: false }))
-                .is_some()
-        }),
+        cyclic_pitch_a_mm: pitches[0].filter(|_| fitted_cyclic(0)).map(Estimate::found),
+        cyclic_pitch_b_mm: pitches[1].filter(|_| fitted_cyclic(1)).map(Estimate::found),
         cyclic_a_fwd: cyclic(0, 1),
         cyclic_a_rev: cyclic(0, -1),
         cyclic_b_fwd: cyclic(1, 1),
@@ -123,7 +143,7 @@ pub(crate) fn error_values(
 /// Leaves out the values that rest on set-up terms flagged as trading with
 /// each other (fitted, so that they absorb the set-up, but not reported):
 /// the centre's offsets and shifts, the radius's scale and change.
-pub(crate) fn withhold_traded_set_up(errors: &mut ErrorValues, flagged: &[(Term, String)]) {
+pub(crate) fn withhold_traded_set_up<T>(errors: &mut ErrorValues<T>, flagged: &[(Term, String)]) {
     if flagged.iter().any(|(t, _)| *t == Term::Centre) {
         errors.centre_offset_a_um = None;
         errors.centre_offset_b_um = None;
