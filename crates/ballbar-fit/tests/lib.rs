@@ -5,3 +5,4 @@
 mod ground_truth;
 mod identifiability;
 mod real_file;
+mod std_err;
