@@ -2,7 +2,7 @@
 //! [`diagnose`], which turns observations into ranked findings.
 
 use ballbar_data::{Direction, Test};
-use ballbar_fit::{Analysis, Axis, Param, Term};
+use ballbar_fit::{Analysis, Axis, Term};
 use serde::{Deserialize, Serialize};
 
 use crate::finding::{Finding, Remedy, WhatIf};
@@ -79,17 +79,6 @@ impl<'a> Context<'a> {
     /// The name of an axis in the test's plane.
     pub fn axis_name(&self, axis: Axis) -> &str {
         &self.axis_names[axis.index()]
-    }
-
-    /// The standard error of a fitted parameter.
-    pub fn std_err(&self, p: Param) -> Option<f64> {
-        self.analysis
-            .fit
-            .parameters
-            .iter()
-            .find(|q| q.param == p)
-            .map(|q| q.std_err)
-            .filter(|s| s.is_finite())
     }
 
     /// Each run's residual (measured − model) as (θ in degrees, µm).

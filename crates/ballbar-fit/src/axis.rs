@@ -4,8 +4,7 @@
 //! They live in the fitter, not beside `Direction` in the data model: a
 //! test's data names its axes only as the plane's two names, while the
 //! reversals, their angles and the terms per axis are the error model's.
-//! On the wire an axis is `0` (A) or `1` (B) and an end `1` (+) or `−1`
-//! (−), and nothing else is read as one.
+//! In the report an axis is `"a"` or `"b"` and an end `"+"` or `"-"`.
 
 use std::ops::{Index, IndexMut};
 
@@ -13,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 /// One of the plane's two axes: A at θ = 0°, B at θ = 90°.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(into = "u8", try_from = "u8")]
+#[serde(rename_all = "snake_case")]
 pub enum Axis {
     /// The first axis (θ = 0° points along +A).
     A,
@@ -24,24 +23,13 @@ pub enum Axis {
 /// The end of an axis's travel where it reverses: + where its coordinate
 /// is largest (A at 0°, B at 90°), − opposite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(into = "i8", try_from = "i8")]
 pub enum End {
     /// The + end.
+    #[serde(rename = "+")]
     Plus,
     /// The − end.
+    #[serde(rename = "-")]
     Minus,
-}
-
-/// A number that names no axis or no end.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
-pub enum NotAValue {
-    /// An axis other than 0 (A) or 1 (B).
-    #[error("axis {0} is neither 0 (A) nor 1 (B)")]
-    Axis(u8),
-    /// An end other than 1 (+) or −1 (−).
-    #[error("end {0} is neither 1 (+) nor -1 (−)")]
-    End(i8),
 }
 
 impl Axis {
@@ -91,45 +79,6 @@ impl End {
     #[inline]
     pub fn index(self) -> usize {
         self as usize
-    }
-}
-
-impl From<Axis> for u8 {
-    fn from(axis: Axis) -> u8 {
-        axis as u8
-    }
-}
-
-impl TryFrom<u8> for Axis {
-    type Error = NotAValue;
-
-    fn try_from(v: u8) -> Result<Axis, NotAValue> {
-        match v {
-            0 => Ok(Axis::A),
-            1 => Ok(Axis::B),
-            _ => Err(NotAValue::Axis(v)),
-        }
-    }
-}
-
-impl From<End> for i8 {
-    fn from(end: End) -> i8 {
-        match end {
-            End::Plus => 1,
-            End::Minus => -1,
-        }
-    }
-}
-
-impl TryFrom<i8> for End {
-    type Error = NotAValue;
-
-    fn try_from(v: i8) -> Result<End, NotAValue> {
-        match v {
-            1 => Ok(End::Plus),
-            -1 => Ok(End::Minus),
-            _ => Err(NotAValue::End(v)),
-        }
     }
 }
 
@@ -216,15 +165,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_wire_numbers_round_trip_and_nothing_else_is_read() {
-        for axis in Axis::ALL {
-            assert_eq!(Axis::try_from(u8::from(axis)), Ok(axis));
+    fn the_report_names_axes_and_ends_and_nothing_else() {
+        let json = serde_json::to_string(&(Axis::A, Axis::B, End::Plus, End::Minus)).unwrap();
+        assert_eq!(json, r#"["a","b","+","-"]"#);
+        assert_eq!(
+            serde_json::from_str::<(Axis, End)>(r#"["b","-"]"#).unwrap(),
+            (Axis::B, End::Minus)
+        );
+        for bad in [r#"[0,"+"]"#, r#"["c","+"]"#, r#"["a",1]"#, r#"["a","−"]"#] {
+            assert!(serde_json::from_str::<(Axis, End)>(bad).is_err(), "{bad} was read");
         }
-        for end in End::ALL {
-            assert_eq!(End::try_from(i8::from(end)), Ok(end));
-        }
-        assert_eq!(Axis::try_from(2), Err(NotAValue::Axis(2)));
-        assert_eq!(End::try_from(0), Err(NotAValue::End(0)));
     }
 
     #[test]

@@ -38,15 +38,16 @@ mod solve;
 mod term;
 mod values;
 
-pub use axis::{Axis, End, NotAValue};
+pub use axis::{Axis, End};
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
-pub use model::{Param, Recipe, SpikeShape};
+pub use model::SpikeShape;
 pub use pipeline::AnalysisPlan;
 pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
 pub use report::{
-    Analysis, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace, TermReport,
+    Analysis, CyclicPart, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,
+    TermReport,
 };
 pub use term::Term;
 

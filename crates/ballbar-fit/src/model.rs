@@ -41,26 +41,23 @@ use serde::{Deserialize, Serialize};
 use crate::axis::{Axis, End, PerAxis, PerReversal};
 pub(crate) use crate::term::Term;
 
-/// One column of the design: a parameter of the model.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
-pub enum Param {
+/// One column of the design: a parameter of the model (the report names
+/// it by its term: `report::FittedParameter`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Param {
     /// Radius offset of one run.
     Radius {
-        /// The run (`"d"`: 1 CCW, −1 CW).
-        #[serde(rename = "d", with = "run_sign")]
+        /// The run.
         run: Direction,
     },
     /// Centre of one run along A.
     CentreA {
         /// The run.
-        #[serde(rename = "d", with = "run_sign")]
         run: Direction,
     },
     /// Centre of one run along B.
     CentreB {
         /// The run.
-        #[serde(rename = "d", with = "run_sign")]
         run: Direction,
     },
     /// `c2·cos 2θ`.
@@ -77,9 +74,9 @@ pub enum Param {
     Sin4,
     /// Backlash step at a reversal.
     Backlash {
-        /// The axis (0 = A, 1 = B).
+        /// The axis.
         axis: Axis,
-        /// The reversal (1 = +, −1 = −).
+        /// The reversal.
         end: End,
     },
     /// Lateral play.
@@ -99,7 +96,6 @@ pub enum Param {
         /// The axis.
         axis: Axis,
         /// The run.
-        #[serde(rename = "d", with = "run_sign")]
         run: Direction,
         /// false: sine part, true: cosine part.
         cos: bool,
@@ -125,25 +121,6 @@ impl Param {
             Param::Spike { axis, .. } => Term::reversal_spikes(axis),
             Param::Cyclic { axis, .. } => Term::cyclic_error(axis),
             Param::Drift => Term::Drift,
-        }
-    }
-}
-
-/// A run in a [`Param`] on the wire: `1` CCW, `−1` CW, the model's `d`.
-mod run_sign {
-    use ballbar_data::Direction;
-    use serde::de::Error;
-    use serde::{Deserialize, Deserializer, Serializer};
-
-    pub(super) fn serialize<S: Serializer>(run: &Direction, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_i8(if *run == Direction::Ccw { 1 } else { -1 })
-    }
-
-    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Direction, D::Error> {
-        match i8::deserialize(d)? {
-            1 => Ok(Direction::Ccw),
-            -1 => Ok(Direction::Cw),
-            v => Err(D::Error::custom(format_args!("run {v} is neither 1 (CCW) nor -1 (CW)"))),
         }
     }
 }
@@ -477,7 +454,9 @@ pub(crate) fn cyclic_columns(
         .unzip();
     // Samples of one run only (the cache passes a run's window): the
     // columns are the products made in place, no zeros to fill.
-    if hi - lo == n && of_run.iter().all(on_run) && crate::kernels::times_sin_cos(&mut arg, &mut proj)
+    if hi - lo == n
+        && of_run.iter().all(on_run)
+        && crate::kernels::times_sin_cos(&mut arg, &mut proj)
     {
         return (proj, arg);
     }
@@ -495,8 +474,8 @@ pub(crate) fn cyclic_columns(
 
 /// The recipe: which parameters a test can identify, and why the others
 /// are left out. Pure data, decided before any numerics.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Recipe {
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Recipe {
     /// The parameters fitted, in column order.
     pub params: Vec<Param>,
     /// Terms left out, with the reason.
@@ -636,51 +615,14 @@ mod tests {
                     }
                     // The columns of the run's own window (made in place)
                     // are the same bits.
-                    let lo = if d > 0 { 0 } else { 200 };
-                    let (ws, wc) = cyclic_columns(axis, d, &samples[lo..lo + 200], &shape);
+                    let lo = if run == Direction::Ccw { 0 } else { 200 };
+                    let (ws, wc) = cyclic_columns(axis, run, &samples[lo..lo + 200], &shape);
                     for j in 0..200 {
                         assert_eq!(ws[j].to_bits(), sc[lo + j].to_bits(), "window sin at {j}");
                         assert_eq!(wc[j].to_bits(), cc[lo + j].to_bits(), "window cos at {j}");
                     }
                 }
             }
-        }
-    }
-
-    #[test]
-    fn params_keep_their_wire_format_and_refuse_what_is_not_a_value() {
-        let wire = [
-            (
-                Param::Backlash { axis: Axis::A, end: End::Plus },
-                r#"{"kind":"backlash","axis":0,"end":1}"#,
-            ),
-            (
-                Param::Spike { axis: Axis::B, end: End::Minus },
-                r#"{"kind":"spike","axis":1,"end":-1}"#,
-            ),
-            (Param::LateralPlay { axis: Axis::B }, r#"{"kind":"lateral_play","axis":1}"#),
-            (Param::Radius { run: Direction::Ccw }, r#"{"kind":"radius","d":1}"#),
-            (Param::CentreB { run: Direction::Cw }, r#"{"kind":"centre_b","d":-1}"#),
-            (
-                Param::Cyclic { axis: Axis::A, run: Direction::Cw, cos: true },
-                r#"{"kind":"cyclic","axis":0,"d":-1,"cos":true}"#,
-            ),
-        ];
-        for (p, json) in wire {
-            assert_eq!(serde_json::to_string(&p).unwrap(), json);
-            assert_eq!(serde_json::from_str::<Param>(json).unwrap(), p);
-        }
-        for bad in [
-            r#"{"kind":"backlash","axis":7,"end":1}"#,
-            r#"{"kind":"backlash","axis":-1,"end":1}"#,
-            r#"{"kind":"backlash","axis":0,"end":0}"#,
-            r#"{"kind":"spike","axis":1,"end":2}"#,
-            r#"{"kind":"lateral_play","axis":2}"#,
-            r#"{"kind":"radius","d":2}"#,
-            r#"{"kind":"radius","d":0}"#,
-            r#"{"kind":"cyclic","axis":0,"d":-2,"cos":false}"#,
-        ] {
-            assert!(serde_json::from_str::<Param>(bad).is_err(), "{bad} was read");
         }
     }
 
