@@ -65,8 +65,10 @@ pub(crate) fn term_reports(i: &Inputs<'_>) -> Vec<TermReport> {
         largest_correlation: structure.trade_of(term).map(Correlation::from),
         variance_inflation: structure.inflation_of(term),
     };
-    // One term's contribution at a time, zero outside its extent.
+    // One term's contribution at a time, zero outside its extent; `dirty`
+    // holds where the last one may have left values.
     let mut c = vec![0.0; i.samples.len()];
+    let mut dirty: Vec<(usize, usize)> = Vec::new();
     let mut terms: Vec<TermReport> = Vec::new();
     for term in Term::ALL {
         if i.excluded.contains(&term) {
@@ -86,7 +88,7 @@ pub(crate) fn term_reports(i: &Inputs<'_>) -> Vec<TermReport> {
             terms.push(not_reported(term, reason));
             continue;
         }
-        let e = contribution(sol, stats, term, &mut c);
+        let e = contribution(sol, stats, term, &mut c, &mut dirty);
         terms.push(TermReport {
             term,
             identifiable: true,
@@ -101,7 +103,6 @@ pub(crate) fn term_reports(i: &Inputs<'_>) -> Vec<TermReport> {
             largest_correlation: structure.trade_of(term).map(Correlation::from),
             variance_inflation: structure.inflation_of(term),
         });
-        c[e].fill(0.0);
     }
     rank(&mut terms);
     terms
@@ -125,22 +126,91 @@ fn rank(terms: &mut [TermReport]) {
     }
 }
 
-/// Adds the term's contribution at each sample, from the final design, to
-/// `out` (zero on entry; the caller zeroes the range again after use), and
-/// returns the range of samples outside which it is zero.
-fn contribution(sol: &Solution, stats: &Statistics, term: Term, out: &mut [f64]) -> Range<usize> {
+/// Writes the term's contribution at each sample, from the final design,
+/// to `out`, zero elsewhere, and returns the range of samples outside
+/// which it is zero. `out` is zero on entry outside `dirty` (ascending,
+/// disjoint ranges), which becomes the ranges the term wrote: the first
+/// column is written over its support outright, so only what the last term
+/// left outside it is cleared (the same bits as adding to zeros).
+fn contribution(
+    sol: &Solution,
+    stats: &Statistics,
+    term: Term,
+    out: &mut [f64],
+    dirty: &mut Vec<(usize, usize)>,
+) -> Range<usize> {
     let (mut lo, mut hi) = (out.len(), 0);
+    let mut first = true;
+    let mut written: Vec<(usize, usize)> = Vec::new();
     for (j, (p, c)) in sol.params.iter().zip(&sol.coef).enumerate() {
         let e = stats.extents[j].clone();
         if p.term() == term && !e.is_empty() {
             (lo, hi) = (lo.min(e.start), hi.max(e.end));
             let col = &stats.columns[j];
-            for &(a, b) in col.sup() {
-                col.add_scaled_to(a, b, *c, out);
+            if first {
+                clear_outside(out, dirty, col.sup());
+                for &(a, b) in col.sup() {
+                    col.set_scaled_to(a, b, *c, out);
+                }
+                first = false;
+            } else {
+                for &(a, b) in col.sup() {
+                    col.add_scaled_to(a, b, *c, out);
+                }
+            }
+            written.extend_from_slice(col.sup());
+        }
+    }
+    if first {
+        clear_outside(out, dirty, &[]);
+    }
+    merge(&mut written);
+    *dirty = written;
+    lo.min(hi)..hi
+}
+
+/// Zeroes `out` over `dirty` but not over `keep` (both ascending and
+/// disjoint).
+fn clear_outside(out: &mut [f64], dirty: &[(usize, usize)], keep: &[(usize, usize)]) {
+    let mut k = 0;
+    for &(a, b) in dirty {
+        let mut at = a;
+        while k < keep.len() && keep[k].1 <= at {
+            k += 1;
+        }
+        let mut m = k;
+        while at < b {
+            match keep.get(m) {
+                Some(&(ka, kb)) if ka < b => {
+                    if at < ka {
+                        out[at..ka].fill(0.0);
+                    }
+                    at = at.max(kb);
+                    m += 1;
+                }
+                _ => {
+                    out[at..b].fill(0.0);
+                    at = b;
+                }
             }
         }
     }
-    lo.min(hi)..hi
+}
+
+/// Sorts `ranges` and merges those that overlap or touch, in place.
+fn merge(ranges: &mut Vec<(usize, usize)>) {
+    ranges.sort_unstable();
+    let mut n = 0;
+    for k in 0..ranges.len() {
+        let (a, b) = ranges[k];
+        if n > 0 && a <= ranges[n - 1].1 {
+            ranges[n - 1].1 = ranges[n - 1].1.max(b);
+        } else {
+            ranges[n] = (a, b);
+            n += 1;
+        }
+    }
+    ranges.truncate(n);
 }
 
 fn overlap(r: &Range<usize>, e: &Range<usize>) -> Range<usize> {
@@ -296,6 +366,17 @@ mod tests {
         // The whole of run 1: from 1 to 4, no zero added; run 0 has none.
         assert_eq!(per_run_pv(&ranges, &v, &(4..8)).to_bits(), 3f64.to_bits());
         assert_eq!(per_run_pv(&ranges, &v, &(8..8)).to_bits(), 0f64.to_bits());
+    }
+
+    #[test]
+    fn only_what_the_next_column_does_not_cover_is_cleared() {
+        let mut out = [1.0; 12];
+        clear_outside(&mut out, &[(0, 5), (7, 12)], &[(1, 2), (4, 8), (9, 10)]);
+        let want = [0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0];
+        assert_eq!(out.map(f64::to_bits), want.map(f64::to_bits));
+        let mut r = vec![(5, 7), (0, 2), (2, 3), (6, 9)];
+        merge(&mut r);
+        assert_eq!(r, [(0, 3), (5, 9)]);
     }
 
     fn with_influence(term: Term, influence_um: Option<f64>) -> TermReport {

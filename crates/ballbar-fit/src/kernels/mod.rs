@@ -5,7 +5,7 @@
 //! - [`trig`]: `sin_cos`, scalar and vectorised with the same bits, for
 //!   the cyclic-error columns and the pitch and lag searches;
 //! - [`simd`]: `dot` and its piecewise form `Dot`, `sub_scaled`,
-//!   `add_scaled`, `min_max`, `recentred_min_max`, `map3` and `sum`, for
+//!   `add_scaled`, `set_scaled`, `min_max`, `recentred_min_max`, `map3` and `sum`, for
 //!   the solves, the ISO evaluation and the influence passes;
 //! - [`cyclic`]: `cyclic_sums`, the pitch and lag searches' one pass per
 //!   candidate.
@@ -40,7 +40,9 @@ mod simd;
 mod trig;
 
 pub(crate) use cyclic::{by, cyclic_sums};
-pub(crate) use simd::{Dot, add_scaled, dot, map3, min_max, recentred_min_max, sub_scaled, sum};
+pub(crate) use simd::{
+    Dot, add_scaled, dot, map3, min_max, recentred_min_max, set_scaled, sub_scaled, sum,
+};
 pub(crate) use trig::{sin_cos, sin_cos_slice, times_sin_cos};
 
 /// A loop compiled inside [`dispatch`], with the target features of the

@@ -1,7 +1,7 @@
 //! The plain vector kernels of the solves, the ISO evaluation and the
 //! influence passes: `dot` (sixteen fixed partial sums, the same bits on
 //! every processor) and `Dot`, its sums carried across pieces; the updates
-//! `add_scaled` and `sub_scaled`; the extremes `min_max` and
+//! `add_scaled`, `sub_scaled` and `set_scaled`; the extremes `min_max` and
 //! `recentred_min_max` (the what-if's, without storing the residual);
 //! `map3`, a plain elementwise loop compiled inside the dispatch; and `sum`.
 
@@ -181,6 +181,30 @@ pub(crate) fn add_scaled(r: &mut [f64], c: f64, x: &[f64]) {
             }
             for (r, x) in rt.iter_mut().zip(xt) {
                 *r += self.1 * x;
+            }
+        }
+    }
+    dispatch(Op(r, c, x));
+}
+
+/// `r = 0 + c·x` elementwise over the shorter length: [`add_scaled`] onto
+/// zeros, the same bits (the sum turns a −0 product into +0), without
+/// zeroing `r` first.
+pub(crate) fn set_scaled(r: &mut [f64], c: f64, x: &[f64]) {
+    struct Op<'a>(&'a mut [f64], f64, &'a [f64]);
+    impl Kernel for Op<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn run<S: pulp::Simd>(self, simd: S) {
+            let n = self.0.len().min(self.2.len());
+            let (rh, rt) = S::as_mut_simd_f64s(&mut self.0[..n]);
+            let (xh, xt) = S::as_simd_f64s(&self.2[..n]);
+            let (c, zero) = (simd.splat_f64s(self.1), simd.splat_f64s(0.0));
+            for (r, x) in rh.iter_mut().zip(xh) {
+                *r = add!(simd, zero, mul!(simd, c, *x));
+            }
+            for (r, x) in rt.iter_mut().zip(xt) {
+                *r = 0.0 + self.1 * x;
             }
         }
     }
@@ -382,6 +406,14 @@ mod tests {
             add_scaled(&mut r, 0.37, &x);
             for i in 0..n {
                 assert_eq!(r[i].to_bits(), (g[i] + 0.37 * x[i]).to_bits(), "n = {n}, {i}");
+            }
+            // Onto zeros, with −0 products among them.
+            let (mut r, mut want) = (g.clone(), vec![0.0; n]);
+            let minus_zero: Vec<f64> = x.iter().map(|v| if *v > 0.0 { -0.0 } else { *v }).collect();
+            set_scaled(&mut r, -0.37, &minus_zero);
+            add_scaled(&mut want, -0.37, &minus_zero);
+            for i in 0..n {
+                assert_eq!(r[i].to_bits(), want[i].to_bits(), "n = {n}, {i}");
             }
             let mut r = g.clone();
             sub_scaled(&mut r, 0.37, &x);

@@ -272,6 +272,22 @@ impl Stored {
         }
     }
 
+    /// `out[lo..hi] = 0 + c·v` for the column's values `v` there: the bits
+    /// of [`add_scaled_to`](Self::add_scaled_to) onto zeros, every sample of
+    /// `lo..hi` written.
+    pub(crate) fn set_scaled_to(&self, lo: usize, hi: usize, c: f64, out: &mut [f64]) {
+        match self.one_slice(lo, hi) {
+            Some(x) => {
+                crate::kernels::set_scaled(&mut out[lo..hi], c, x);
+                out[lo + x.len().min(hi - lo)..hi].fill(0.0);
+            }
+            None => {
+                out[lo..hi].fill(0.0);
+                self.add_scaled_to(lo, hi, c, out);
+            }
+        }
+    }
+
     /// `Σ δᵢ·vᵢ` over the changes `(i, δᵢ)` of `delta` (at ascending
     /// samples) and the column's values `vᵢ` there, in order, the values
     /// read in one walk.
