@@ -69,16 +69,11 @@ pub(crate) fn error_values(
         let contrib: Vec<f64> = cs.iter().zip(cc).map(|(a, b)| s.v * a + c.v * b).collect();
         let (lo, hi) = min_max(&contrib);
         // Near the estimate the peak-to-valley moves with its two extreme
-        // samples.
-        let extreme = |o: std::cmp::Ordering| {
-            (0..contrib.len())
-                .reduce(|i, j| if contrib[j].total_cmp(&contrib[i]) == o { j } else { i })
+        // samples (the first largest and the first least), found in one walk.
+        let (ws, wc) = match extremes(&contrib) {
+            Some((t, b)) => (cs[t] - cs[b], cc[t] - cc[b]),
+            None => (0.0, 0.0),
         };
-        let (ws, wc) =
-            match (extreme(std::cmp::Ordering::Greater), extreme(std::cmp::Ordering::Less)) {
-                (Some(t), Some(b)) => (cs[t] - cs[b], cc[t] - cc[b]),
-                _ => (0.0, 0.0),
-            };
         Some(CyclicValues {
             amplitude_um: Estimate::hypot(&s, &c),
             phase_deg: Estimate::phase_deg(&s, &c),
@@ -160,9 +155,34 @@ pub(crate) fn withhold_traded_set_up<T>(errors: &mut ErrorValues<T>, flagged: &[
     }
 }
 
+/// The indices of the first largest and the first least of `v` by
+/// `total_cmp` (none when empty).
+fn extremes(v: &[f64]) -> Option<(usize, usize)> {
+    use std::cmp::Ordering::{Greater, Less};
+    let first = v.first()?;
+    let (mut top, mut bottom) = ((0, first), (0, first));
+    for (j, x) in v.iter().enumerate().skip(1) {
+        if x.total_cmp(top.1) == Greater {
+            top = (j, x);
+        }
+        if x.total_cmp(bottom.1) == Less {
+            bottom = (j, x);
+        }
+    }
+    Some((top.0, bottom.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_extremes_are_the_first_of_equals_by_total_order() {
+        let v = [0.0, -0.0, 2.0, -1.0, 2.0, -1.0, 0.5];
+        assert_eq!(extremes(&v), Some((2, 3)));
+        assert_eq!(extremes(&[0.0, -0.0]), Some((0, 1)));
+        assert_eq!(extremes(&[]), None);
+    }
 
     #[test]
     fn the_mean_of_two_values_is_of_those_there_are() {
