@@ -406,20 +406,9 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
     let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
     let mut out = Vec::new();
     for axis in Axis::ALL {
-        let [pos, neg] = if axis == Axis::A {
-            [
-                (e.backlash_a_pos_um, se.backlash_a_pos_um),
-                (e.backlash_a_neg_um, se.backlash_a_neg_um),
-            ]
-        } else {
-            [
-                (e.backlash_b_pos_um, se.backlash_b_pos_um),
-                (e.backlash_b_neg_um, se.backlash_b_neg_um),
-            ]
-        };
-        let halves: Vec<(End, f64, Option<f64>)> = [(End::Plus, pos), (End::Minus, neg)]
+        let halves: Vec<(End, f64, Option<f64>)> = End::ALL
             .into_iter()
-            .filter_map(|(end, (v, s))| Some((end, v?, s)))
+            .filter_map(|end| Some((end, e.backlash_um(axis, end)?, se.backlash_um(axis, end))))
             .collect();
         if halves.is_empty() {
             continue;
@@ -472,20 +461,11 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
 /// Each reversal's spike height with its standard error, + end first.
 fn spike_heights(cx: &Context<'_>, axis: Axis) -> Vec<(End, f64, Option<f64>)> {
     let (e, se) = (&cx.analysis.fit.errors, &cx.analysis.fit.errors_std_err);
-    let [pos, neg] = if axis == Axis::A {
-        [
-            (e.reversal_spikes_a_pos_um, se.reversal_spikes_a_pos_um),
-            (e.reversal_spikes_a_neg_um, se.reversal_spikes_a_neg_um),
-        ]
-    } else {
-        [
-            (e.reversal_spikes_b_pos_um, se.reversal_spikes_b_pos_um),
-            (e.reversal_spikes_b_neg_um, se.reversal_spikes_b_neg_um),
-        ]
-    };
-    [(End::Plus, pos), (End::Minus, neg)]
+    End::ALL
         .into_iter()
-        .filter_map(|(end, (v, s))| Some((end, v?, s)))
+        .filter_map(|end| {
+            Some((end, e.reversal_spikes_um(axis, end)?, se.reversal_spikes_um(axis, end)))
+        })
         .collect()
 }
 

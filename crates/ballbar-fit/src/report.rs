@@ -333,6 +333,28 @@ impl<T> ErrorValues<T> {
     }
 }
 
+impl<T: Copy> ErrorValues<T> {
+    /// The backlash at one reversal, µm (or its σ).
+    pub fn backlash_um(&self, axis: Axis, end: End) -> Option<T> {
+        match (axis, end) {
+            (Axis::A, End::Plus) => self.backlash_a_pos_um,
+            (Axis::A, End::Minus) => self.backlash_a_neg_um,
+            (Axis::B, End::Plus) => self.backlash_b_pos_um,
+            (Axis::B, End::Minus) => self.backlash_b_neg_um,
+        }
+    }
+
+    /// The reversal spike at one reversal, µm (or its σ).
+    pub fn reversal_spikes_um(&self, axis: Axis, end: End) -> Option<T> {
+        match (axis, end) {
+            (Axis::A, End::Plus) => self.reversal_spikes_a_pos_um,
+            (Axis::A, End::Minus) => self.reversal_spikes_a_neg_um,
+            (Axis::B, End::Plus) => self.reversal_spikes_b_pos_um,
+            (Axis::B, End::Minus) => self.reversal_spikes_b_neg_um,
+        }
+    }
+}
+
 impl ErrorValues {
     /// Backlash of A: the mean of its two reversals, µm.
     pub fn backlash_a_global_um(&self) -> Option<f64> {
@@ -433,6 +455,30 @@ mod tests {
         // One reversal only: its value is the global, and no mismatch.
         assert_eq!(e.backlash_b_global_um(), Some(2.0));
         assert_eq!(e.backlash_b_mismatch_um(), None);
+    }
+
+    #[test]
+    fn each_reversal_reads_its_own_member() {
+        let e = ErrorValues {
+            backlash_a_pos_um: Some(1),
+            backlash_a_neg_um: Some(2),
+            backlash_b_pos_um: Some(3),
+            reversal_spikes_a_neg_um: Some(5),
+            reversal_spikes_b_pos_um: Some(6),
+            reversal_spikes_b_neg_um: Some(7),
+            ..ErrorValues::default()
+        };
+        let at = |f: &dyn Fn(Axis, End) -> Option<i32>| {
+            [
+                (Axis::A, End::Plus),
+                (Axis::A, End::Minus),
+                (Axis::B, End::Plus),
+                (Axis::B, End::Minus),
+            ]
+            .map(|(a, end)| f(a, end))
+        };
+        assert_eq!(at(&|a, end| e.backlash_um(a, end)), [Some(1), Some(2), Some(3), None]);
+        assert_eq!(at(&|a, end| e.reversal_spikes_um(a, end)), [None, Some(5), Some(6), Some(7)]);
     }
 
     fn term(term: Term, rank: Option<usize>) -> TermReport {

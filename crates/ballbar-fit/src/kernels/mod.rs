@@ -2,8 +2,9 @@
 //! uses), each compiled for the processor's widest instruction set (AVX2 or
 //! AVX-512 where present, chosen at run time) through one [`dispatch`]:
 //!
-//! - [`trig`]: `sin_cos`, scalar and vectorised with the same bits, for
-//!   the cyclic-error columns and the pitch and lag searches;
+//! - [`trig`]: `sin_cos`, scalar and vectorised with the same bits, and
+//!   `times_sin_cos` in place, for the cyclic-error columns, the runs'
+//!   cos θ and sin θ, and the pitch and lag searches;
 //! - [`simd`]: `dot` and its piecewise form `Dot`, `sub_scaled`,
 //!   `add_scaled`, `set_scaled`, `min_max`, `recentred_min_max`, `map3` and `sum`, for
 //!   the solves, the ISO evaluation and the influence passes;

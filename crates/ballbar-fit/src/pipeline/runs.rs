@@ -64,7 +64,7 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         let theta: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
         // cos θ made in place of θ, sin θ in place of ones (1·x is x): no
         // zeroed buffers; angles beyond the fast reduction take the slice form.
-        let mut cos: Vec<f64> = s.iter().map(|x| x.angle_deg.to_radians()).collect();
+        let mut cos = theta.clone();
         let mut sin = vec![1.0; theta.len()];
         if !crate::kernels::times_sin_cos(&mut cos, &mut sin) {
             crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);

@@ -7,7 +7,7 @@
 /// `zᵢ = cᵢ/σᵢ`, whose covariance is the correlation matrix: then
 /// `σ² = gᵀ·corr·g`, and a value of one coefficient, scaled, has its
 /// σ scaled by the same operations (the bits of the scaling done by hand).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct Estimate {
     /// The value, by the same arithmetic as without a gradient.
     pub v: f64,

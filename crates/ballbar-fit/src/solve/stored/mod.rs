@@ -154,14 +154,7 @@ impl Stored {
                 sup.push((lo, hi));
                 continue;
             }
-            // The pieces come in order: only the gaps between them are
-            // zeroed, not the whole range first.
-            scratch.clear();
-            of.for_pieces(lo, hi, |s, v| {
-                scratch.resize(s - lo, 0.0);
-                scratch.extend_from_slice(v);
-            });
-            scratch.resize(hi - lo, 0.0);
+            of.range_into(lo, hi, &mut scratch);
             for (&i, &x) in at[from..to].iter().zip(&val[from..to]) {
                 scratch[i - lo] = x;
             }

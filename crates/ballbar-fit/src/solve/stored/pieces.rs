@@ -219,14 +219,7 @@ impl Stored {
         out.clear();
         match &self.values {
             Values::Made { p, x } => fill(*p, x, lo, hi, out),
-            _ => {
-                // The pieces come in order: only the gaps are zeroed.
-                self.for_pieces(lo, hi, |s, v| {
-                    out.resize(s - lo, 0.0);
-                    out.extend_from_slice(v);
-                });
-                out.resize(hi - lo, 0.0);
-            }
+            _ => self.range_into(lo, hi, out),
         }
     }
 
