@@ -35,6 +35,27 @@ fn a_healthy_machine_has_no_finding_over_its_threshold() {
 }
 
 #[test]
+fn a_healthy_machine_on_a_partial_arc_has_no_finding_over_its_threshold() {
+    use ballbar_data::TestPlane;
+    let healthy = ballbar_sim::scenario("healthy").unwrap();
+    for plane in [TestPlane::Zx, TestPlane::Yz] {
+        for (start, end) in [(250.0, 110.0), (-20.0, 200.0)] {
+            let mut test = ballbar_sim::CircularTest {
+                plane,
+                start_angle_deg: start,
+                end_angle_deg: end,
+                overshoot_angle_deg: 2.0,
+                ..healthy.test.clone()
+            };
+            test.sample_rate_hz = test.renishaw_rate_hz();
+            let t = ballbar_sim::simulate(&healthy.machine, &test).unwrap();
+            let (_, d) = diagnosed(&t, &tol(), None);
+            assert!(exceeding(&d).is_empty(), "{plane:?} {start}°→{end}°: {:?}", exceeding(&d));
+        }
+    }
+}
+
+#[test]
 fn backlash_gives_the_value_to_enter_and_flags_over_compensation() {
     let (_, d) = diagnosed(&simulated("backlash-split-x"), &tol(), None);
     assert_eq!(d.findings[0].title, "Backlash X");

@@ -139,8 +139,9 @@ pub(crate) enum Verdict {
     SetUp { terms: Vec<Term>, reason: String },
 }
 
-/// The next step for a fit whose structure is `s`; `flagged` are set-up
-/// terms already found to trade, which are not judged again.
+/// The next step for a fit whose structure is `s`; `flagged` are terms
+/// fitted but not reported (set-up terms already found to trade, terms the
+/// recipe withholds), which are not judged again.
 pub(crate) fn judge(s: &Structure<'_>, flagged: &[Term]) -> Verdict {
     let worst = (0..s.k())
         .filter(|&j| !flagged.contains(&s.params[j].term()))

@@ -480,6 +480,10 @@ pub(crate) struct Recipe {
     pub params: Vec<Param>,
     /// Terms left out, with the reason.
     pub not_identifiable: Vec<(Term, String)>,
+    /// Terms fitted (among `params`) but not reported, with the reason: on
+    /// a partial arc the straightness bows, which would bias the squareness
+    /// if left out, but whose values the arc does not pin down.
+    pub withheld: Vec<(Term, String)>,
 }
 
 /// True when angle `at` (rad) lies inside the data arc with `margin` on
@@ -520,12 +524,25 @@ pub(crate) fn recipe(
     };
     let partial = (!full)
         .then(|| "not identifiable on a partial arc (suppressed as Renishaw does)".to_string());
+    let mut withheld = Vec::new();
     add(Term::ScaleMismatch, vec![Param::Cos2], partial.clone());
     add(Term::Squareness, vec![Param::Sin2], None);
     let one_run = (!both).then(|| "needs both a CCW and a CW run".to_string());
     add(Term::ServoMismatch, vec![Param::DirSin2], one_run.clone());
-    add(Term::StraightnessA, vec![Param::StraightA], partial.clone());
-    add(Term::StraightnessB, vec![Param::StraightB], partial.clone());
+    // On a partial arc the bows are fitted, so that the squareness, the
+    // centre and sin 4θ are not biased by them (their third harmonics are
+    // not orthogonal to those terms over part of a circle), but not
+    // reported: Renishaw fits them too and marks them invalid.
+    add(Term::StraightnessA, vec![Param::StraightA], None);
+    add(Term::StraightnessB, vec![Param::StraightB], None);
+    if !full {
+        for t in [Term::StraightnessA, Term::StraightnessB] {
+            if wanted(t) {
+                let why = "fitted, so that it does not bias the squareness and the centre, but not reported on a partial arc (Renishaw marks it invalid too)";
+                withheld.push((t, why.to_string()));
+            }
+        }
+    }
     add(Term::Sin4Theta, vec![Param::Sin4], None);
     // Reversal terms need the reversal inside the arc, with room either side.
     for axis in Axis::ALL {
@@ -550,7 +567,7 @@ pub(crate) fn recipe(
         add(Term::cyclic_error(axis), ps, None);
     }
     add(Term::Drift, vec![Param::Drift], None);
-    Recipe { params, not_identifiable: out }
+    Recipe { params, not_identifiable: out, withheld }
 }
 
 #[cfg(test)]
@@ -574,7 +591,7 @@ mod tests {
     #[test]
     fn full_circle_recipe_has_every_term() {
         let r = recipe(&Direction::ALL, 45.0, 360.0, &|_| true);
-        assert!(r.not_identifiable.is_empty());
+        assert!(r.not_identifiable.is_empty() && r.withheld.is_empty());
         assert_eq!(r.params.len(), 6 + 6 + 4 + 4 + 2 + 8 + 1);
     }
 
@@ -583,7 +600,13 @@ mod tests {
         // 220° from −20°: A reverses at 0° and 180°, B only at 90°.
         let r = recipe(&Direction::ALL, -20.0, 220.0, &|_| true);
         let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
-        assert!(out.contains(&Term::ScaleMismatch) && out.contains(&Term::StraightnessA));
+        assert!(out.contains(&Term::ScaleMismatch) && !r.params.contains(&Param::Cos2));
+        // The bows are fitted, so they do not bias the squareness, but
+        // withheld from the report.
+        let withheld: Vec<Term> = r.withheld.iter().map(|x| x.0).collect();
+        assert_eq!(withheld, [Term::StraightnessA, Term::StraightnessB]);
+        assert!(r.params.contains(&Param::StraightA) && r.params.contains(&Param::StraightB));
+        assert!(!out.contains(&Term::StraightnessA));
         assert!(r.params.contains(&Param::Backlash { axis: Axis::B, end: End::Plus }));
         assert!(!r.params.contains(&Param::Backlash { axis: Axis::B, end: End::Minus }));
         assert!(r.params.contains(&Param::Spike { axis: Axis::A, end: End::Minus }));

@@ -4,5 +4,6 @@
 // The vendor's stored values are compared with tolerances, never exactly.
 mod ground_truth;
 mod identifiability;
+mod partial_arc;
 mod real_file;
 mod std_err;

@@ -54,7 +54,7 @@ use crate::iso::{RunPoints, evaluate};
 use crate::model::Param;
 use crate::report::{Analysis, FitReport, FittedParameter, ModelTrace};
 use crate::search::Unlagged;
-use crate::values::{error_values, withhold_traded_set_up};
+use crate::values::{error_values, withhold_flagged};
 
 /// Which step shapes a parameter's column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -122,6 +122,7 @@ fn fit_planned(
     fit.search_lag(unlagged.as_ref(), &base_residual, pitches);
     drop((unlagged, base_residual));
     fit.search_spikes()?;
+    let pitches = fit.refine_pitches(pitches)?;
     fit.refine_take_up()?;
     let steps::Final { sol, residual, mut stats, shape, not_identifiable, flagged } =
         fit.identify()?;
@@ -140,7 +141,7 @@ fn fit_planned(
         flagged: &flagged,
     });
     let mut estimates = error_values(test, &sol, &stats, runs, &ranges, &shape, pitches);
-    withhold_traded_set_up(&mut estimates, &flagged);
+    withhold_flagged(&mut estimates, &flagged);
     let errors = estimates.map(|e| Some(e.v));
     let errors_std_err = estimates.map(|e| e.std_err(&stats.corr));
     // Only the residual is read from here on: the columns go before the

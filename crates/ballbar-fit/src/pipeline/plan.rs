@@ -59,7 +59,7 @@ impl AnalysisPlan {
         let (samples, _, run_of) = samples_of(runs);
         let dirs: Vec<Direction> = runs.iter().map(|r| r.direction).collect();
         let arc = test.arc();
-        let Recipe { mut params, mut not_identifiable } =
+        let Recipe { mut params, mut not_identifiable, withheld } =
             recipe(&dirs, arc.start_angle_deg, arc.span_deg(), &|t| !config.exclude.contains(&t));
         // Too few samples for anything but the set-up.
         if let Some(r) = runs.iter().find(|r| r.theta.len() < MIN_FIT_SAMPLES) {
@@ -78,7 +78,10 @@ impl AnalysisPlan {
         }
         // The geometry-only terms that trade, decided from their columns.
         let shape = base_shape(test, config);
-        let mut flagged: Vec<(Term, String)> = Vec::new();
+        // Terms fitted but not reported are not judged; a term trading with
+        // one of them is, and the lower of the two is left out.
+        let mut flagged: Vec<(Term, String)> =
+            withheld.into_iter().filter(|(t, _)| params.iter().any(|p| p.term() == *t)).collect();
         let base = loop {
             let geometry: Vec<Param> = params.iter().copied().filter(|p| !is_shaped(p)).collect();
             let base = Base::new(&geometry, &samples, &shape)?;

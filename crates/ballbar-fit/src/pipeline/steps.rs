@@ -221,6 +221,55 @@ impl<'a, 'y> Fit<'a, 'y> {
         Ok(())
     }
 
+    /// Step 4b, on a partial arc only: each cyclic pitch refined on the
+    /// whole model's residual. The scan fits the cyclic term alone to the
+    /// base residual, which is its least-squares pitch where the cyclic
+    /// columns are orthogonal to the others (a full circle); over part of
+    /// a circle the harmonic terms absorb part of the ripple and pull the
+    /// scan's pitch aside. Searched by golden section within a quarter
+    /// period of phase over the diameter either side (|Δp| ≤ p²/8R), to a
+    /// precision of a hundredth of a radian; the scan's pitch is kept
+    /// unless the whole model fits better. Sets the pitches of the shape;
+    /// returns them.
+    pub(super) fn refine_pitches(
+        &mut self,
+        mut pitches: PerAxis<Option<f64>>,
+    ) -> Result<PerAxis<Option<f64>>, FitError> {
+        if self.test.arc().span_deg() >= 360.0 - 1e-9 {
+            return Ok(pitches);
+        }
+        let radius_mm = self.test.test_radius_mm;
+        let (lo_mm, hi_mm) = self.plan.config.pitch_range_mm;
+        for axis in Axis::ALL {
+            let Some(p0) = pitches[axis] else { continue };
+            if !self.extra.iter().any(|p| matches!(p, Param::Cyclic { axis: a, .. } if *a == axis))
+            {
+                continue;
+            }
+            let half_mm = p0 * p0 / (8.0 * radius_mm);
+            let cache = std::cell::RefCell::new(&mut self.cache);
+            let (base, extra, samples, y) =
+                (&self.plan.base, &self.extra[..], &self.plan.samples[..], self.y);
+            let rss = |p: f64| -> f64 {
+                let mut shape = self.shape;
+                shape.pitch_mm[axis] = p;
+                let mut cache = cache.borrow_mut();
+                match solve_with(base, extra, samples, y, &shape, &mut cache, Stats::Fast) {
+                    Ok(Solution { residual: Some(r), .. }) => r.iter().map(|e| e * e).sum(),
+                    _ => f64::INFINITY,
+                }
+            };
+            let at_scan = rss(p0);
+            let (lo, hi) = ((p0 - half_mm).max(lo_mm), (p0 + half_mm).min(hi_mm));
+            let (p, r) = crate::search::golden_min(&rss, lo, hi, 12);
+            if r < at_scan {
+                pitches[axis] = Some(p);
+                self.shape.pitch_mm[axis] = p;
+            }
+        }
+        Ok(pitches)
+    }
+
     /// Step 5, the whole model solved once more for a last refinement of
     /// the take-up zone. Sets the lost motion of the shape where the base
     /// fit found some.

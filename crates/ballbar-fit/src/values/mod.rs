@@ -137,10 +137,17 @@ pub(crate) fn error_values(
     }
 }
 
-/// Leaves out the values that rest on set-up terms flagged as trading with
-/// each other (fitted, so that they absorb the set-up, but not reported):
-/// the centre's offsets and shifts, the radius's scale and change.
-pub(crate) fn withhold_traded_set_up<T>(errors: &mut ErrorValues<T>, flagged: &[(Term, String)]) {
+/// Leaves out the values of terms fitted but not reported: set-up terms
+/// flagged as trading with each other (fitted, so that they absorb the
+/// set-up: the centre's offsets and shifts, the radius's scale and change),
+/// and the terms the recipe withholds (a partial arc's straightness).
+pub(crate) fn withhold_flagged<T>(errors: &mut ErrorValues<T>, flagged: &[(Term, String)]) {
+    if flagged.iter().any(|(t, _)| *t == Term::StraightnessA) {
+        errors.straightness_a_um = None;
+    }
+    if flagged.iter().any(|(t, _)| *t == Term::StraightnessB) {
+        errors.straightness_b_um = None;
+    }
     if flagged.iter().any(|(t, _)| *t == Term::Centre) {
         errors.centre_offset_a_um = None;
         errors.centre_offset_b_um = None;
@@ -205,15 +212,17 @@ mod tests {
             scale_error_a_ppm: Some(8.0),
             scale_error_b_ppm: Some(9.0),
             squareness_um_per_m: Some(10.0),
+            straightness_a_um: Some(11.0),
+            straightness_b_um: Some(12.0),
             ..ErrorValues::default()
         };
         let why = || "trades".to_string();
         let mut e = all.clone();
-        withhold_traded_set_up(&mut e, &[]);
+        withhold_flagged(&mut e, &[]);
         assert_eq!(e, all);
 
         let mut e = all.clone();
-        withhold_traded_set_up(&mut e, &[(Term::Centre, why())]);
+        withhold_flagged(&mut e, &[(Term::Centre, why())]);
         let centre_withheld = ErrorValues {
             centre_offset_a_um: None,
             centre_offset_b_um: None,
@@ -224,7 +233,7 @@ mod tests {
         assert_eq!(e, centre_withheld);
 
         let mut e = all.clone();
-        withhold_traded_set_up(&mut e, &[(Term::Radius, why()), (Term::Centre, why())]);
+        withhold_flagged(&mut e, &[(Term::Radius, why()), (Term::Centre, why())]);
         let both_withheld = ErrorValues {
             radius_change_um: None,
             global_scale_um: None,
@@ -235,5 +244,10 @@ mod tests {
         // The scale mismatch (cos 2θ) and squareness do not rest on them.
         assert_eq!(e, both_withheld);
         assert_eq!(e.scale_mismatch_um, Some(7.0));
+
+        // A withheld bow takes out its own value only.
+        let mut e = all.clone();
+        withhold_flagged(&mut e, &[(Term::StraightnessB, why())]);
+        assert_eq!(e, ErrorValues { straightness_b_um: None, ..all.clone() });
     }
 }
