@@ -353,7 +353,8 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
     row(out, "min radial deviation   µm", &|r| format!("{:+.2}", r.radial.min_um))?;
     row(out, "  at                   °", &|r| format!("{:.1}", r.radial.min_location_deg))?;
     row(out, "best-fit radius        mm", &|r| format!("{:.4}", r.circle.radius_mm))?;
-    row(out, "centre A / B           µm", &|r| {
+    let centre = format!("centre {} / {}", a.test.plane.a_axis_name, a.test.plane.b_axis_name);
+    row(out, &format!("{centre:<23}µm"), &|r| {
         format!("{:+.1}/{:+.1}", r.circle.centre_a_um, r.circle.centre_b_um)
     })?;
     row(out, "calculated feed        mm/min", &|r| opt(r.calculated_feed_mm_per_min, 1))?;
@@ -454,12 +455,24 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
             fit.ranking()
                 .iter()
                 .take(5)
-                .map(|t| format!("{:?} {:.0} %", t.term, t.share_percent.unwrap_or(0.0)))
+                .map(|t| {
+                    let share = t.share_percent.unwrap_or(0.0);
+                    format!("{} {share:.0} %", term_label(t.term, &a.test.plane))
+                })
                 .collect::<Vec<_>>()
                 .join(", ")
         }
     )?;
     Ok(())
+}
+
+/// A term in words with the plane's name of its axis ("Backlash Z").
+fn term_label(term: ballbar_fit::Term, plane: &ballbar_data::Plane) -> String {
+    match term.axis() {
+        Some(ballbar_fit::Axis::A) => format!("{} {}", term.title(), plane.a_axis_name),
+        Some(ballbar_fit::Axis::B) => format!("{} {}", term.title(), plane.b_axis_name),
+        None => term.title().to_string(),
+    }
 }
 
 #[cfg(test)]

@@ -136,6 +136,25 @@ impl Term {
         }
     }
 
+    /// The term in words without its axis ("Backlash"), for reports that
+    /// add the plane's name of the axis ("Backlash Z").
+    pub fn title(self) -> &'static str {
+        match self {
+            Term::Radius => "Radius",
+            Term::Centre => "Centre",
+            Term::ScaleMismatch => "Scale mismatch",
+            Term::Squareness => "Squareness",
+            Term::ServoMismatch => "Servo mismatch",
+            Term::StraightnessA | Term::StraightnessB => "Straightness",
+            Term::Sin4Theta => "Sin 4θ",
+            Term::BacklashA | Term::BacklashB => "Backlash",
+            Term::LateralPlayA | Term::LateralPlayB => "Lateral play",
+            Term::ReversalSpikesA | Term::ReversalSpikesB => "Reversal spikes",
+            Term::CyclicErrorA | Term::CyclicErrorB => "Cyclic error",
+            Term::Drift => "Drift",
+        }
+    }
+
     /// Renishaw's feature stem (`AF_…`), for ranked terms and the others.
     pub fn renishaw_name(self) -> &'static str {
         match self {
