@@ -14,7 +14,7 @@ use ballbar_fit::{
 use serde_json::json;
 
 use crate::finite::first_non_finite;
-use crate::plot::{CCW_COLOUR, CW_COLOUR, Plot, info_lines, titles, traces, write_plot};
+use crate::plot::{About, CCW_COLOUR, CW_COLOUR, Plot, info_lines, titles, traces, write_plot};
 use crate::{AnalysisOpts, CsvArgs, Failure, ReportFormat, input, overwrite, read_test};
 
 /// A test with its analysis and diagnosis.
@@ -236,10 +236,31 @@ pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, F
     }))
 }
 
-/// The polar (or linear) plot of an analysed test.
-pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Result<Plot, Failure> {
+/// The polar (or linear) plot of an analysed test, about its fitted
+/// circle unless `raw`.
+pub(crate) fn plot_of(
+    a: &Analysed,
+    model: bool,
+    scale: Option<f64>,
+    raw: bool,
+) -> Result<Plot, Failure> {
     let (title, subtitle) =
         titles(&a.test, &a.file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default());
+    let about = if raw { None } else { About::fitted(&a.analysis, &a.test) };
+    let mut info = info_lines(&a.analysis, &a.diagnosis);
+    let band_um = about.and_then(|c| crate::plot::band(a.model_trace().ok()?, c));
+    match (about, band_um) {
+        (Some(c), Some((lo, hi))) => {
+            info.push(format!("Band about the fitted circle: {:.1} µm", hi - lo));
+            let names = &a.test.plane;
+            info.push(format!(
+                "Centre removed: {} {:+.1}, {} {:+.1} µm",
+                names.a_axis_name, c.centre_a_um, names.b_axis_name, c.centre_b_um
+            ));
+            info.push(format!("Radius removed: {:+.1} µm", c.radius_um));
+        }
+        _ => info.push("As recorded: about the nominal circle".into()),
+    }
     Ok(Plot {
         title,
         subtitle,
@@ -248,8 +269,9 @@ pub(crate) fn plot_of(a: &Analysed, model: bool, scale: Option<f64>) -> Result<P
         start_angle_deg: a.test.start_angle_deg,
         arc_deg: a.test.arc().span_deg(),
         scale_um_per_div: scale,
-        traces: traces(a.model_trace()?, model, [CCW_COLOUR, CW_COLOUR], ""),
-        info: info_lines(&a.analysis, &a.diagnosis),
+        traces: traces(a.model_trace()?, model, [CCW_COLOUR, CW_COLOUR], "", about),
+        info,
+        band_um,
     })
 }
 
@@ -289,7 +311,7 @@ pub(crate) fn run(
     for (i, f) in files.iter().enumerate() {
         let a = analyse_file(f, &opts.csv, &tol)?;
         if let (Some(p), 0) = (plot, i) {
-            write_plot(p, &plot_of(&a, true, None)?.polar_svg(), overwrite(opts.force))?;
+            write_plot(p, &plot_of(&a, true, None, false)?.polar_svg(), overwrite(opts.force))?;
         }
         match format {
             ReportFormat::Json => {
@@ -521,7 +543,7 @@ mod tests {
         assert!(json_of(&a, false).is_ok());
         let want = refusal("analysis.fit.model_trace.1.model_um.7");
         assert_eq!(message(json_of(&a, true)), want);
-        assert_eq!(message(plot_of(&a, true, None)), want);
+        assert_eq!(message(plot_of(&a, true, None, false)), want);
         assert_eq!(message(a.model_trace()), want);
     }
 }

@@ -8,7 +8,7 @@ use ballbar_fit::Term;
 use serde_json::json;
 
 use crate::analyse::{Analysed, analyse_file, plot_of, tolerances};
-use crate::plot::{BEFORE_CCW, BEFORE_CW, traces, write_plot};
+use crate::plot::{About, BEFORE_CCW, BEFORE_CW, traces, write_plot};
 use crate::{AnalysisOpts, Failure, ReportFormat, input, overwrite};
 
 fn influence(a: &Analysed, t: Term) -> Option<f64> {
@@ -33,8 +33,11 @@ pub(crate) fn run(
     let b = analyse_file(before, &opts.csv, &tol)?;
     let a = analyse_file(after, &opts.csv, &tol)?;
     if let Some(p) = plot {
-        let mut pl = plot_of(&a, false, None)?;
-        let mut old = traces(b.model_trace()?, false, [BEFORE_CCW, BEFORE_CW], "before: ");
+        // Each test about its own fitted circle: what changed in shape.
+        let mut pl = plot_of(&a, false, None, false)?;
+        pl.band_um = None;
+        let about = About::fitted(&b.analysis, &b.test);
+        let mut old = traces(b.model_trace()?, false, [BEFORE_CCW, BEFORE_CW], "before: ", about);
         for t in &mut pl.traces {
             t.label = format!("after: {}", t.label);
         }

@@ -175,7 +175,7 @@ pub(crate) fn run(
         let b5r = dir.join(format!("{}.b5r", s.file_stem));
         let text = ballbar_data::Format::B5r.write_string(&s.analysed.test).map_err(input)?;
         write_new(&b5r, &text, overwrite)?;
-        let mut p = plot_of(&s.analysed, true, None)?;
+        let mut p = plot_of(&s.analysed, true, None, false)?;
         p.title = format!("{} — {}", p.title, s.label);
         write_plot(&dir.join(format!("{}.svg", s.file_stem)), &p.polar_svg(), overwrite)?;
     }

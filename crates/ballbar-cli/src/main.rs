@@ -287,6 +287,11 @@ struct PlotArgs {
     /// Polar plot or deviation against angle.
     #[arg(long, value_enum, default_value_t = PlotKind::Polar)]
     kind: PlotKind,
+    /// Draw the deviations as recorded, about the nominal circle and the
+    /// pivot (default: about the fitted circle, centring and radius
+    /// errors removed).
+    #[arg(long)]
+    raw: bool,
     #[command(flatten)]
     opts: AnalysisOpts,
 }
@@ -380,7 +385,9 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
         Command::Analyse(a) => {
             analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
         }
-        Command::Plot(a) => plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, &a.opts),
+        Command::Plot(a) => {
+            plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, a.raw, &a.opts)
+        }
         Command::Tune { drive, format } => tune::run(drive.as_deref(), format, out),
         Command::Batch(a) => {
             batch::run(&a.inputs, a.output.as_deref(), a.jobs.map(usize::from), &a.opts, out)

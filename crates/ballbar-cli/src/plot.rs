@@ -7,7 +7,9 @@
 //! Screen geometry: the plane is drawn as viewed (`+A+B`: +A right, +B up;
 //! `+B+A`: +B right, +A up). A sample at angle θ with radial deviation d is
 //! drawn at radius `r0 + d/scale·div` from the centre, `scale` in µm per
-//! division.
+//! division. By default d is taken about the fitted circle ([`About`]), as
+//! ballbar software draws it: the set-up's centring and radius errors
+//! removed.
 
 use std::fmt::Write;
 use std::path::Path;
@@ -26,6 +28,45 @@ pub(crate) struct Trace {
     pub points: Vec<(f64, f64)>,
 }
 
+/// The circle the deviations are drawn about: `d − (r + a·cos θ + b·sin θ)`
+/// with the centre (a, b) and the radius offset r in µm. The fitted circle
+/// of a test is the mean of its runs' least-squares circles, one circle for
+/// both runs, so that a shift between CW and CCW stays visible.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct About {
+    pub centre_a_um: f64,
+    pub centre_b_um: f64,
+    pub radius_um: f64,
+}
+
+impl About {
+    /// The mean of the runs' least-squares circles (`None` without runs).
+    pub(crate) fn fitted(analysis: &Analysis, test: &Test) -> Option<About> {
+        let runs = &analysis.iso230_4.runs;
+        if runs.is_empty() {
+            return None;
+        }
+        let n = runs.len() as f64;
+        let mean =
+            |f: &dyn Fn(&ballbar_fit::RunEvaluation) -> f64| runs.iter().map(f).sum::<f64>() / n;
+        let about = About {
+            centre_a_um: mean(&|r| r.circle.centre_a_um),
+            centre_b_um: mean(&|r| r.circle.centre_b_um),
+            radius_um: mean(&|r| (r.circle.radius_mm - test.test_radius_mm) * 1000.0),
+        };
+        [about.centre_a_um, about.centre_b_um, about.radius_um]
+            .iter()
+            .all(|v| v.is_finite())
+            .then_some(about)
+    }
+
+    /// A deviation at `theta_deg` about this circle.
+    pub(crate) fn of(&self, theta_deg: f64, dev_um: f64) -> f64 {
+        let (s, c) = theta_deg.to_radians().sin_cos();
+        dev_um - (self.radius_um + self.centre_a_um * c + self.centre_b_um * s)
+    }
+}
+
 /// What a plot shows.
 #[derive(Clone, Debug)]
 pub(crate) struct Plot {
@@ -40,6 +81,9 @@ pub(crate) struct Plot {
     pub traces: Vec<Trace>,
     /// Lines of the information box.
     pub info: Vec<String>,
+    /// The least and largest measured deviation drawn (µm), shown as the
+    /// band's two circles, where the traces are about a fitted circle.
+    pub band_um: Option<(f64, f64)>,
 }
 
 pub(crate) const CCW_COLOUR: &str = "#1f5fbf";
@@ -172,6 +216,24 @@ impl Plot {
             g.cx,
             g.cy + ext + 20.0
         );
+        // The band of the measured deviations: its two circles.
+        if let Some((lo, hi)) = self.band_um {
+            for (v, anchor) in [(lo, "end"), (hi, "start")] {
+                let (x, y) = g.xy(0.0, v);
+                let r = (x - g.cx).hypot(y - g.cy);
+                let _ = writeln!(
+                    s,
+                    r##"<circle cx="{:.1}" cy="{:.1}" r="{r:.1}" fill="none" stroke="#2ca02c" stroke-width="0.9" stroke-dasharray="2 3"/>"##,
+                    g.cx, g.cy
+                );
+                let (lx, ly) =
+                    (g.cx + r * 45f64.to_radians().cos(), g.cy + r * 45f64.to_radians().sin());
+                let _ = writeln!(
+                    s,
+                    r##"<text x="{lx:.1}" y="{ly:.1}" font-size="10" fill="#2ca02c" text-anchor="{anchor}">{v:+.1}</text>"##
+                );
+            }
+        }
         // Traces.
         for t in &self.traces {
             let pts: Vec<String> = t
@@ -412,13 +474,21 @@ pub(crate) fn decimated(angle_deg: &[f64], value: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// The measured traces of a test (data arc), and the model's if asked.
+/// The measured traces of a test (data arc), and the model's if asked,
+/// about the circle `about` (as recorded where `None`).
 pub(crate) fn traces(
     model_trace: &[ModelTrace],
     model: bool,
     colours: [&'static str; 2],
     prefix: &str,
+    about: Option<About>,
 ) -> Vec<Trace> {
+    let shifted = |angle_deg: &[f64], dev_um: &[f64]| -> Vec<f64> {
+        match about {
+            Some(c) => angle_deg.iter().zip(dev_um).map(|(&t, &d)| c.of(t, d)).collect(),
+            None => dev_um.to_vec(),
+        }
+    };
     let mut out = Vec::new();
     for tr in model_trace {
         let (c, mc) = match tr.direction {
@@ -430,7 +500,7 @@ pub(crate) fn traces(
             colour: c,
             dashed: false,
             width: 1.6,
-            points: decimated(&tr.angle_deg, &tr.measured_um),
+            points: decimated(&tr.angle_deg, &shifted(&tr.angle_deg, &tr.measured_um)),
         });
         if model {
             out.push(Trace {
@@ -438,11 +508,20 @@ pub(crate) fn traces(
                 colour: mc,
                 dashed: true,
                 width: 1.2,
-                points: decimated(&tr.angle_deg, &tr.model_um),
+                points: decimated(&tr.angle_deg, &shifted(&tr.angle_deg, &tr.model_um)),
             });
         }
     }
     out
+}
+
+/// The least and largest of the measured traces' deviations (µm), over
+/// every sample (not the decimated points), about `about`.
+pub(crate) fn band(model_trace: &[ModelTrace], about: About) -> Option<(f64, f64)> {
+    let all = model_trace.iter().flat_map(|tr| {
+        tr.angle_deg.iter().zip(&tr.measured_um).map(move |(&t, &d)| about.of(t, d))
+    });
+    all.fold(None, |m, v| Some(m.map_or((v, v), |(lo, hi): (f64, f64)| (lo.min(v), hi.max(v)))))
 }
 
 /// Title and subtitle of a test.
@@ -613,7 +692,31 @@ mod tests {
                 },
             ],
             info: vec!["Circular deviation CCW: 6.0 µm".into()],
+            band_um: None,
         }
+    }
+
+    #[test]
+    fn a_circle_offset_from_the_pivot_is_drawn_flat_about_itself() {
+        let about = About { centre_a_um: 48.8, centre_b_um: 28.4, radius_um: -5.7 };
+        let angle_deg: Vec<f64> = (0..360).map(f64::from).collect();
+        let off: Vec<f64> = angle_deg
+            .iter()
+            .map(|t| {
+                let (s, c) = t.to_radians().sin_cos();
+                -5.7 + 48.8 * c + 28.4 * s + if *t == 90.0 { 3.0 } else { 0.0 }
+            })
+            .collect();
+        let tr = ModelTrace {
+            direction: Direction::Ccw,
+            angle_deg: angle_deg.clone(),
+            model_um: off.clone(),
+            measured_um: off,
+        };
+        let (lo, hi) = band(std::slice::from_ref(&tr), about).unwrap();
+        assert!(lo.abs() < 1e-9 && (hi - 3.0).abs() < 1e-9, "{lo} {hi}");
+        let drawn = traces(&[tr], true, [CCW_COLOUR, CW_COLOUR], "", Some(about));
+        assert!(drawn.iter().all(|t| t.points.iter().all(|p| p.1.abs() < 1e-9 || p.0 == 90.0)));
     }
 
     #[test]

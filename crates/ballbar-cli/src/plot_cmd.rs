@@ -13,6 +13,7 @@ pub(crate) fn run(
     kind: PlotKind,
     model: bool,
     scale: Option<f64>,
+    raw: bool,
     opts: &AnalysisOpts,
 ) -> Result<(), Failure> {
     // From a thousandth of a µm (a sub-nanometre trace) to 0.1 m a division
@@ -27,7 +28,7 @@ pub(crate) fn run(
     let tol = tolerances(opts.tolerances.as_deref())?;
     check_plot_output(output, overwrite(opts.force))?;
     let a = analyse_file(file, &opts.csv, &tol)?;
-    let p = plot_of(&a, model, scale)?;
+    let p = plot_of(&a, model, scale, raw)?;
     let svg = match kind {
         PlotKind::Polar => p.polar_svg(),
         PlotKind::Linear => p.linear_svg(),
