@@ -704,7 +704,8 @@ mod tests {
             .iter()
             .map(|t| {
                 let (s, c) = t.to_radians().sin_cos();
-                -5.7 + 48.8 * c + 28.4 * s + if *t == 90.0 { 3.0 } else { 0.0 }
+                let bump = if (*t - 90.0).abs() < 0.5 { 3.0 } else { 0.0 };
+                -5.7 + 48.8 * c + 28.4 * s + bump
             })
             .collect();
         let tr = ModelTrace {
@@ -716,7 +717,8 @@ mod tests {
         let (lo, hi) = band(std::slice::from_ref(&tr), about).unwrap();
         assert!(lo.abs() < 1e-9 && (hi - 3.0).abs() < 1e-9, "{lo} {hi}");
         let drawn = traces(&[tr], true, [CCW_COLOUR, CW_COLOUR], "", Some(about));
-        assert!(drawn.iter().all(|t| t.points.iter().all(|p| p.1.abs() < 1e-9 || p.0 == 90.0)));
+        let flat = |p: &(f64, f64)| p.1.abs() < 1e-9 || (p.0 - 90.0).abs() < 0.5;
+        assert!(drawn.iter().all(|t| t.points.iter().all(flat)));
     }
 
     #[test]
