@@ -9,7 +9,7 @@
 use ballbar_fit::{Axis, End, SpikeShape, Term};
 
 use crate::engine::{Context, Observation, remedy, wrap_deg};
-use crate::finding::Category;
+use crate::finding::{Category, Remedy};
 use crate::tolerance::Tolerances;
 
 /// One diagnostic rule.
@@ -81,8 +81,11 @@ pub static RULES: &[Rule] = &[
             "negative backlash: the CNC's backlash compensation is set too high (over-compensation)",
         ],
         remedies: &[
-            "enter the maximum value of the backlash of each axis in the CNC's backlash compensation, \
-             and the CNC controller will compensate it",
+            "enter the value of the backlash of each axis in the CNC's backlash compensation, and the \
+             CNC controller will compensate it (the paper enters the maximum; with equal ends that is \
+             their value)",
+            "unequal ends: one compensation value cannot correct both; enter each end where the CNC \
+             compensates backlash by position, else the mean, after checking the cause",
             "for negative backlash, reduce the compensation value by the amount shown",
         ],
         threshold: |t| t.backlash_um,
@@ -419,36 +422,13 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
             let key = if end == End::Plus { "backlash_pos_um" } else { "backlash_neg_um" };
             values.push(um(key, v, s));
         }
-        // The paper enters the maximum value; its sign says whether to add
-        // compensation or take some away.
-        let worst =
+        let magnitude =
             halves.iter().map(|h| h.1).fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
-        let remedies = if worst >= 0.0 {
-            vec![remedy(
-                format!(
-                    "enter {worst:.1} µm ({:.4} mm), the maximum backlash of {name}, in the CNC's backlash \
-                     compensation (add it to any value already set)",
-                    worst / 1000.0
-                ),
-                Some(worst),
-                "µm",
-            )]
-        } else {
-            vec![remedy(
-                format!(
-                    "negative backlash on {name}: the backlash compensation is set {:.1} µm too high \
-                     (over-compensation); reduce it by {:.4} mm",
-                    -worst,
-                    -worst / 1000.0
-                ),
-                Some(worst),
-                "µm",
-            )]
-        };
+        let remedies = backlash_remedy(&name, &halves);
         out.push(Observation {
             axis: Some(axis),
             values,
-            magnitude: worst.abs(),
+            magnitude: magnitude.abs(),
             term: Some(Term::backlash(axis)),
             causes: None,
             remedies,
@@ -456,6 +436,72 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
         });
     }
     out
+}
+
+/// Ends whose backlash differs by more than this (µm), and by three
+/// standard errors of the difference, are unequal: one compensation value
+/// would leave half the difference at each end.
+const UNEQUAL_ENDS_UM: f64 = 0.5;
+
+/// What to enter for an axis's backlash measured at `halves` (its ends with
+/// their values and standard errors, µm). Equal ends (or one end seen):
+/// their mean, added to the compensation (or, negative, taken off it).
+/// Unequal ends: each end where the CNC compensates by position, else the
+/// mean, which leaves ± half the difference; the paper's "maximum" would
+/// over-compensate the smaller end by the whole difference.
+fn backlash_remedy(name: &str, halves: &[(End, f64, Option<f64>)]) -> Vec<Remedy> {
+    let mean = halves.iter().map(|h| h.1).sum::<f64>() / halves.len() as f64;
+    let unequal = match halves {
+        [(_, p, sp), (_, n, sn)] => {
+            let diff = (p - n).abs();
+            let sigma = sp.zip(*sn).map_or(0.0, |(a, b)| a.hypot(b));
+            diff > UNEQUAL_ENDS_UM && diff > 3.0 * sigma
+        }
+        _ => false,
+    };
+    if unequal {
+        let ends: Vec<String> = halves
+            .iter()
+            .map(|(end, v, _)| {
+                format!("{v:+.1} µm at {}{name}", if *end == End::Plus { '+' } else { '−' })
+            })
+            .collect();
+        let half_diff = (halves[0].1 - halves[1].1).abs() / 2.0;
+        return vec![remedy(
+            format!(
+                "the two ends of {name} differ ({}): one backlash compensation value cannot correct both; \
+                 check for ball-screw wind-up or wear at one end first; where the CNC compensates backlash \
+                 by position (bidirectional pitch-error compensation), enter each end's value; otherwise \
+                 enter the mean, {mean:.1} µm ({:.4} mm), which leaves ±{half_diff:.1} µm at the ends",
+                ends.join(", "),
+                mean / 1000.0
+            ),
+            Some(mean),
+            "µm",
+        )];
+    }
+    if mean >= 0.0 {
+        vec![remedy(
+            format!(
+                "enter {mean:.1} µm ({:.4} mm), the backlash of {name}, in the CNC's backlash \
+                 compensation (add it to any value already set)",
+                mean / 1000.0
+            ),
+            Some(mean),
+            "µm",
+        )]
+    } else {
+        vec![remedy(
+            format!(
+                "negative backlash on {name}: the backlash compensation is set {:.1} µm too high \
+                 (over-compensation); reduce it by {:.4} mm",
+                -mean,
+                -mean / 1000.0
+            ),
+            Some(mean),
+            "µm",
+        )]
+    }
 }
 
 /// Each reversal's spike height with its standard error, + end first.

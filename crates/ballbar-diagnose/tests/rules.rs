@@ -64,10 +64,14 @@ fn backlash_gives_the_value_to_enter_and_flags_over_compensation() {
         (value(f, "backlash_pos_um") - 5.0).abs() < 0.3
             && (value(f, "backlash_neg_um") - 2.0).abs() < 0.3
     );
-    // The paper enters the maximum.
+    // Unequal ends: the paper's maximum would over-compensate the −X end
+    // by 3 µm; each end where the CNC compensates by position, else the
+    // mean, which leaves ±1.5 µm.
     let entered = f.remedies[0].value.unwrap();
-    assert!((entered - 5.0).abs() < 0.3, "{entered}");
-    assert!(f.remedies[0].action.contains("0.005"), "{}", f.remedies[0].action);
+    assert!((entered - 3.5).abs() < 0.3, "{entered}");
+    let action = &f.remedies[0].action;
+    assert!(action.contains("differ") && action.contains("0.0035"), "{action}");
+    assert!(action.contains("+5.0 µm at +X") && action.contains("+2.0 µm at −X"), "{action}");
     // Removing the fitted steps takes the 5 µm reversal off the circularity.
     let w = f.what_if.as_ref().unwrap();
     assert!(w.circular_deviation_after_um < w.circular_deviation_before_um - 2.0, "{w:?}");
