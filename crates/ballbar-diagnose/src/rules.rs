@@ -424,7 +424,7 @@ fn backlash(cx: &Context<'_>) -> Vec<Observation> {
         }
         let magnitude =
             halves.iter().map(|h| h.1).fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
-        let remedies = backlash_remedy(&name, &halves);
+        let remedies = backlash_remedy(name, &halves);
         out.push(Observation {
             axis: Some(axis),
             values,
