@@ -110,8 +110,9 @@ pub static RULES: &[Rule] = &[
              movement in one direction and starting movement in the other",
         ],
         remedies: &[
-            "retune the position controller: raise Kp and add a derivative term Kd, with the values found by \
-             simulating the feed drive (`ballbar tune`)",
+            "retune the position controller: raise Kp and add a derivative term Kd (the paper's remedy, found \
+             by simulating its feed drive, `ballbar tune`; on another control, its own gain, derivative \
+             action or reversal compensation)",
         ],
         threshold: |t| t.reversal_spike_um,
         evaluate: reversal_spikes,
@@ -558,13 +559,25 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
         } else {
             remedies.push(remedy(
                 format!(
-                    "retune the position controller of {name}: raise Kp and add a derivative term Kd \
-                     (`ballbar tune` finds the values by simulating the feed drive)"
+                    "retune the position controller of {name}: raise its gain and add derivative action \
+                     or the drive's reversal (friction) compensation, in the control's own units; \
+                     `ballbar tune` shows the effect on the paper's feed drive, whose Kp and Kd are that \
+                     controller's, not values for this machine"
                 ),
                 None,
                 "",
             ));
         }
+        // A stick-shaped spike is also the stick-slip finding: one spike,
+        // and friction is treated before the servo.
+        let note = matches!(cx.analysis.fit.spike_shape[axis.index()], SpikeShape::Stick { .. })
+            .then(|| {
+                format!(
+                    "the fitted spike has the stick shape: it is the same spike as Stick-slip {name} \
+                     (one error, not two); check the lubrication and the ways first (quick, and no \
+                     retune makes up for damaged ways), then the remedy below"
+                )
+            });
         out.push(Observation {
             axis: Some(axis),
             values,
@@ -572,7 +585,7 @@ fn reversal_spikes(cx: &Context<'_>) -> Vec<Observation> {
             term: Some(Term::reversal_spikes(axis)),
             causes: None,
             remedies,
-            note: None,
+            note,
         });
     }
     out
@@ -760,7 +773,11 @@ fn stick_slip(cx: &Context<'_>) -> Vec<Observation> {
                 Some(stick_ms),
                 "ms",
             )],
-            note: None,
+            note: Some(format!(
+                "the same fitted spike as Reversal spikes {} (one error, not two): this remedy first, \
+                 then the servo's if the spike stays",
+                cx.axis_name(axis)
+            )),
         });
     }
     out

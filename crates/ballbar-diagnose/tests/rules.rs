@@ -119,7 +119,11 @@ fn reversal_spikes_and_stick_slip() {
     let f = finding(&d, "reversal_spikes", Some("X"));
     assert_eq!(d.findings[0].title, "Reversal spikes X");
     assert!((f.magnitude - 6.0).abs() < 0.6, "{}", f.magnitude);
-    assert!(f.remedies[0].action.contains("raise Kp and add a derivative term"));
+    // Without a tuned drive, no numbers: the paper's Kp and Kd are its
+    // controller's.
+    let action = &f.remedies[0].action;
+    assert!(action.contains("raise its gain") && action.contains("not values for this machine"));
+    assert!(f.remedies[0].value.is_none(), "{action}");
     assert!(
         !exceeding(&d).iter().any(|t| t.starts_with("Stick-slip")),
         "a decay is not stick-slip"
@@ -128,6 +132,15 @@ fn reversal_spikes_and_stick_slip() {
     let (_, d) = diagnosed(&simulated("paper-backlash-compensated"), &tol(), None);
     let f = finding(&d, "stick_slip", Some("X"));
     assert!(f.exceeds && value(f, "breakaway_deg") > 3.0, "{f:?}");
+    // One spike, two findings that say so, friction first.
+    assert!(f.signature.contains("the same fitted spike as Reversal spikes X"), "{}", f.signature);
+    let spikes = finding(&d, "reversal_spikes", Some("X"));
+    assert!(
+        spikes.signature.contains("same spike as Stick-slip X (one error"),
+        "{}",
+        spikes.signature
+    );
+    assert!((spikes.magnitude - f.magnitude).abs() < 1e-9);
 }
 
 #[test]
