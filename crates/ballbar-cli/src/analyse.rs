@@ -489,7 +489,7 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
 }
 
 /// A term in words with the plane's name of its axis ("Backlash Z").
-fn term_label(term: ballbar_fit::Term, plane: &ballbar_data::Plane) -> String {
+pub(crate) fn term_label(term: ballbar_fit::Term, plane: &ballbar_data::Plane) -> String {
     match term.axis() {
         Some(ballbar_fit::Axis::A) => format!("{} {}", term.title(), plane.a_axis_name),
         Some(ballbar_fit::Axis::B) => format!("{} {}", term.title(), plane.b_axis_name),

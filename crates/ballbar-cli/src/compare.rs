@@ -81,7 +81,9 @@ pub(crate) fn run(
     let bidi = |x: &Analysed| {
         x.analysis.iso230_4.bidirectional.as_ref().map(|v| v.bidirectional_circular_deviation_um)
     };
+    let warnings = differences(&b.test, &a.test);
     let v = json!({
+        "warnings": warnings,
         "before": before.display().to_string(),
         "after": after.display().to_string(),
         "circularity_before_um": b.circularity_um(),
@@ -103,6 +105,9 @@ pub(crate) fn run(
         crate::text::printable(&before.display().to_string()),
         crate::text::printable(&after.display().to_string())
     )?;
+    for w in &warnings {
+        writeln!(out, "  warning: {w}")?;
+    }
     writeln!(
         out,
         "  circularity (largest run)   {:>9.2} → {:>9.2} µm",
@@ -117,7 +122,13 @@ pub(crate) fn run(
         if let (Some(x), Some(y)) = (influence(&b, t), influence(&a, t))
             && x.max(y) >= 0.05
         {
-            writeln!(out, "    {:<18} {x:>9.2} → {y:>9.2}  ({:+.2})", format!("{t:?}"), y - x)?;
+            // Another plane's axes are other axes: both names then.
+            let (nb, na) = (
+                crate::analyse::term_label(t, &b.test.plane),
+                crate::analyse::term_label(t, &a.test.plane),
+            );
+            let name = if nb == na { na } else { format!("{nb} / {na}") };
+            writeln!(out, "    {name:<18} {x:>9.2} → {y:>9.2}  ({:+.2})", y - x)?;
         }
     }
     writeln!(
@@ -131,4 +142,50 @@ pub(crate) fn run(
         if new.is_empty() { "—".into() } else { new.join(", ") }
     )?;
     Ok(())
+}
+
+/// What makes two tests not comparable as before and after of one change:
+/// another plane, radius, feed, arc or machine, each said in a line.
+fn differences(b: &ballbar_data::Test, a: &ballbar_data::Test) -> Vec<String> {
+    let mut w = Vec::new();
+    let (pb, pa) = (b.plane.test_plane.as_str(), a.plane.test_plane.as_str());
+    if pb != pa {
+        w.push(format!(
+            "the tests are of different planes ({pb} before, {pa} after): their axes' terms are not the same axes"
+        ));
+    }
+    let close = |x: f64, y: f64, rel: f64| (x - y).abs() <= rel * x.abs().max(y.abs());
+    if !close(b.test_radius_mm, a.test_radius_mm, 1e-6) {
+        w.push(format!(
+            "the radii differ ({} mm before, {} mm after): radius-dependent terms change with it",
+            b.test_radius_mm, a.test_radius_mm
+        ));
+    }
+    if !close(b.programmed_feed_mm_per_min, a.programmed_feed_mm_per_min, 0.01) {
+        w.push(format!(
+            "the feeds differ ({} before, {} mm/min after): servo mismatch and reversal spikes change with the feed",
+            b.programmed_feed_mm_per_min, a.programmed_feed_mm_per_min
+        ));
+    }
+    let (sb, sa) = (b.arc(), a.arc());
+    if !close(sb.span_deg(), sa.span_deg(), 1e-9)
+        || !close(b.start_angle_deg, a.start_angle_deg, 1e-9)
+    {
+        w.push(format!(
+            "the arcs differ ({:.0}° from {}° before, {:.0}° from {}° after): a term may be seen in one test only",
+            sb.span_deg(),
+            b.start_angle_deg,
+            sa.span_deg(),
+            a.start_angle_deg
+        ));
+    }
+    let (mb, ma) = (b.machine.trim(), a.machine.trim());
+    if !mb.is_empty() && !ma.is_empty() && mb != ma {
+        w.push(format!(
+            "the machines differ (\"{}\" before, \"{}\" after)",
+            crate::text::printable(mb),
+            crate::text::printable(ma)
+        ));
+    }
+    w
 }

@@ -319,6 +319,17 @@ fn compare_shows_what_the_remedy_changed() {
         ballbar().arg("compare").arg(fixture("healthy.b5r")).arg(fixture("backlash-x.b5r")),
     );
     assert!(text.contains("over threshold after, not before: Backlash X"), "{text}");
+    // Same geometry: only the simulator's machine names differ.
+    let warnings = j["warnings"].as_array().unwrap();
+    assert!(warnings.len() == 1 && warnings[0].as_str().unwrap().contains("machines"), "{j}");
+    assert!(text.contains("warning: the machines differ"), "{text}");
+    // An XY test against a ZX partial arc: said, and the axes named both ways.
+    let text = stdout_of(
+        ballbar().arg("compare").arg(fixture("healthy.b5r")).arg(fixture("partial-zx.b5r")),
+    );
+    assert!(text.contains("warning: the tests are of different planes (XY before, ZX after)"));
+    assert!(text.contains("warning: the arcs differ (360°"), "{text}");
+    assert!(text.contains("Backlash X / Z"), "{text}");
     fails_with(
         ballbar().arg("compare").arg(fixture("healthy.b5r")).arg(dir.path().join("none.b5r")),
         2,
