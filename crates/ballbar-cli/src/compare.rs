@@ -127,8 +127,11 @@ pub(crate) fn run(
                 crate::analyse::term_label(t, &b.test.plane),
                 crate::analyse::term_label(t, &a.test.plane),
             );
-            let name = if nb == na { na } else { format!("{nb} / {na}") };
-            writeln!(out, "    {name:<18} {x:>9.2} → {y:>9.2}  ({:+.2})", y - x)?;
+            let name = match (t.axis(), nb == na) {
+                (_, true) | (None, _) => na,
+                (Some(_), false) => format!("{nb} / {}", na.rsplit(' ').next().unwrap_or("")),
+            };
+            writeln!(out, "    {name:<21} {x:>9.2} → {y:>9.2}  ({:+.2})", y - x)?;
         }
     }
     writeln!(
