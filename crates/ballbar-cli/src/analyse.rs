@@ -63,8 +63,10 @@ pub(crate) fn finding_detail(
     if let Some(w) = &f.what_if {
         writeln!(
             out,
-            "       what-if:   circularity {:.1} µm → {:.1} µm with it removed",
-            w.circular_deviation_before_um, w.circular_deviation_after_um
+            "       what-if:   circularity {:.1} µm → {:.1} µm with the fitted term taken out of the data (not simulated){}",
+            w.circular_deviation_before_um,
+            w.circular_deviation_after_um,
+            w.interplay().map(|n| format!("; {n}")).unwrap_or_default()
         )?;
     }
     Ok(())

@@ -222,6 +222,7 @@ pub fn diagnose(
                 what_if: report.and_then(|r| r.circular_deviation_without_um).map(|after| WhatIf {
                     circular_deviation_before_um: before,
                     circular_deviation_after_um: after,
+                    method: "fitted_term_removed".to_string(),
                 }),
             });
         }

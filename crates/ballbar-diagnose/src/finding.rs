@@ -44,6 +44,30 @@ pub struct WhatIf {
     pub circular_deviation_before_um: f64,
     /// The same with the fitted term removed from the data, µm.
     pub circular_deviation_after_um: f64,
+    /// How the prediction was made: `"fitted_term_removed"`, the measured
+    /// data less the term's fitted contribution (no simulation: the other
+    /// errors stay as measured).
+    pub method: String,
+}
+
+impl WhatIf {
+    /// Why the prediction falls short of the term's own size, where it does:
+    /// removing the term alone leaves the circularity set by the others, or
+    /// raises it where the term offsets them. `None` where it lowers it.
+    pub fn interplay(&self) -> Option<&'static str> {
+        let change = self.circular_deviation_after_um - self.circular_deviation_before_um;
+        if change > 0.05 {
+            Some(
+                "removing it alone raises the circularity: here it offsets other errors, which then show in full",
+            )
+        } else if change > -0.05 {
+            Some(
+                "removing it alone leaves the circularity as it is: the largest and least deviations are set by other errors",
+            )
+        } else {
+            None
+        }
+    }
 }
 
 /// One diagnosed error.

@@ -75,6 +75,15 @@ fn backlash_gives_the_value_to_enter_and_flags_over_compensation() {
     // Removing the fitted steps takes the 5 µm reversal off the circularity.
     let w = f.what_if.as_ref().unwrap();
     assert!(w.circular_deviation_after_um < w.circular_deviation_before_um - 2.0, "{w:?}");
+    assert!(w.method == "fitted_term_removed" && w.interplay().is_none(), "{w:?}");
+    let level = ballbar_diagnose::WhatIf {
+        circular_deviation_before_um: 6.5,
+        circular_deviation_after_um: 6.5,
+        method: w.method.clone(),
+    };
+    assert!(level.interplay().unwrap().contains("set by other errors"));
+    let up = ballbar_diagnose::WhatIf { circular_deviation_after_um: 7.0, ..level };
+    assert!(up.interplay().unwrap().contains("offsets other errors"));
     // Negative backlash: the X step of −4 µm, X: (b/2)·d·sign(sin θ)·cos θ.
     let over = with_added(&simulated("healthy"), |th, d| -2.0 * d * th.sin().signum() * th.cos());
     let (_, d) = diagnosed(&over, &tol(), None);
