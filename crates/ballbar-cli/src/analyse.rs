@@ -90,6 +90,17 @@ pub(crate) fn tolerances(path: Option<&Path>) -> Result<Tolerances, Failure> {
     Tolerances::from_json(&text).map_err(|e| input(anyhow!("{}: {e}", p.display())))
 }
 
+/// The tolerances of a command: the file's (or the defaults), with
+/// `--circular-tolerance-um` over its `circular_deviation_um`.
+pub(crate) fn tolerances_of(opts: &crate::AnalysisOpts) -> Result<Tolerances, Failure> {
+    let mut t = tolerances(opts.tolerances.as_deref())?;
+    if let Some(g) = opts.circular_tolerance_um {
+        t.circular_deviation_um = Some(g);
+        t.validate().map_err(|e| input(anyhow!("--circular-tolerance-um: {e}")))?;
+    }
+    Ok(t)
+}
+
 /// The fit's report as printed: every member of [`FitReport`] but the
 /// per-sample traces, which only a plot or `--traces` prints.
 #[derive(serde::Serialize)]
@@ -233,6 +244,7 @@ pub(crate) fn json_of(a: &Analysed, traces: bool) -> Result<serde_json::Value, F
         "iso230_4": a.analysis.iso230_4,
         "fit": fit,
         "findings": a.diagnosis.findings,
+        "acceptance": acceptance_json(&a.diagnosis.acceptance),
         "renishaw": renishaw,
         "vendor_comparison": vendor,
     }))
@@ -300,7 +312,7 @@ pub(crate) fn run(
     for f in files {
         crate::files::remember_input(f);
     }
-    let tol = tolerances(opts.tolerances.as_deref())?;
+    let tol = tolerances_of(opts)?;
     if let Some(p) = plot {
         refuse_std_plot(p)?;
         crate::plot::check_plot_output(p, overwrite(opts.force))?;
@@ -399,6 +411,7 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
             b.mean_bidirectional_radial_deviation_um
         )?;
     }
+    acceptance_text(out, &a.diagnosis.acceptance, &a.test.plane)?;
     writeln!(out)?;
     let over: Vec<_> = a.diagnosis.exceeding().collect();
     writeln!(
@@ -487,6 +500,79 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
                 .join(", ")
         }
     )?;
+    Ok(())
+}
+
+/// The acceptance as JSON: its members and `pass`.
+fn acceptance_json(acc: &ballbar_diagnose::Acceptance) -> serde_json::Value {
+    let mut v = json!(acc);
+    v["pass"] = json!(acc.passes());
+    v
+}
+
+/// The acceptance lines of the text report: the circular deviation
+/// against the user's tolerance, the set-up against the file's.
+fn acceptance_text(
+    out: &mut dyn Write,
+    acc: &ballbar_diagnose::Acceptance,
+    plane: &ballbar_data::Plane,
+) -> std::io::Result<()> {
+    let name = |f: &str| match f {
+        "AF_OFFSET_A" => format!("centre offset {}", plane.a_axis_name),
+        "AF_OFFSET_B" => format!("centre offset {}", plane.b_axis_name),
+        "AF_FEEDRATE" => "feed".to_string(),
+        other => other.to_string(),
+    };
+    let unit = |code: &str| {
+        match code {
+            "UT_LENGTH_MM" => "mm",
+            "UT_LENGTH_UM" => "µm",
+            "UT_FEEDRATE" => "mm/min",
+            other => other,
+        }
+        .to_string()
+    };
+    let limit = |v: Option<f64>| v.map_or("—".to_string(), |v| v.to_string());
+    if let Some(c) = &acc.circular {
+        writeln!(
+            out,
+            "  acceptance: circular deviation {:.2} µm ({}) against {} µm: {}",
+            c.circular_deviation_um,
+            c.run,
+            c.tolerance_um,
+            if c.pass { "PASS" } else { "FAIL" }
+        )?;
+    }
+    if acc.set_up.is_empty() {
+        return Ok(());
+    }
+    let outside: Vec<&ballbar_diagnose::SpecCheck> =
+        acc.set_up.iter().filter(|s| !s.within).collect();
+    if outside.is_empty() {
+        let mut bands: Vec<String> = acc
+            .set_up
+            .iter()
+            .map(|s| {
+                let (lo, hi) = (limit(s.lower_limit), limit(s.upper_limit));
+                format!("{} {lo} … {hi} {}", name(&s.feature), unit(&s.unit))
+            })
+            .collect();
+        bands.dedup();
+        writeln!(out, "  set-up within the file's tolerances: {}", bands.join(", "))?;
+    }
+    for s in outside {
+        writeln!(
+            out,
+            "  set-up {}: {} of the {} run, {:.4} {}, is outside the file's band {} … {}",
+            s.level,
+            name(&s.feature),
+            s.run,
+            s.value,
+            unit(&s.unit),
+            limit(s.lower_limit),
+            limit(s.upper_limit)
+        )?;
+    }
     Ok(())
 }
 

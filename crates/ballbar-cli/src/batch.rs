@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use rayon::prelude::*;
 
-use crate::analyse::{Analysed, analyse_file, tolerances};
+use crate::analyse::{Analysed, analyse_file, tolerances_of};
 use crate::files::{NewFile, check_output, is_std, remember_input};
 use crate::text::csv_cell;
 use crate::{AnalysisOpts, Failure, input, one_line, overwrite};
@@ -117,7 +117,7 @@ pub(crate) fn run(
     for f in &files {
         remember_input(f);
     }
-    let tol = tolerances(opts.tolerances.as_deref())?;
+    let tol = tolerances_of(opts)?;
     let overwrite = overwrite(opts.force);
     let csv = &opts.csv;
     let output = output.filter(|o| !is_std(o));

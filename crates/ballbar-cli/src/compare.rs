@@ -7,7 +7,7 @@ use std::path::Path;
 use ballbar_fit::Term;
 use serde_json::json;
 
-use crate::analyse::{Analysed, analyse_file, plot_of, tolerances};
+use crate::analyse::{Analysed, analyse_file, plot_of, tolerances_of};
 use crate::plot::{About, BEFORE_CCW, BEFORE_CW, traces, write_plot};
 use crate::{AnalysisOpts, Failure, ReportFormat, input, overwrite};
 
@@ -25,7 +25,7 @@ pub(crate) fn run(
 ) -> Result<(), Failure> {
     crate::files::remember_input(before);
     crate::files::remember_input(after);
-    let tol = tolerances(opts.tolerances.as_deref())?;
+    let tol = tolerances_of(opts)?;
     if let Some(p) = plot {
         crate::analyse::refuse_std_plot(p)?;
         crate::plot::check_plot_output(p, overwrite(opts.force))?;

@@ -254,6 +254,11 @@ pub(crate) struct AnalysisOpts {
     /// JSON thresholds and screw leads (docs/diagnostics.md).
     #[arg(long, value_name = "FILE")]
     pub(crate) tolerances: Option<PathBuf>,
+    /// Pass or fail: the tolerance on the largest per-run circular
+    /// deviation G, µm (overrides the tolerances file's
+    /// `circular_deviation_um`).
+    #[arg(long, value_name = "UM")]
+    pub(crate) circular_tolerance_um: Option<f64>,
     /// Replace output files (plot, summary) that exist.
     #[arg(long)]
     pub(crate) force: bool,

@@ -336,3 +336,36 @@ fn compare_shows_what_the_remedy_changed() {
         "none.b5r",
     );
 }
+
+#[test]
+fn a_circular_tolerance_gives_pass_or_fail_and_the_files_set_up_bands_are_checked() {
+    let text = stdout_of(
+        ballbar()
+            .arg("analyse")
+            .arg(fixture("backlash-x.b5r"))
+            .args(["--circular-tolerance-um", "1"]),
+    );
+    assert!(
+        text.contains("acceptance: circular deviation 4.2") && text.contains("against 1 µm: FAIL")
+    );
+    let j = json_of(
+        ballbar()
+            .args(["analyse", "--format", "json", "--circular-tolerance-um", "10"])
+            .arg(fixture("backlash-x.b5r")),
+    );
+    assert_eq!(j["acceptance"]["pass"], true, "{}", j["acceptance"]);
+    assert_eq!(j["acceptance"]["circular"]["tolerance_um"], 10.0);
+    fails_with(
+        ballbar().arg("analyse").arg(fixture("healthy.b5r")).arg("--circular-tolerance-um=-1"),
+        2,
+        "--circular-tolerance-um",
+    );
+    // The real file carries Renishaw's warning bands: centre ±0.1 mm, feed 900–1100.
+    let Some(real) = real_file() else { return };
+    let text = stdout_of(ballbar().arg("analyse").arg(&real));
+    assert!(
+        text.contains("set-up within the file's tolerances: centre offset X -0.1 … 0.1 mm"),
+        "{text}"
+    );
+    assert!(text.contains("feed 900 … 1100 mm/min"), "{text}");
+}

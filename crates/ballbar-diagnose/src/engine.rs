@@ -145,6 +145,8 @@ pub struct Diagnosis {
     /// Every finding, ranked: those exceeding their threshold first, then
     /// by share of circularity, then by how far past the threshold.
     pub findings: Vec<Finding>,
+    /// Pass or fail against the user's tolerance and the file's own.
+    pub acceptance: crate::acceptance::Acceptance,
 }
 
 impl Diagnosis {
@@ -235,7 +237,7 @@ pub fn diagnose(
             .then(b.share_percent.unwrap_or(0.0).total_cmp(&a.share_percent.unwrap_or(0.0)))
             .then(ratio(b).total_cmp(&ratio(a)))
     });
-    Diagnosis { findings }
+    Diagnosis { findings, acceptance: crate::acceptance::acceptance(test, analysis, tolerances) }
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@
 //! assert_eq!(d.findings[0].title, "Backlash X");
 //! ```
 
+mod acceptance;
 mod docs;
 mod engine;
 mod error;
@@ -28,6 +29,7 @@ pub mod rules;
 mod tolerance;
 pub mod tune;
 
+pub use acceptance::{Acceptance, CircularCheck, SpecCheck, acceptance};
 pub use docs::rules_markdown;
 pub use engine::{Context, Diagnosis, Observation, SIGNIFICANCE, diagnose};
 pub use error::DiagnoseError;

@@ -45,6 +45,9 @@ pub struct Tolerances {
     /// A cyclic pitch within 3 % of it points to the screw or its encoder
     /// mounting; another pitch to a scale or encoder interpolation.
     pub screw_lead_mm: [Option<f64>; 2],
+    /// The acceptance tolerance on the largest per-run circular deviation
+    /// G, µm, when the test is to pass or fail (default: none).
+    pub circular_deviation_um: Option<f64>,
 }
 
 impl Default for Tolerances {
@@ -66,6 +69,7 @@ impl Default for Tolerances {
             drift_um: 0.5,
             tri_lobe_um: 1.0,
             screw_lead_mm: [None, None],
+            circular_deviation_um: None,
         }
     }
 }
@@ -113,6 +117,13 @@ impl Tolerances {
                 name,
                 value,
                 expected: "a finite value ≥ 0",
+            });
+        }
+        if let Some(g) = self.circular_deviation_um.filter(|g| !(g.is_finite() && *g > 0.0)) {
+            return Err(DiagnoseError::InvalidOption {
+                name: "circular_deviation_um",
+                value: g,
+                expected: "a positive tolerance in µm",
             });
         }
         for lead in self.screw_lead_mm.into_iter().flatten() {

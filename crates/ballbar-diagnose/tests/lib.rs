@@ -2,6 +2,7 @@
 //! alone, the tuning search, the paper's loop end to end, and the generated
 //! documentation.
 
+mod acceptance;
 mod docs;
 mod drive_file;
 mod paper_loop;
