@@ -261,7 +261,8 @@ pub(crate) fn plot_of(
     let (title, subtitle) =
         titles(&a.test, &a.file.file_name().map(|f| f.to_string_lossy()).unwrap_or_default());
     let about = if raw { None } else { About::fitted(&a.analysis, &a.test) };
-    let mut info = info_lines(&a.analysis, &a.diagnosis);
+    let mut info = crate::plot::test_lines(&a.test);
+    info.extend(info_lines(&a.analysis, &a.diagnosis));
     let band_um = about.and_then(|c| crate::plot::band(a.model_trace().ok()?, c));
     match (about, band_um) {
         (Some(c), Some((lo, hi))) => {

@@ -263,18 +263,20 @@ impl Plot {
         for &dir in starts {
             let (sx, sy) = g.xy(run_start(dir), 0.0);
             let _ = writeln!(s, r##"<circle cx="{sx:.1}" cy="{sy:.1}" r="5" fill="#2ca02c"/>"##);
-            let label = g.xy(run_start(dir), -0.9 * g.scale_um);
+            // Outside the traces: the scale keeps them within DIVISIONS − 1.
+            let label = g.xy(run_start(dir), (DIVISIONS as f64 - 0.4) * g.scale_um);
             let _ = writeln!(
                 s,
                 r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#2ca02c" text-anchor="middle">{}</text>"##,
                 label.0,
                 label.1,
+                // On a partial arc each run ends where the other starts.
                 if starts.len() == 1 {
                     "start"
                 } else if dir > 0.0 {
-                    "CCW start"
+                    "CCW start · CW end"
                 } else {
-                    "CW start"
+                    "CW start · CCW end"
                 }
             );
         }
@@ -298,6 +300,12 @@ impl Plot {
             let (nx, ny) = (hx - bx, hy - by);
             let len = nx.hypot(ny).max(1e-9);
             let (ux, uy) = (nx / len * 8.0, ny / len * 8.0);
+            let (tx, ty) = g.xy(a1 + dir * 3.0, r_dev + 0.25 * g.scale_um);
+            let _ = writeln!(
+                s,
+                r#"<text x="{tx:.1}" y="{ty:.1}" font-size="12" font-weight="bold" fill="{colour}" text-anchor="middle">{}</text>"#,
+                if dir > 0.0 { "CCW" } else { "CW" }
+            );
             let _ = writeln!(
                 s,
                 r#"<polyline fill="none" stroke="{colour}" stroke-width="2" points="{}"/><polygon fill="{colour}" points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}"/>"#,
@@ -529,9 +537,9 @@ pub(crate) fn titles(test: &Test, file: &str) -> (String, String) {
     let machine = crate::text::printable(test.machine.trim());
     let machine = if machine.is_empty() { "machine not named".into() } else { machine };
     let file = crate::text::printable(file);
-    let date = test.date_started.map(|d| d.to_string()).unwrap_or_default();
+    let date = test.date_started.map(readable_date).unwrap_or_default();
     (
-        format!("{machine} {date}").trim().to_string(),
+        if date.is_empty() { machine.to_string() } else { format!("{machine} · {date}") },
         format!(
             "{file} · {} plane, R {} mm, F {} mm/min, {:.0}° arc",
             test.plane.test_plane.as_str(),
@@ -540,6 +548,41 @@ pub(crate) fn titles(test: &Test, file: &str) -> (String, String) {
             test.arc().span_deg()
         ),
     )
+}
+
+/// A test's date as people write it: `29 Oct 2009 15:00`.
+pub(crate) fn readable_date(d: ballbar_data::DateTime) -> String {
+    const MONTHS: [&str; 12] =
+        ["Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"];
+    let month = MONTHS.get(usize::from(d.date.month).wrapping_sub(1)).copied().unwrap_or("?");
+    format!("{} {month} {} {:02}:{:02}", d.date.day, d.date.year, d.hour, d.minute)
+}
+
+/// The test's details for the box: arc, overshoot and rate; operator and
+/// bar where the file names them.
+pub(crate) fn test_lines(test: &Test) -> Vec<String> {
+    let arc = test.arc();
+    let mut v = vec![format!(
+        "Arc {:.0}° from {}°, overshoot {}°",
+        arc.span_deg(),
+        test.start_angle_deg,
+        test.overshoot_angle_deg
+    )];
+    let rate =
+        test.runs.first().and_then(|r| r.sample_rate_hz()).filter(|r| r.is_finite() && *r > 0.0);
+    if let Some(r) = rate.or(test.nominal_sample_rate_hz) {
+        v.push(format!("Sample rate {r:.2} Hz"));
+    }
+    let operator = crate::text::printable(test.operator.trim());
+    if !operator.is_empty() {
+        v.push(format!("Operator: {operator}"));
+    }
+    let bar = format!("{} {}", test.ballbar.model.trim(), test.ballbar.serial_number.trim());
+    let bar = crate::text::printable(bar.trim()).to_string();
+    if !bar.is_empty() {
+        v.push(format!("Ballbar: {bar}"));
+    }
+    v
 }
 
 /// The info lines: circular deviation per run and the top findings.
