@@ -82,6 +82,7 @@ pub(crate) fn run(
         x.analysis.iso230_4.bidirectional.as_ref().map(|v| v.bidirectional_circular_deviation_um)
     };
     let warnings = differences(&b.test, &a.test);
+    let values = finding_values(&b, &a);
     let v = json!({
         "warnings": warnings,
         "before": before.display().to_string(),
@@ -92,6 +93,13 @@ pub(crate) fn run(
         "bidirectional_after_um": bidi(&a),
         "runs": runs,
         "terms": terms,
+        "findings": values.iter().map(|f| json!({
+            "title": f.title,
+            "unit": f.unit,
+            "before": f.before,
+            "after": f.after,
+            "change": f.after - f.before,
+        })).collect::<Vec<_>>(),
         "findings_resolved": fixed,
         "findings_new": new,
     });
@@ -116,6 +124,18 @@ pub(crate) fn run(
     )?;
     if let (Some(x), Some(y)) = (bidi(&b), bidi(&a)) {
         writeln!(out, "  bidirectional               {x:>9.2} → {y:>9.2} µm")?;
+    }
+    writeln!(out, "  findings' values, as analyse prints them:")?;
+    for f in values.iter().filter(|f| f.before.abs().max(f.after.abs()) >= 0.05) {
+        writeln!(
+            out,
+            "    {:<28} {:>9.2} → {:>9.2} {}  ({:+.2})",
+            f.title,
+            f.before,
+            f.after,
+            f.unit,
+            f.after - f.before
+        )?;
     }
     writeln!(out, "  influence on circularity (µm):")?;
     for t in Term::ALL {
@@ -191,4 +211,45 @@ fn differences(b: &ballbar_data::Test, a: &ballbar_data::Test) -> Vec<String> {
         ));
     }
     w
+}
+
+/// One finding's value in both tests.
+struct FindingValue {
+    title: String,
+    unit: String,
+    before: f64,
+    after: f64,
+}
+
+/// The findings of the same rule and axis in both tests, with their
+/// magnitudes (what `analyse` prints), in the after test's rank order.
+/// Where the planes differ the axes are other axes, and the pairs are made
+/// by rule and axis role (A or B).
+fn finding_values(b: &Analysed, a: &Analysed) -> Vec<FindingValue> {
+    let role = |x: &Analysed, axis: &Option<String>| -> Option<usize> {
+        let p = &x.test.plane;
+        axis.as_deref().map(|n| usize::from(n != p.a_axis_name))
+    };
+    a.diagnosis
+        .findings
+        .iter()
+        .filter_map(|fa| {
+            let fb = b
+                .diagnosis
+                .findings
+                .iter()
+                .find(|fb| fb.rule == fa.rule && role(b, &fb.axis) == role(a, &fa.axis))?;
+            let title = if fb.title == fa.title {
+                fa.title.clone()
+            } else {
+                format!("{} / {}", fb.title, fa.axis.as_deref().unwrap_or(""))
+            };
+            Some(FindingValue {
+                title,
+                unit: fa.threshold_unit.clone(),
+                before: fb.magnitude,
+                after: fa.magnitude,
+            })
+        })
+        .collect()
 }

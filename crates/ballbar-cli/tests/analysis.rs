@@ -308,6 +308,11 @@ fn compare_shows_what_the_remedy_changed() {
         resolved.contains(&"Cyclic error X") && resolved.contains(&"Cyclic error Y"),
         "{resolved:?}"
     );
+    // The values analyse prints, beside the influences.
+    let f = j["findings"].as_array().unwrap().iter().find(|f| f["title"] == "Cyclic error X");
+    let f = f.unwrap_or_else(|| panic!("{}", j["findings"]));
+    assert!(f["before"].as_f64().unwrap() > 30.0 && f["after"].as_f64().unwrap() < 1.0, "{f}");
+    assert_eq!(f["unit"], "µm");
     let c = j["terms"].as_array().unwrap().iter().find(|t| t["term"] == "cyclic_error_a").unwrap();
     let (before, after) =
         (c["influence_before_um"].as_f64().unwrap(), c["influence_after_um"].as_f64().unwrap());
