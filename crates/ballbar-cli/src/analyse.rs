@@ -369,6 +369,8 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
     writeln!(out, "{title}")?;
     writeln!(out, "{subtitle}")?;
     writeln!(out)?;
+    verdict(out, a)?;
+    writeln!(out)?;
     writeln!(
         out,
         "ISO 230-4                          {}",
@@ -501,6 +503,43 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
                 .join(", ")
         }
     )?;
+    Ok(())
+}
+
+/// The report's first lines: the circularity with its verdict where a
+/// tolerance is given, and the action to take first (the top finding's
+/// first remedy).
+fn verdict(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
+    let acc = &a.diagnosis.acceptance;
+    let worst = a
+        .analysis
+        .iso230_4
+        .runs
+        .iter()
+        .max_by(|x, y| x.circular_deviation_um.total_cmp(&y.circular_deviation_um));
+    if let Some(r) = worst {
+        let verdict = match &acc.circular {
+            Some(c) => {
+                format!(": {} against {} µm", if c.pass { "PASS" } else { "FAIL" }, c.tolerance_um)
+            }
+            None => " (no tolerance given: --circular-tolerance-um)".to_string(),
+        };
+        writeln!(
+            out,
+            "Circularity {:.2} µm ({} run){verdict}",
+            r.circular_deviation_um, r.direction
+        )?;
+    }
+    if acc.set_up.iter().any(|s| !s.within) {
+        writeln!(out, "Set-up outside the file's tolerances: see below")?;
+    }
+    match a.diagnosis.exceeding().next() {
+        Some(f) => {
+            let action = f.remedies.first().map_or("see its causes", |r| r.action.as_str());
+            writeln!(out, "First: {} {:.2} {}: {action}", f.title, f.magnitude, f.threshold_unit)?;
+        }
+        None => writeln!(out, "No finding over its threshold")?,
+    }
     Ok(())
 }
 
