@@ -1,78 +1,122 @@
 //! Prints the comparison of our diagnostics with Renishaw's stored values
-//! for the real file, as the Markdown table of `docs/validation.md`.
+//! for each shared real file, as the Markdown of `docs/validation.md`.
 //!
 //! `BALLBAR_SHARED_DATA=../shared/data cargo run --release -p ballbar-fit --example validation`
 
-use ballbar_fit::{AnalysisConfig, analyse, renishaw_features, vendor_comparison};
+use ballbar_data::Test;
+use ballbar_fit::{
+    Analysis, AnalysisConfig, ComparisonStatus, SpikeShape, VendorComparison, analyse,
+    renishaw_features, vendor_comparison,
+};
+use ballbar_testdata::RealFile;
 
-fn target(feature: &str) -> Option<f64> {
+/// The target for a diagnostic, in its `DT` unit, for a test of
+/// radius `radius_mm`; `None` where none is set (ranks, shares and
+/// influences are compared through the ranking's top three instead).
+fn target(feature: &str, dt: &str, radius_mm: f64) -> Option<f64> {
     let f = feature;
-    Some(match () {
-        _ if f == "AF_SQUARENESS" => 2.0,
-        _ if f.starts_with("AF_SCALE_MISMATCH")
-            && !f.ends_with("_RANK")
-            && !f.ends_with("_PERC") =>
-        {
-            0.5
-        }
-        _ if f.starts_with("AF_STRAIGHTNESS")
-            && !f.contains("_RANK")
-            && !f.contains("_PERC")
-            && !f.contains("_IC") =>
-        {
-            0.5
-        }
-        _ if (f.starts_with("AF_BACKLASH") || f.starts_with("AF_LATERAL_PLAY"))
-            && !f.contains("_RANK")
-            && !f.contains("_PERC")
-            && !f.contains("_IC") =>
-        {
-            0.5
-        }
-        _ if f.starts_with("AF_REVERSAL_SPIKES")
-            && !f.contains("_RANK")
-            && !f.contains("_PERC")
-            && !f.contains("_IC") =>
+    if f.ends_with("_RANK") || f.ends_with("_PERC") || f.ends_with("_IC") {
+        return None;
+    }
+    Some(match dt {
+        "UT_LENGTH_UM" if f == "RMS" => 0.2,
+        "UT_LENGTH_UM" if f == "AF_CIRCULARITY" => 0.15,
+        "UT_LENGTH_UM"
+            if f.starts_with("AF_REVERSAL_SPIKES") || f.starts_with("AF_CYCLIC_ERROR") =>
         {
             1.0
         }
-        _ if f.starts_with("AF_CYCLIC_ERROR")
-            && !f.contains("_RANK")
-            && !f.contains("_PERC")
-            && !f.contains("_IC") =>
-        {
-            1.0
-        }
-        _ if f == "AF_SERVO_MISMATCH" => 0.03,
-        _ if f == "RMS" => 0.2,
+        "UT_LENGTH_UM" => 0.5,
+        "UT_LENGTH_MM" if f == "AF_BEST_RADIUS" => 0.15e-3,
+        "UT_SQUARENESS" => 2.0,
+        "UT_SERVO_MISMATCH" => 0.03,
+        // 0.5 µm over the radius, in ppm.
+        "UT_SCALE_ERROR" => 0.5e3 / radius_mm,
+        "UT_FEEDRATE" => 0.5,
         _ => return None,
     })
 }
 
+#[derive(Default)]
+struct Tally {
+    met: usize,
+    missed: usize,
+    not_identifiable: usize,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let p = ballbar_testdata::RealFile::Xy360.path().ok_or("set BALLBAR_SHARED_DATA")?;
-    let t = ballbar_data::b5r::from_path(&p)?;
-    let a = analyse(&t, &AnalysisConfig::default())?;
-    let cmp = vendor_comparison(&t, &renishaw_features(&t, &a));
+    for (i, file) in RealFile::ALL.into_iter().enumerate() {
+        let p = file.path().ok_or("set BALLBAR_SHARED_DATA")?;
+        let t = ballbar_data::b5r::from_path(&p)?;
+        let a = analyse(&t, &AnalysisConfig::default())?;
+        if i > 0 {
+            println!();
+        }
+        section(file, &t, &a);
+    }
+    Ok(())
+}
+
+fn section(file: RealFile, t: &Test, a: &Analysis) {
+    let name = file.relative_path().trim_start_matches("renishaw/");
+    println!("## {name}\n");
+    let cmp = vendor_comparison(t, &renishaw_features(t, a));
+    let diag: Vec<&VendorComparison> =
+        cmp.iter().filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS").collect();
     println!("| feature | unit | Renishaw | ours | difference | target | met |");
     println!("|---|---|---|---|---|---|---|");
-    for c in cmp.iter().filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS") {
-        let (tg, met) = match target(&c.feature) {
-            Some(tol) => {
-                (format!("±{tol}"), if c.difference.abs() <= tol { "yes" } else { "**no**" })
+    let mut tally = Tally::default();
+    for c in &diag {
+        let tol = target(&c.feature, &c.dt, t.test_radius_mm);
+        let tg = tol.map_or("—".to_string(), |tol| format!("±{tol}"));
+        let ours = c.ours.map_or("not identifiable".to_string(), |v| format!("{v:.3}"));
+        let (vendor, diff, met) = match (c.status, c.difference) {
+            (ComparisonStatus::Compared, Some(d)) => {
+                let met = match tol {
+                    Some(tol) if d.abs() <= tol => {
+                        tally.met += 1;
+                        "yes"
+                    }
+                    Some(_) => {
+                        tally.missed += 1;
+                        "**no**"
+                    }
+                    None => "",
+                };
+                (c.vendor.to_string(), format!("{d:+.3}"), met)
             }
-            None => ("—".to_string(), ""),
+            (ComparisonStatus::NotIdentifiableBoth, _) => {
+                tally.not_identifiable += 1;
+                ("not identifiable".to_string(), "—".to_string(), "both not identifiable")
+            }
+            // Renishaw's stored number carries no estimate: no difference.
+            _ => ("not identifiable".to_string(), "—".to_string(), "Renishaw: not identifiable"),
         };
-        println!(
-            "| {} | {} | {} | {:.3} | {:+.3} | {} | {} |",
-            c.feature, c.dt, c.vendor, c.ours, c.difference, tg, met
-        );
+        println!("| {} | {} | {vendor} | {ours} | {diff} | {tg} | {met} |", c.feature, c.dt);
     }
-    let stored =
-        t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).map_or(0, |a| a.features.len());
-    let compared = cmp.iter().filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS").count();
+    let stored = t.vendor.analyses.iter().filter(|x| x.name == "RENISHAW_DIAGNOSTICS");
+    let stored: Vec<&str> =
+        stored.flat_map(|x| x.features.iter().map(|f| f.name.as_str())).collect();
+    let not_given: Vec<&str> =
+        stored.iter().copied().filter(|n| !diag.iter().any(|c| c.feature == *n)).collect();
+    let (ours_top, theirs_top) = (our_top_three(a), renishaws_top_three(t));
+    let top_met = ours_top == theirs_top;
+    let (met, missed) = (tally.met + usize::from(top_met), tally.missed + usize::from(!top_met));
     println!(
-        "\n{compared} of {stored} stored diagnostics compared; spike shapes {}, condition {:.1}, residual RMS {:.3} µm; servo lag {:.3}°.",
+        "\nTop three of the ranking: Renishaw {}, ours {} ({}).",
+        theirs_top.join(", "),
+        ours_top.join(", "),
+        if top_met { "met" } else { "**missed**" }
+    );
+    println!(
+        "{} of {} stored diagnostics beside ours, {} not identifiable on both sides; not given by us: {}.",
+        diag.len(),
+        stored.len(),
+        tally.not_identifiable,
+        if not_given.is_empty() { "none".to_string() } else { not_given.join(", ") }
+    );
+    println!(
+        "Spike shapes {}, condition {:.1}, residual RMS {:.3} µm; servo lag {:.3}°.",
         shapes(&a.fit.spike_shape),
         a.fit.condition_number,
         a.fit.residual_rms_um,
@@ -86,13 +130,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|t| format!("{:?} ({:.2} µm)", t.term, t.influence_um.unwrap_or(0.0)))
         .collect();
     println!("Our ranking: {}.", rank.join(", "));
-    Ok(())
+    println!(
+        "\n**Targets: {met} met, {missed} missed; {} stored diagnostics not given by us.**",
+        not_given.len()
+    );
 }
 
-fn shapes(s: &[ballbar_fit::SpikeShape; 2]) -> String {
-    let one = |s: &ballbar_fit::SpikeShape| match s {
-        ballbar_fit::SpikeShape::Decay { width_deg } => format!("decay {width_deg:.1}°"),
-        ballbar_fit::SpikeShape::Stick { breakaway_deg } => format!("stick to {breakaway_deg:.1}°"),
+/// The terms ranked 1 to 3 by Renishaw, as their feature stems (from the
+/// stored ranks, whether or not we rank the term).
+fn renishaws_top_three(t: &Test) -> Vec<String> {
+    let stored = t.vendor.analyses.iter().filter(|x| x.name == "RENISHAW_DIAGNOSTICS");
+    let mut ranked: Vec<(f64, String)> = stored
+        .flat_map(|x| &x.features)
+        .filter_map(|f| {
+            let stem = f.name.strip_suffix("_RANK")?;
+            (f.value <= 3.0).then(|| (f.value, stem.to_string()))
+        })
+        .collect();
+    ranked.sort_by(|x, y| x.0.total_cmp(&y.0));
+    ranked.into_iter().map(|(_, s)| s).collect()
+}
+
+/// Our three largest terms, as Renishaw's feature stems.
+fn our_top_three(a: &Analysis) -> Vec<String> {
+    a.fit.ranking().iter().take(3).map(|t| t.term.renishaw_name().to_string()).collect()
+}
+
+fn shapes(s: &[SpikeShape; 2]) -> String {
+    let one = |s: &SpikeShape| match s {
+        SpikeShape::Decay { width_deg } => format!("decay {width_deg:.1}°"),
+        SpikeShape::Stick { breakaway_deg } => format!("stick to {breakaway_deg:.1}°"),
     };
     format!("A {}, B {}", one(&s[0]), one(&s[1]))
 }

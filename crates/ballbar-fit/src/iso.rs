@@ -7,7 +7,8 @@
 //! distance from the centre minus the fitted radius.
 //!
 //! * circular deviation G = max − min of the residual, per run;
-//! * radial deviation = residual + (fitted radius − nominal radius);
+//! * radial deviation = residual + (fitted radius − nominal radius), i.e.
+//!   rᵢ − R₀ about the least-squares centre; its range max − min per run;
 //! * bidirectional circular deviation: max − min of the residuals of both
 //!   runs from one circle fitted to both (ASME B5.54 also reports that
 //!   circle's centre and radius);
@@ -276,6 +277,9 @@ pub struct RunEvaluation {
     pub circular: Extremes,
     /// Extremes of the radial deviation (residual + fitted − nominal radius).
     pub radial: Extremes,
+    /// Range of the radial deviation, max − min, µm (ASME's
+    /// `AF_RADIAL_DEVIATION`).
+    pub radial_deviation_um: f64,
     /// Minimum-zone circular deviation, µm (when asked for).
     pub minimum_zone_deviation_um: Option<f64>,
     /// Feed from the sample count and rate, mm/min (when the rate is known).
@@ -333,6 +337,28 @@ impl IsoEvaluation {
     }
 }
 
+/// Renishaw's diagnostic circularity (`AF_CIRCULARITY` of
+/// `RENISHAW_DIAGNOSTICS`), µm: the largest over the runs of max − min of
+/// the samples' distances |pᵢ − c| from one centre c for both runs (the
+/// diagnostic fit's), not from each run's own least-squares centre.
+pub(crate) fn circularity_about(
+    length_mm: f64,
+    runs: &[RunPoints],
+    centre_a_um: f64,
+    centre_b_um: f64,
+) -> f64 {
+    // A zero radius: the range of |pᵢ − c| does not depend on it.
+    let about = Fitted { l_um: length_mm * 1000.0, a: centre_a_um, b: centre_b_um, r: 0.0 };
+    runs.iter()
+        .map(|run| {
+            let d = about.residuals(run);
+            let (lo, hi) =
+                d.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+            hi - lo
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Minimum-zone circular deviation: min over the centre of (max − min) of
 /// the linearised residual, a convex problem solved by nested golden-section
 /// searches around the least-squares centre.
@@ -378,13 +404,15 @@ pub(crate) fn evaluate(
         let res = fit.residuals(run);
         let circular = extremes(&[(&run.theta, &res)], |v| v);
         let offset_um = (circle.radius_mm - test.test_radius_mm) * 1000.0;
+        let radial = extremes(&[(&run.theta, &res)], |r| r + offset_um);
         out.runs.push(RunEvaluation {
             direction: run.direction,
             samples: run.theta.len(),
             circle,
             circular_deviation_um: circular.max_um - circular.min_um,
             circular,
-            radial: extremes(&[(&run.theta, &res)], |r| r + offset_um),
+            radial,
+            radial_deviation_um: radial.max_um - radial.min_um,
             minimum_zone_deviation_um: minimum_zone_too.then(|| minimum_zone(&run.theta, &res)),
             calculated_feed_mm_per_min: feed(test, run),
         });
@@ -463,4 +491,50 @@ fn max_difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> (f64, f64) {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run whose points lie on the circle of `radius_um` about `centre_um`
+    /// (relative to the nominal length `l_um`), over `arc_deg` from 0°.
+    fn on_circle(l_um: f64, centre_um: (f64, f64), radius_um: f64, arc_deg: f64) -> RunPoints {
+        let n = 720;
+        let theta: Vec<f64> =
+            (0..n).map(|k| ((k as f64 + 0.5) * arc_deg / n as f64).to_radians()).collect();
+        let (cos, sin): (Vec<f64>, Vec<f64>) = theta.iter().map(|t| (t.cos(), t.sin())).unzip();
+        let rho = l_um + radius_um;
+        // The distance along the ray from the origin to the circle.
+        let dev_um = cos
+            .iter()
+            .zip(&sin)
+            .map(|(c, s)| {
+                let cu = centre_um.0 * c + centre_um.1 * s;
+                let m2 = centre_um.0.powi(2) + centre_um.1.powi(2);
+                cu + (rho * rho - m2 + cu * cu).sqrt() - l_um
+            })
+            .collect();
+        RunPoints { direction: Direction::Ccw, theta, cos, sin, dev_um, rate_hz: None }
+    }
+
+    #[test]
+    fn circularity_about_a_circle_centre_is_zero_and_about_another_its_offset_twice() {
+        let l_um = 100_000.0;
+        let (c, r) = ((5.0, -3.0), 2.0);
+        let runs = [on_circle(l_um, c, r, 360.0), on_circle(l_um, c, r + 0.5, 360.0)];
+        let g = circularity_about(100.0, &runs, c.0, c.1);
+        assert!(g.abs() < 1e-6, "{g}");
+        // About the origin the distances run over 2·|c| (to |c|²/L).
+        let g0 = circularity_about(100.0, &runs, 0.0, 0.0);
+        let want = 2.0 * (c.0 * c.0 + c.1 * c.1).sqrt();
+        assert!((g0 - want).abs() < 1e-3, "{g0} against {want}");
+        // The larger of the runs, not their pooled range: the second run's
+        // larger radius does not widen it.
+        let one = circularity_about(100.0, &runs[..1], 0.0, 0.0);
+        assert!((g0 - one).abs() < 1e-3, "{g0} against {one}");
+        // The least-squares circle of one run finds that centre.
+        let (circle, _) = lsq_circle(100.0, &[&runs[0]]);
+        assert!((circle.centre_a_um - c.0).abs() < 1e-6 && (circle.centre_b_um - c.1).abs() < 1e-6);
+    }
 }

@@ -23,6 +23,7 @@
 #![deny(missing_docs)]
 
 mod axis;
+mod compare;
 mod config;
 mod error;
 mod identify;
@@ -39,12 +40,13 @@ mod term;
 mod values;
 
 pub use axis::{Axis, End};
+pub use compare::{ComparisonStatus, VendorComparison, vendor_comparison};
 pub use config::AnalysisConfig;
 pub use error::FitError;
 pub use iso::{BidirectionalEvaluation, Circle, Extremes, IsoEvaluation, RunEvaluation};
 pub use model::SpikeShape;
 pub use pipeline::AnalysisPlan;
-pub use renishaw::{RenishawFeature, VendorComparison, renishaw_features, vendor_comparison};
+pub use renishaw::{RenishawFeature, renishaw_features};
 pub use report::{
     Analysis, CyclicPart, CyclicValues, ErrorValues, FitReport, FittedParameter, ModelTrace,
     TermReport,

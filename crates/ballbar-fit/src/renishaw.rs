@@ -4,6 +4,7 @@
 use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
 
+use crate::iso;
 use crate::report::{Analysis, CyclicValues};
 
 /// One result under a Renishaw feature name.
@@ -21,27 +22,6 @@ pub struct RenishawFeature {
     pub dt: String,
     /// The value, in `dt`.
     pub value: f64,
-}
-
-/// One stored vendor feature beside ours.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct VendorComparison {
-    /// Block.
-    pub analysis: String,
-    /// Block version.
-    pub version: Option<String>,
-    /// Run, for per-run features.
-    pub run: Option<String>,
-    /// Feature name.
-    pub feature: String,
-    /// The vendor's `DT`.
-    pub dt: String,
-    /// The vendor's value.
-    pub vendor: f64,
-    /// Ours, in the vendor's unit.
-    pub ours: f64,
-    /// ours − vendor.
-    pub difference: f64,
 }
 
 struct Out(Vec<RenishawFeature>);
@@ -159,39 +139,25 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
                 Unit::Angle,
                 Some(r.circular.min_location_deg),
             );
-            if block == "ISO230_4" {
-                o.push(
-                    block,
-                    version,
-                    None,
-                    &format!("AF_MAX_RADIAL_DEVIATION_{s}"),
-                    um.clone(),
-                    Some(r.radial.max_um),
-                );
-                o.push(
-                    block,
-                    version,
-                    None,
-                    &format!("AF_MIN_RADIAL_DEVIATION_{s}"),
-                    um.clone(),
-                    Some(r.radial.min_um),
-                );
-                o.push(
-                    block,
-                    version,
-                    None,
-                    &format!("AF_MAX_RADIAL_DEVIATION_LOCATION_{s}"),
-                    Unit::Angle,
-                    Some(r.radial.max_location_deg),
-                );
-                o.push(
-                    block,
-                    version,
-                    None,
-                    &format!("AF_MIN_RADIAL_DEVIATION_LOCATION_{s}"),
-                    Unit::Angle,
-                    Some(r.radial.min_location_deg),
-                );
+            // Deviations from the nominal radius: ISO 230-4 as Ballbar 5
+            // writes it; ASME B5.54-2005 and B5.57 with their range too, as
+            // Ballbar 20 writes them.
+            let asme_radial =
+                block == "ANSI_B_5_57" || (block, version) == ("ANSI_B_5_54", Some("2005"));
+            if block == "ISO230_4" || asme_radial {
+                let rad = &r.radial;
+                for (name, unit, v) in [
+                    ("AF_MAX_RADIAL_DEVIATION", um.clone(), rad.max_um),
+                    ("AF_MIN_RADIAL_DEVIATION", um.clone(), rad.min_um),
+                    ("AF_MAX_RADIAL_DEVIATION_LOCATION", Unit::Angle, rad.max_location_deg),
+                    ("AF_MIN_RADIAL_DEVIATION_LOCATION", Unit::Angle, rad.min_location_deg),
+                ] {
+                    o.push(block, version, None, &format!("{name}_{s}"), unit, Some(v));
+                }
+            }
+            if asme_radial {
+                let name = format!("AF_RADIAL_DEVIATION_{s}");
+                o.push(block, version, None, &name, um.clone(), Some(r.radial_deviation_um));
             }
         }
         if let Some(b) = &iso.bidirectional {
@@ -298,19 +264,19 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
             b.calculated_feed_mm_per_min,
         );
     }
-    diagnostics(&mut o, a, diagnostics_version(test));
+    diagnostics(&mut o, test, a);
     o.0
 }
 
 /// The diagnostics block's version as the test's software writes it:
 /// 2.1 from Ballbar 20, 2.0 from Ballbar 5 and everything else.
-fn diagnostics_version(test: &Test) -> &'static str {
+pub(crate) fn diagnostics_version(test: &Test) -> &'static str {
     if test.software.title.contains("Ballbar 20") { "2.1" } else { "2.0" }
 }
 
-fn diagnostics(o: &mut Out, a: &Analysis, version: &str) {
+fn diagnostics(o: &mut Out, test: &Test, a: &Analysis) {
     let blk = "RENISHAW_DIAGNOSTICS";
-    let ver = Some(version);
+    let ver = Some(diagnostics_version(test));
     let e = &a.fit.errors;
     let um = || Unit::LengthUm;
     let mut p = |name: &str, unit: Unit, v: Option<f64>| o.push(blk, ver, None, name, unit, v);
@@ -366,7 +332,7 @@ fn diagnostics(o: &mut Out, a: &Analysis, version: &str) {
     p("AF_REVERSAL_SPIKES_B_POS", um(), e.reversal_spikes_b_pos_um);
     p("AF_REVERSAL_SPIKES_A_NEG", um(), e.reversal_spikes_a_neg_um);
     p("AF_REVERSAL_SPIKES_B_NEG", um(), e.reversal_spikes_b_neg_um);
-    p("AF_CIRCULARITY", um(), iso.runs.iter().map(|r| r.circular_deviation_um).reduce(f64::max));
+    p("AF_CIRCULARITY", um(), diagnostic_circularity(test, a));
     p("RMS", um(), Some(a.fit.residual_rms_um));
     for t in a.fit.ranking() {
         let stem = t.term.renishaw_name();
@@ -376,62 +342,19 @@ fn diagnostics(o: &mut Out, a: &Analysis, version: &str) {
     }
 }
 
-fn convert(value: f64, from: &str, to: &Unit) -> Option<f64> {
-    let from = Unit::from_code(from);
-    match (&from, to) {
-        (a, b) if a == b => Some(value),
-        (Unit::LengthMm, Unit::LengthUm) => Some(value * 1000.0),
-        (Unit::LengthUm, Unit::LengthMm) => Some(value / 1000.0),
-        _ => None,
+/// `AF_CIRCULARITY` as the diagnostics report it: about the diagnostic
+/// fit's centre (`AF_CENTRE_OFFSET_A/B`, the mean of the runs' centres),
+/// largest over the runs (`docs/fit.md`). Where the test cannot tell that
+/// centre (a short arc), each run's own least-squares centre, the ISO value.
+fn diagnostic_circularity(test: &Test, a: &Analysis) -> Option<f64> {
+    let e = &a.fit.errors;
+    let own = || a.iso230_4.runs.iter().map(|r| r.circular_deviation_um).reduce(f64::max);
+    let (Some(ca), Some(cb)) = (e.centre_offset_a_um, e.centre_offset_b_um) else {
+        return own();
+    };
+    match crate::pipeline::run_points(test) {
+        Ok(runs) => Some(iso::circularity_about(test.nominal_length_mm, &runs, ca, cb)),
+        // (The analysis was made from the same runs, so this is not reached.)
+        Err(_) => own(),
     }
-}
-
-/// A stored feature: block, the version ours are listed under, the stored
-/// version, the run, the feature.
-type Stored<'a> =
-    (&'a str, Option<&'a str>, Option<&'a str>, Option<&'a str>, &'a ballbar_data::Feature);
-
-/// Every stored vendor feature that we compute, beside ours.
-pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorComparison> {
-    // (block, version we list ours under, version as stored, run, feature)
-    let mut stored: Vec<Stored<'_>> = Vec::new();
-    for rf in &test.vendor.run_features {
-        for f in &rf.features {
-            stored.push(("BALLBAR_RUN", None, None, Some(rf.direction.as_str()), f));
-        }
-    }
-    for a in &test.vendor.analyses {
-        // Ours are listed under the version the test's software writes; a
-        // diagnostics block of another version is still matched by name.
-        let ours_version = if a.name == "RENISHAW_DIAGNOSTICS" {
-            Some(diagnostics_version(test))
-        } else {
-            a.version.as_deref()
-        };
-        for f in &a.features {
-            stored.push((&a.name, ours_version, a.version.as_deref(), None, f));
-        }
-    }
-    stored
-        .into_iter()
-        .filter_map(|(analysis, ours_version, version, run, f)| {
-            let mine = ours.iter().find(|o| {
-                o.analysis == analysis
-                    && o.version.as_deref() == ours_version
-                    && o.run.as_deref() == run
-                    && o.feature == f.name
-            })?;
-            let v = convert(mine.value, &mine.dt, &f.unit)?;
-            Some(VendorComparison {
-                analysis: analysis.to_string(),
-                version: version.map(str::to_string),
-                run: run.map(str::to_string),
-                feature: f.name.clone(),
-                dt: f.unit.code().to_string(),
-                vendor: f.value,
-                ours: v,
-                difference: v - f.value,
-            })
-        })
-        .collect()
 }

@@ -5,4 +5,6 @@
 mod ground_truth;
 mod identifiability;
 mod real_file;
+mod real_file_zx;
 mod std_err;
+mod vendor;

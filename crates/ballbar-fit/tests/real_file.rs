@@ -1,29 +1,38 @@
-//! The real Renishaw file: every stored per-run, ISO 230-4 and ASME value
-//! reproduced within 0.1 µm (locations within 0.2°), and the diagnostics
-//! beside Renishaw's.
+//! The real Renishaw files: every stored per-run, ISO 230-4 and ASME value
+//! reproduced within 0.1 µm (locations within 0.2°), and, for the XY full
+//! circle, the diagnostics beside Renishaw's (the ZX partial arc's:
+//! `real_file_zx.rs`).
 
 use ballbar_fit::{
-    AnalysisConfig, Term, VendorComparison, analyse, renishaw_features, vendor_comparison,
+    AnalysisConfig, ComparisonStatus, Term, VendorComparison, analyse, renishaw_features,
+    vendor_comparison,
 };
+use ballbar_testdata::RealFile;
 
-fn real() -> Option<ballbar_data::Test> {
-    let p = ballbar_testdata::RealFile::Xy360.path()?;
+pub(crate) fn real(file: RealFile) -> Option<ballbar_data::Test> {
+    let p = file.path()?;
     Some(ballbar_data::b5r::from_path(&p).expect("the real file reads"))
 }
 
-fn comparison() -> Option<(ballbar_data::Test, ballbar_fit::Analysis, Vec<VendorComparison>)> {
-    let t = real()?;
+pub(crate) fn comparison(
+    file: RealFile,
+) -> Option<(ballbar_data::Test, ballbar_fit::Analysis, Vec<VendorComparison>)> {
+    let t = real(file)?;
     let a = analyse(&t, &AnalysisConfig::default()).unwrap();
     let c = vendor_comparison(&t, &renishaw_features(&t, &a));
     Some((t, a, c))
 }
 
-#[test]
-fn every_stored_iso_and_per_run_value_is_reproduced() {
-    let Some((t, _, cmp)) = comparison() else { return };
+/// Every stored per-run, ISO 230-4 and ASME feature has ours beside it,
+/// within 0.1 µm, 1e-4 mm, 0.1 mm/min and 0.2° (`angle_tol_deg` overrides
+/// the last for the features it names); returns how many were checked.
+pub(crate) fn stored_iso_values_reproduced(
+    file: RealFile,
+    angle_tol_deg: &[(&str, f64)],
+) -> Option<usize> {
+    let (t, _, cmp) = comparison(file)?;
     let mut checked = 0;
     for block in ["BALLBAR_RUN", "ISO230_4", "ANSI_B_5_54", "ANSI_B_5_57"] {
-        // Every stored feature of the block has ours beside it.
         let stored: usize = if block == "BALLBAR_RUN" {
             t.vendor.run_features.iter().map(|r| r.features.len()).sum()
         } else {
@@ -37,17 +46,21 @@ fn every_stored_iso_and_per_run_value_is_reproduced() {
             ours.len()
         );
         for c in ours {
+            assert_eq!(c.status, ComparisonStatus::Compared, "{block} {}", c.feature);
             let tol = match c.dt.as_str() {
                 "UT_LENGTH_MM" => 1e-4,
                 "UT_LENGTH_UM" => 0.1,
-                "UT_ANGLE" => 0.2,
+                "UT_ANGLE" => {
+                    angle_tol_deg.iter().find(|(n, _)| *n == c.feature).map_or(0.2, |(_, tol)| *tol)
+                }
                 // Stored with one decimal.
                 "UT_FEEDRATE" => 0.1,
                 other => panic!("unexpected unit {other} for {}", c.feature),
             };
+            let d = c.difference.unwrap();
             assert!(
-                c.difference.abs() <= tol,
-                "{block} {:?} {:?} {}: vendor {} ours {}",
+                d.abs() <= tol,
+                "{block} {:?} {:?} {}: vendor {} ours {:?}",
                 c.version,
                 c.run,
                 c.feature,
@@ -57,10 +70,16 @@ fn every_stored_iso_and_per_run_value_is_reproduced() {
             checked += 1;
         }
     }
+    Some(checked)
+}
+
+#[test]
+fn every_stored_iso_and_per_run_value_is_reproduced() {
+    let Some(checked) = stored_iso_values_reproduced(RealFile::Xy360, &[]) else { return };
     assert_eq!(checked, 10 + 9 + 11 + 11 + 13 + 12);
 }
 
-fn diag<'a>(cmp: &'a [VendorComparison], name: &str) -> &'a VendorComparison {
+pub(crate) fn diag<'a>(cmp: &'a [VendorComparison], name: &str) -> &'a VendorComparison {
     cmp.iter()
         .find(|c| c.analysis == "RENISHAW_DIAGNOSTICS" && c.feature == name)
         .unwrap_or_else(|| panic!("{name} not compared"))
@@ -68,12 +87,12 @@ fn diag<'a>(cmp: &'a [VendorComparison], name: &str) -> &'a VendorComparison {
 
 #[test]
 fn diagnostics_beside_renishaws() {
-    let Some((t, a, cmp)) = comparison() else { return };
+    let Some((t, a, cmp)) = comparison(RealFile::Xy360) else { return };
     let within = |name: &str, tol: f64| {
         let c = diag(&cmp, name);
         assert!(
-            c.difference.abs() <= tol,
-            "{name}: vendor {} ours {:.3} (target ±{tol})",
+            c.difference.unwrap().abs() <= tol,
+            "{name}: vendor {} ours {:?} (target ±{tol})",
             c.vendor,
             c.ours
         );
@@ -123,7 +142,8 @@ fn diagnostics_beside_renishaws() {
     within("AF_CENTRE_OFFSET_B", 0.1);
     within("AF_GLOBAL_SCALE", 0.1);
     within("AF_BEST_RADIUS", 1e-4);
-    within("AF_CIRCULARITY", 0.1);
+    // About the diagnostic fit's centre, not each run's own (docs/fit.md).
+    within("AF_CIRCULARITY", 0.15);
     // Our model trace against Renishaw's SIMULATION traces.
     let sims = t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).unwrap();
     for tr in &a.fit.model_trace {
@@ -154,7 +174,7 @@ fn diagnostics_beside_renishaws() {
 /// the harmonic terms or the conventions.
 #[test]
 fn renishaws_own_model_trace_fitted_as_data_meets_the_targets() {
-    let Some(t) = real() else { return };
+    let Some(t) = real(RealFile::Xy360) else { return };
     let sims = t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).unwrap();
     let mut traced = t.clone();
     for r in traced.runs.iter_mut() {
@@ -175,6 +195,7 @@ fn renishaws_own_model_trace_fitted_as_data_meets_the_targets() {
             .find(|c| c.analysis == "RENISHAW_DIAGNOSTICS" && c.feature == name)
             .unwrap_or_else(|| panic!("{name} compared"))
             .difference
+            .unwrap()
     };
     for (name, tol) in [
         ("AF_SQUARENESS", 2.0),

@@ -46,6 +46,7 @@ mod steps;
 use ballbar_data::Test;
 
 pub use plan::AnalysisPlan;
+pub(crate) use runs::run_points;
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
