@@ -87,9 +87,20 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
         .collect::<Vec<_>>();
     assert!(!iso.is_empty());
     for c in iso {
-        for k in ["analysis", "version", "run", "feature", "dt", "vendor", "ours", "difference"] {
+        for k in [
+            "analysis",
+            "version",
+            "run",
+            "feature",
+            "dt",
+            "vendor",
+            "ours",
+            "difference",
+            "status",
+        ] {
             assert!(c.get(k).is_some(), "no {k}");
         }
+        assert_eq!(c["status"], "compared", "{c}");
         assert!(c["difference"].as_f64().unwrap().abs() <= 0.1, "{c}");
     }
     let sq = cmp.iter().find(|c| c["feature"] == "AF_SQUARENESS").unwrap();

@@ -68,12 +68,12 @@ fn convert(value: f64, from: &str, to: &Unit) -> Option<f64> {
 /// in (−180°, 180°], since both sides give locations and phases mod 360°.
 fn difference(ours: f64, vendor: f64, unit: &Unit) -> f64 {
     let d = ours - vendor;
-    if *unit == Unit::Angle {
-        let w = d.rem_euclid(360.0);
-        if w > 180.0 { w - 360.0 } else { w }
-    } else {
-        d
+    // A difference already in range is kept as it is, to the bit.
+    if *unit != Unit::Angle || (-180.0 < d && d <= 180.0) {
+        return d;
     }
+    let w = d.rem_euclid(360.0);
+    if w > 180.0 { w - 360.0 } else { w }
 }
 
 /// A stored feature: block, the version ours are listed under, the stored
