@@ -1,5 +1,6 @@
 //! Our results under Renishaw's feature names, each in the `DT` unit that
-//! Renishaw writes in that block, and their comparison with stored values.
+//! Renishaw writes in that block (their comparison with stored values is
+//! `compare.rs`).
 
 use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
