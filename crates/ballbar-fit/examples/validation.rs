@@ -45,6 +45,15 @@ struct Tally {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    println!("# Our diagnostics beside Renishaw's stored values\n");
+    println!(
+        "Written by `BALLBAR_SHARED_DATA=../shared/data cargo run --release -p ballbar-fit \
+         --example validation > docs/validation.md`. Per real file: every stored \
+         `RENISHAW_DIAGNOSTICS` feature that we give or that Renishaw marks not identifiable, \
+         `difference` = ours − Renishaw (angles the shorter way round), the target \
+         where one is set, and whether it is met; ranks, shares and influences are compared \
+         through the ranking's top three, which counts as one target.\n"
+    );
     for (i, file) in RealFile::ALL.into_iter().enumerate() {
         let p = file.path().ok_or("set BALLBAR_SHARED_DATA")?;
         let t = ballbar_data::b5r::from_path(&p)?;
