@@ -6,4 +6,6 @@ mod ground_truth;
 mod identifiability;
 mod partial_arc;
 mod real_file;
+mod real_file_zx;
 mod std_err;
+mod vendor;
