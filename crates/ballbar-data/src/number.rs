@@ -1,8 +1,10 @@
 //! Numbers as the `.b5r` files write them (`100`, `-0.00119`, `+0.05212`),
 //! one to an element or as whitespace-separated readings.
 //!
-//! Decimal text is read by fast-float2, which, like `str::parse`, gives the
-//! `f64` nearest to the decimal value. Whatever it does not take whole and
+//! Plain decimals of at most 19 digits (`-0.00119`, the readings' form) are
+//! read by Clinger's fast path ([`plain_decimal`]); other decimal text by
+//! fast-float2, which, like `str::parse`, gives the `f64` nearest to the
+//! decimal value. Whatever it does not take whole and
 //! finite (an error, `inf`, `NaN`, an overflow, text around the number) is
 //! read again by `str::parse`, so that every value and every error is the one
 //! `str::parse` gives (the tests compare the two bit for bit).
@@ -12,10 +14,65 @@ use crate::error::{ErrorKind, clip};
 /// Parses one number; surrounding whitespace (`str::trim`) is allowed.
 pub(crate) fn parse_f64(text: &str) -> Result<f64, ErrorKind> {
     let t = text.trim();
+    if let Some((v, n)) = plain_decimal(t.as_bytes())
+        && n == t.len()
+    {
+        return Ok(v);
+    }
     match fast_float2::parse::<f64, _>(t) {
         Ok(v) if v.is_finite() => Ok(v),
         _ => parse_f64_std(t),
     }
+}
+
+/// 10ⁿ for the n a plain decimal's fraction may have: each exact in `f64`.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// A plain decimal at the start of `text` (`[+-]digits[.digits]` or
+/// `[+-].digits`, at most 19 digits, no exponent) ending at the text's end
+/// or at ASCII whitespace: its value and length, or `None` for anything
+/// else, left to the general readers.
+///
+/// Clinger's fast path: with its digits as an integer m ≤ 2⁵³ and f ≤ 22
+/// digits after the point, both m and 10ᶠ are exact in `f64`, so the one
+/// correctly rounded division m / 10ᶠ is the `f64` nearest to the decimal
+/// value, the value `str::parse` gives (negation is exact, and `-0.0`
+/// keeps its sign as `str::parse` keeps it).
+#[inline]
+fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
+    let (negative, mut i) = match text.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
+    };
+    // Digits as they come, wrapping: the count is checked after, and 19
+    // digits never wrap a u64 (10¹⁹ − 1 < 2⁶⁴).
+    let mut m: u64 = 0;
+    let digits_from = |mut i: usize, m: &mut u64| {
+        while let Some(d) = text.get(i).map(|c| c.wrapping_sub(b'0')).filter(|d| *d < 10) {
+            *m = m.wrapping_mul(10).wrapping_add(u64::from(d));
+            i += 1;
+        }
+        i
+    };
+    let int_end = digits_from(i, &mut m);
+    let mut frac = 0;
+    let mut end = int_end;
+    if text.get(int_end) == Some(&b'.') {
+        end = digits_from(int_end + 1, &mut m);
+        frac = end - int_end - 1;
+    }
+    let digits = int_end - i + frac;
+    i = end;
+    let ends = text.get(i).is_none_or(u8::is_ascii_whitespace);
+    if digits == 0 || digits > 19 || !ends || m > 1 << 53 || frac >= POW10.len() {
+        return None;
+    }
+    let v = m as f64 / POW10[frac];
+    Some((if negative { -v } else { v }, i))
 }
 
 /// The reference reading of one trimmed number, and the source of every
@@ -61,6 +118,12 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
         };
         // A number ends at a separator or at the end, which is skipped with
         // it (`pos` may then pass the end by one).
+        if let Some((v, n)) = plain_decimal(rest) {
+            out.push(v);
+            pos += n + 1;
+            index += 1;
+            continue;
+        }
         match fast_float2::parse_partial::<f64, _>(rest) {
             Ok((v, n)) if v.is_finite() && rest.get(n).is_none_or(u8::is_ascii_whitespace) => {
                 out.push(v);
@@ -223,6 +286,48 @@ mod tests {
         same("");
         same("   \n ");
         assert_eq!(our_readings("1 2 x"), Err("2 4 InvalidNumber { text: \"x\" }".into()));
+    }
+
+    #[test]
+    fn plain_decimals_read_as_str_parse_reads_them() {
+        // Every reading of the files' form (five decimals, signed or not)
+        // within ±2 mm, bit for bit, through both readers.
+        let mut text = String::new();
+        for v in -200_000i32..=200_000 {
+            let (a, b) = (v.unsigned_abs() / 100_000, v.unsigned_abs() % 100_000);
+            let sign = ["-", "+", ""][(v.rem_euclid(3)) as usize];
+            let t = if v < 0 { format!("-{a}.{b:05}") } else { format!("{sign}{a}.{b:05}") };
+            assert_eq!(
+                plain_decimal(t.as_bytes()).map(|(v, n)| (v.to_bits(), n)),
+                Some((t.parse::<f64>().unwrap().to_bits(), t.len())),
+                "{t}"
+            );
+            text.push_str(&t);
+            text.push(' ');
+        }
+        assert_eq!(our_readings(&text), reference_readings(&text));
+        // At the fast path's limits (2⁵³, 19 digits, 22 decimals) and past them.
+        for t in [
+            "9007199254740992",
+            "9007199254740993",
+            "900719925474099.3",
+            "0.9007199254740993",
+            "-0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "1234567890123456789",
+            "12345678901234567890",
+            "0000000000000000000001",
+            "-0.00000",
+            "+.5",
+            "5.",
+            "-.",
+        ] {
+            same(t);
+        }
+        // (2⁵³ + 1 is not exact in f64: the fast path leaves it.)
+        assert_eq!(plain_decimal(b"9007199254740993"), None);
+        assert_eq!(plain_decimal(b"1.5e3"), None);
+        assert_eq!(plain_decimal(b"1.5 2"), Some((1.5, 3)));
     }
 
     /// Decimal text near the grammar: signs, digits, points, exponents, and
