@@ -8,8 +8,8 @@ use anyhow::anyhow;
 use ballbar_data::Test;
 use ballbar_diagnose::{Diagnosis, Tolerances, Tuning};
 use ballbar_fit::{
-    Analysis, AnalysisConfig, ErrorValues, FitReport, FittedParameter, ModelTrace, SpikeShape,
-    TermReport,
+    Analysis, AnalysisConfig, ErrorValues, FitError, FitReport, FittedParameter, ModelTrace,
+    SpikeShape, TermReport,
 };
 use serde_json::json;
 
@@ -150,8 +150,20 @@ pub(crate) fn analysed(
     tol: &Tolerances,
     tuning: Option<&Tuning>,
 ) -> Result<Analysed, Failure> {
-    let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default())
-        .map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
+    let analysis = ballbar_fit::analyse(&test, &AnalysisConfig::default());
+    analysed_from(file, test, analysis, tol, tuning)
+}
+
+/// [`analysed`] with the test's analysis already made (by the default
+/// configuration, as a batch's plan makes it).
+pub(crate) fn analysed_from(
+    file: &Path,
+    test: Test,
+    analysis: Result<Analysis, FitError>,
+    tol: &Tolerances,
+    tuning: Option<&Tuning>,
+) -> Result<Analysed, Failure> {
+    let analysis = analysis.map_err(|e| Failure::Analysis(anyhow!("{}: {e}", file.display())))?;
     let diagnosis = ballbar_diagnose::diagnose(&test, &analysis, tol, tuning);
     Analysed::checked(file, test, analysis, diagnosis)
 }

@@ -15,7 +15,12 @@ use std::path::{Path, PathBuf};
 use anyhow::anyhow;
 use rayon::prelude::*;
 
-use crate::analyse::{Analysed, analyse_file, tolerances};
+use std::cell::RefCell;
+
+use ballbar_data::Test;
+use ballbar_fit::{Analysis, AnalysisConfig, AnalysisPlan, FitError};
+
+use crate::analyse::{Analysed, analysed_from, tolerances};
 use crate::files::{NewFile, check_output, is_std, remember_input};
 use crate::text::csv_cell;
 use crate::{AnalysisOpts, Failure, input, one_line, overwrite};
@@ -95,7 +100,9 @@ fn row_of(
     tol: &ballbar_diagnose::Tolerances,
 ) -> Result<Vec<String>, Failure> {
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        analyse_file(f, csv, tol).map(|a| row(&a))
+        let test = crate::read_test(f, csv)?;
+        let analysis = planned_analysis(&test);
+        analysed_from(f, test, analysis, tol, None).map(|a| row(&a))
     }));
     caught.unwrap_or_else(|p| {
         Err(Failure::Analysis(anyhow!(
@@ -103,6 +110,27 @@ fn row_of(
             f.display(),
             crate::panics::message(&p)
         )))
+    })
+}
+
+/// The analysis of a test by the plan of the last geometry analysed on
+/// this thread, made anew for a test of another: a batch from one machine
+/// shares its geometry, whose columns and their factor are then made once.
+/// (A plan's analysis is the analysis, bit for bit, and so are its errors:
+/// the plan is made as `analyse` makes it.)
+fn planned_analysis(test: &Test) -> Result<Analysis, FitError> {
+    thread_local! {
+        static PLAN: RefCell<Option<AnalysisPlan>> = const { RefCell::new(None) };
+    }
+    PLAN.with_borrow_mut(|plan| {
+        if let Some(p) = plan.as_ref() {
+            match p.analyse(test) {
+                Err(FitError::PlanMismatch) => {}
+                done => return done,
+            }
+        }
+        let p = plan.insert(AnalysisPlan::new(test, &AnalysisConfig::default())?);
+        p.analyse(test)
     })
 }
 

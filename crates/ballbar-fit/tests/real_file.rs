@@ -209,3 +209,32 @@ fn renishaws_own_model_trace_fitted_as_data_meets_the_targets() {
     eprintln!("residual {rms:.3} µm RMS, spike shapes {:?}", a.fit.spike_shape);
     assert!((0.1..0.25).contains(&rms), "residual {rms:.3} µm RMS");
 }
+
+#[test]
+fn a_plan_of_the_real_geometry_gives_the_analysis_bit_for_bit() {
+    // A batch analyses its tests by the plan of the first of their geometry
+    // (`ballbar batch`): other readings on the same samples must give what
+    // `analyse` gives them, to the last bit (Debug prints every f64 so that
+    // it reads back to its bits).
+    let Some(t) = real() else { return };
+    let mut other = t.clone();
+    for r in &mut other.runs {
+        let readings: Vec<f64> =
+            r.readings_mm().iter().enumerate().map(|(i, v)| v + 1e-3 * (i as f64).sin()).collect();
+        *r = ballbar_data::Run::new(r.direction(), readings, r.start_index(), r.end_index())
+            .unwrap()
+            .with_temperature_c(r.temperature_c())
+            .with_sample_rate_hz(r.sample_rate_hz());
+    }
+    let config = AnalysisConfig::default();
+    let plan = ballbar_fit::AnalysisPlan::new(&t, &config).unwrap();
+    for test in [&t, &other] {
+        let (planned, plain) = (plan.analyse(test).unwrap(), analyse(test, &config).unwrap());
+        assert_eq!(format!("{planned:?}"), format!("{plain:?}"));
+    }
+    // The two differ: the test compares two analyses, not one twice.
+    assert_ne!(
+        format!("{:?}", plan.analyse(&t).unwrap()),
+        format!("{:?}", plan.analyse(&other).unwrap())
+    );
+}

@@ -26,6 +26,8 @@ pub struct AnalysisPlan {
     radius_bits: u64,
     length_bits: u64,
     feed_bits: u64,
+    /// The arc's start and span (degrees), which the recipe reads.
+    arc_bits: [u64; 2],
     pub(super) samples: Vec<Sample>,
     pub(super) run_of: Vec<usize>,
     pub(super) dirs: Vec<Direction>,
@@ -101,6 +103,7 @@ impl AnalysisPlan {
             radius_bits: test.test_radius_mm.to_bits(),
             length_bits: test.nominal_length_mm.to_bits(),
             feed_bits: test.programmed_feed_mm_per_min.to_bits(),
+            arc_bits: arc_bits(test),
             samples,
             run_of,
             dirs,
@@ -118,10 +121,14 @@ impl AnalysisPlan {
     /// [`crate::analyse`].
     pub fn analyse(&self, test: &Test) -> Result<Analysis, FitError> {
         let runs = run_points(test)?;
-        let (samples, y, _) = samples_of(&runs);
+        let (samples, y, run_of) = samples_of(&runs);
+        // Everything the plan was made from: the recipe reads the arc and
+        // the runs (which `run_of` and the samples' directions give).
         let same = test.test_radius_mm.to_bits() == self.radius_bits
             && test.nominal_length_mm.to_bits() == self.length_bits
             && test.programmed_feed_mm_per_min.to_bits() == self.feed_bits
+            && arc_bits(test) == self.arc_bits
+            && run_of == self.run_of
             && samples.len() == self.samples.len()
             && samples.iter().zip(&self.samples).all(|(a, b)| {
                 a.theta.to_bits() == b.theta.to_bits()
@@ -133,6 +140,12 @@ impl AnalysisPlan {
         }
         fit_planned(self, test, &runs, &y)
     }
+}
+
+/// The bits of the test's arc start and span, as the recipe reads them.
+fn arc_bits(test: &Test) -> [u64; 2] {
+    let arc = test.arc();
+    [arc.start_angle_deg.to_bits(), arc.span_deg().to_bits()]
 }
 
 /// Applies [`identify::judge`] until it asks for a term to be left out
