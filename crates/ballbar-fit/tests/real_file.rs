@@ -237,7 +237,7 @@ fn a_plan_of_the_real_geometry_gives_the_analysis_bit_for_bit() {
     // (`ballbar batch`): other readings on the same samples must give what
     // `analyse` gives them, to the last bit (Debug prints every f64 so that
     // it reads back to its bits).
-    let Some(t) = real() else { return };
+    let Some(t) = real(RealFile::Xy360) else { return };
     let mut other = t.clone();
     for r in &mut other.runs {
         let readings: Vec<f64> =
