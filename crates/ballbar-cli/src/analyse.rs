@@ -493,6 +493,7 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
             writeln!(out, "{m}")?;
         }
     }
+    vendor_text(out, a)?;
     writeln!(out)?;
     let fit = &a.analysis.fit;
     writeln!(
@@ -551,6 +552,94 @@ fn verdict(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
             writeln!(out, "First: {} {:.2} {}: {action}", f.title, f.magnitude, f.threshold_unit)?;
         }
         None => writeln!(out, "No finding over its threshold")?,
+    }
+    Ok(())
+}
+
+/// The vendor's stored results beside ours, where the file holds them:
+/// the diagnostics row by row (not their ranks and shares), and the ISO
+/// 230-4 and ASME values as their largest difference.
+fn vendor_text(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
+    use ballbar_fit::ComparisonStatus;
+    let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
+    let cmp = ballbar_fit::vendor_comparison(&a.test, &renishaw);
+    if cmp.is_empty() {
+        return Ok(());
+    }
+    fn unit(dt: &str) -> &str {
+        match dt {
+            "UT_LENGTH_MM" => "mm",
+            "UT_LENGTH_UM" => "µm",
+            "UT_FEEDRATE" => "mm/min",
+            "UT_SQUARENESS" => "µm/m",
+            "UT_SERVO_MISMATCH" => "ms",
+            "UT_ANGLE" => "°",
+            "UT_SCALE_ERROR" => "ppm",
+            other => other,
+        }
+    }
+    let diag: Vec<_> = cmp
+        .iter()
+        .filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS")
+        .filter(|c| !["_RANK", "_PERC", "_IC"].iter().any(|s| c.feature.ends_with(s)))
+        .collect();
+    writeln!(out)?;
+    if !diag.is_empty() {
+        writeln!(out, "Renishaw's diagnostics stored in the file, beside ours")?;
+        writeln!(
+            out,
+            "  {:<30} {:>9} {:>10} {:>10}  unit",
+            "feature", "Renishaw", "ours", "ours − R"
+        )?;
+        for c in diag {
+            match (c.status, c.ours, c.difference) {
+                (ComparisonStatus::NotIdentifiableBoth, _, _) => writeln!(
+                    out,
+                    "  {:<30} {:>9} {:>10} {:>10}",
+                    c.feature, "—", "—", "not identifiable (both)"
+                )?,
+                (status, Some(ours), Some(d)) => {
+                    // A length in mm to a tenth of a µm, the rest to 0.001.
+                    let p = if c.dt == "UT_LENGTH_MM" { 4 } else { 3 };
+                    writeln!(
+                        out,
+                        "  {:<30} {:>9} {:>10.p$} {:>+10.p$}  {}{}",
+                        c.feature,
+                        c.vendor,
+                        ours,
+                        d,
+                        unit(&c.dt),
+                        if status == ComparisonStatus::VendorInvalidOursGiven {
+                            " (Renishaw marks its value invalid)"
+                        } else {
+                            ""
+                        }
+                    )?
+                }
+                _ => {}
+            }
+        }
+    }
+    // The evaluations' values agree to the vendor's rounding; one line.
+    let iso: Vec<_> =
+        cmp.iter().filter(|c| c.analysis != "RENISHAW_DIAGNOSTICS" && c.is_compared()).collect();
+    let worst_um = iso
+        .iter()
+        .filter_map(|c| {
+            let d = c.difference?;
+            match c.dt.as_str() {
+                "UT_LENGTH_UM" => Some(d.abs()),
+                "UT_LENGTH_MM" => Some(1000.0 * d.abs()),
+                _ => None,
+            }
+        })
+        .fold(0.0f64, f64::max);
+    if !iso.is_empty() {
+        writeln!(
+            out,
+            "Renishaw's ISO 230-4, ASME and per-run values: {} beside ours, lengths within {worst_um:.2} µm (JSON vendor_comparison lists each)",
+            iso.len()
+        )?;
     }
     Ok(())
 }

@@ -107,6 +107,13 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
     assert!(sq["difference"].as_f64().unwrap().abs() < 2.0, "{sq}");
     let text = stdout_of(ballbar().arg("analyse").arg(&p));
     assert!(text.contains("Squareness"), "{text}");
+    // The vendor's values in the text report too, ours beside them.
+    assert!(text.contains("Renishaw's diagnostics stored in the file, beside ours"), "{text}");
+    let row = text.lines().find(|l| l.trim_start().starts_with("AF_SQUARENESS ")).unwrap();
+    let cells: Vec<&str> = row.split_whitespace().collect();
+    assert_eq!(cells[1], "31", "{row}");
+    assert!((cells[2].parse::<f64>().unwrap() - 31.0).abs() < 2.0, "{row}");
+    assert!(text.contains("Renishaw's ISO 230-4, ASME and per-run values: 66 beside ours"));
     // Its polar plot renders, with the axis names the file gives.
     let dir = tempfile::tempdir().unwrap();
     let svg = dir.path().join("real.svg");
