@@ -63,8 +63,45 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         section(file, &t, &a);
     }
+    println!("\n{TRIED}");
     Ok(())
 }
+
+/// What the misses are understood to come from, and what was tried for the
+/// stored diagnostics we do not give (reference, not a log: each item says
+/// what the evidence is).
+const TRIED: &str = "## Not reproduced yet, and what was tried
+
+- **Renishaw's reversal zones.** Both files' stored model traces \
+(`AF_SIMULATED_READINGS_*`) jump by one sample 9° before and 9° after every reversal \
+(XY CCW: +0.43 µm at 351.1°, +0.21 µm at 9.05°; ZX CCW: −0.53 µm at 351.1°, −0.25 µm at \
+9.05°), and inside those zones the trace less our harmonic model is a straight line to \
+0.005 µm before the reversal. Renishaw models a ±9° zone about each reversal on its own; \
+our columns do not, which leaves 0.18–0.24 µm RMS when its trace is fitted as data and \
+splits backlash from spikes differently: A's backlash reads 0.35–0.4 µm low even on \
+Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B) are low.
+- **Spike shapes.** In a plain least-squares model of the harmonic, step and spike \
+columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's \
+trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm \
+RMS) but move the backlash further from Renishaw's (A + 0.88–0.99 µm against 1.5): not \
+adopted.
+- **Squareness on the 220° ZX arc.** Renishaw fits the straightness bows there and marks \
+them invalid: its trace fitted as data gives 40.5 µm/m without them and 28.2 with, its \
+value; we fit them too (not reported). On the data that gives 23.3: over this arc the \
+squareness correlates 0.98 with A's bow, so how the reversal zones are modelled moves it \
+by several µm/m (in the plain model: 21 with decaying spikes, 18 leaving the zones out, \
+21–22 with triangular spikes).
+- **Lateral play ± halves and mismatch** (XY A −0.3/+0.3, B +0.2/0.0; ZX A −0.1/+0.2, \
+B −0.2/−0.3; global = the halves' mean, mismatch = half their difference, as for \
+backlash). Tried on both stored traces: halves split by the play's own axis (their \
+difference is the CW − CCW centre shift, so not identifiable beside per-run centres), \
+by the other axis's reversal (traded against backlash), and with one centre for both \
+runs and a centre and radius drifting linearly in time. None gives Renishaw's halves; \
+they are not given.
+- **`AF_POSITIONAL_TOLERANCE`** (XY 35.3 µm; ZX 42.3, marked invalid). Combinations of \
+the fitted scale errors, squareness and backlash over the test's diameter come near one \
+file or the other (2R(|s_A| + |s_B|) + 2R|α| + the backlashes: 31.9 and 42.0) but no \
+definition fits both, and two files cannot pin one down: not given.";
 
 fn section(file: RealFile, t: &Test, a: &Analysis) {
     let name = file.relative_path().trim_start_matches("renishaw/");
