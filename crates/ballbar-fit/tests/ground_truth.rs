@@ -9,6 +9,8 @@ use ballbar_sim::{
 };
 use proptest::prelude::*;
 
+use crate::support::{near, none_over};
+
 fn analysed(machine: Machine, test: &CircularTest) -> Analysis {
     let t = simulate(&machine, test).unwrap();
     analyse(&t, &AnalysisConfig::default()).unwrap()
@@ -19,13 +21,6 @@ fn ideal(errors: MachineErrors) -> Analysis {
         Machine { errors: MachineErrors { noise_um: 0.1, ..errors }, ..Machine::ideal() },
         &CircularTest::default(),
     )
-}
-
-#[track_caller]
-fn near(what: &str, got: Option<f64>, want: f64, abs: f64) {
-    let got = got.unwrap_or_else(|| panic!("{what} not reported"));
-    let tol = 0.05 * want.abs() + abs;
-    assert!((got - want).abs() <= tol, "{what}: got {got:.4}, want {want} ± {tol:.3}");
 }
 
 /// Everything not injected reads near zero (µm, or units noted).
@@ -47,14 +42,7 @@ fn quiet(e: &ErrorValues, except: &[&str]) {
         ("servo_mismatch_ms", e.servo_mismatch_ms, 0.036), // 0.3 µm of F·Δt/2
         ("cyclic_a", e.cyclic_a_fwd.map(|c| c.amplitude_um), 0.3),
     ];
-    for (name, v, tol) in checks {
-        if except.iter().any(|x| name.starts_with(x)) {
-            continue;
-        }
-        if let Some(v) = v {
-            assert!(v.abs() <= tol, "{name} reads {v:.3} with nothing injected (tolerance {tol})");
-        }
-    }
+    none_over("nothing injected", &checks, except);
 }
 
 #[test]

@@ -8,4 +8,5 @@ mod partial_arc;
 mod real_file;
 mod real_file_zx;
 mod std_err;
+mod support;
 mod vendor;

@@ -9,6 +9,8 @@ use ballbar_data::TestPlane;
 use ballbar_fit::{Analysis, AnalysisConfig, ErrorValues, Term, analyse};
 use ballbar_sim::{AxisErrors, CircularTest, CyclicError, Machine, MachineErrors, simulate};
 
+use crate::support::{near, none_over};
+
 /// The arcs: each plane at both placements.
 fn arcs() -> Vec<CircularTest> {
     let mut out = Vec::new();
@@ -36,13 +38,6 @@ fn label(t: &CircularTest) -> String {
     format!("{:?} {}°→{}°", t.plane, t.start_angle_deg, t.end_angle_deg)
 }
 
-#[track_caller]
-fn near(what: &str, got: Option<f64>, want: f64, abs: f64) {
-    let got = got.unwrap_or_else(|| panic!("{what} not reported"));
-    let tol = 0.05 * want.abs() + abs;
-    assert!((got - want).abs() <= tol, "{what}: got {got:.4}, want {want} ± {tol:.3}");
-}
-
 /// Everything not injected reads within 0.3 µm of zero (or the unit
 /// equivalent), where reported.
 #[track_caller]
@@ -62,14 +57,7 @@ fn quiet(what: &str, e: &ErrorValues, except: &[&str]) {
         ("cyclic_a", e.cyclic_a_fwd.map(|c| c.amplitude_um), 0.3),
         ("cyclic_b", e.cyclic_b_fwd.map(|c| c.amplitude_um), 0.3),
     ];
-    for (name, v, tol) in checks {
-        if except.iter().any(|x| name.starts_with(x)) {
-            continue;
-        }
-        if let Some(v) = v {
-            assert!(v.abs() <= tol, "{what}: {name} reads {v:.3} (tolerance {tol})");
-        }
-    }
+    none_over(what, &checks, except);
 }
 
 /// The terms a partial arc never reports.
