@@ -276,6 +276,15 @@ pub(crate) fn plot_of(
     let mut info = crate::plot::test_lines(&a.test);
     info.extend(info_lines(&a.analysis, &a.diagnosis));
     let band_um = about.and_then(|c| crate::plot::band(a.model_trace().ok()?, c));
+    let circular = a.diagnosis.acceptance.circular.as_ref();
+    let tolerance_um = band_um.zip(circular).map(|((lo, hi), c)| {
+        let mid = 0.5 * (lo + hi);
+        (mid - 0.5 * c.tolerance_um, mid + 0.5 * c.tolerance_um)
+    });
+    if let Some(c) = circular {
+        let verdict = if c.pass { "PASS" } else { "FAIL" };
+        info.push(format!("Tolerance {} µm (orange): {verdict}", c.tolerance_um));
+    }
     match (about, band_um) {
         (Some(c), Some((lo, hi))) => {
             info.push(format!("Band about the fitted circle: {:.1} µm", hi - lo));
@@ -299,6 +308,7 @@ pub(crate) fn plot_of(
         traces: traces(a.model_trace()?, model, [CCW_COLOUR, CW_COLOUR], "", about),
         info,
         band_um,
+        tolerance_um,
     })
 }
 

@@ -35,7 +35,7 @@ pub(crate) fn run(
     if let Some(p) = plot {
         // Each test about its own fitted circle: what changed in shape.
         let mut pl = plot_of(&a, false, None, false)?;
-        pl.band_um = None;
+        (pl.band_um, pl.tolerance_um) = (None, None);
         let about = About::fitted(&b.analysis, &b.test);
         let mut old = traces(b.model_trace()?, false, [BEFORE_CCW, BEFORE_CW], "before: ", about);
         for t in &mut pl.traces {

@@ -84,6 +84,9 @@ pub(crate) struct Plot {
     /// The least and largest measured deviation drawn (µm), shown as the
     /// band's two circles, where the traces are about a fitted circle.
     pub band_um: Option<(f64, f64)>,
+    /// The acceptance tolerance drawn as a band of its width centred on the
+    /// measured band (µm, least and largest), where one is given.
+    pub tolerance_um: Option<(f64, f64)>,
 }
 
 pub(crate) const CCW_COLOUR: &str = "#1f5fbf";
@@ -141,6 +144,7 @@ impl Plot {
                 .traces
                 .iter()
                 .flat_map(|t| t.points.iter().map(|p| p.1.abs()))
+                .chain(self.tolerance_um.iter().flat_map(|&(lo, hi)| [lo.abs(), hi.abs()]))
                 .fold(0.0, f64::max);
             auto_scale(max)
         })
@@ -216,6 +220,18 @@ impl Plot {
             g.cx,
             g.cy + ext + 20.0
         );
+        // The tolerance band, centred on the measured one.
+        if let Some((lo, hi)) = self.tolerance_um {
+            for v in [lo, hi] {
+                let (x, y) = g.xy(0.0, v);
+                let r = (x - g.cx).hypot(y - g.cy);
+                let _ = writeln!(
+                    s,
+                    r##"<circle cx="{:.1}" cy="{:.1}" r="{r:.1}" fill="none" stroke="#e08a00" stroke-width="1.2" stroke-dasharray="7 4"/>"##,
+                    g.cx, g.cy
+                );
+            }
+        }
         // The band of the measured deviations: its two circles.
         if let Some((lo, hi)) = self.band_um {
             for (v, anchor) in [(lo, "end"), (hi, "start")] {
@@ -736,6 +752,7 @@ mod tests {
             ],
             info: vec!["Circular deviation CCW: 6.0 µm".into()],
             band_um: None,
+            tolerance_um: None,
         }
     }
 

@@ -383,6 +383,22 @@ fn a_circular_tolerance_gives_pass_or_fail_and_the_files_set_up_bands_are_checke
         2,
         "--circular-tolerance-um",
     );
+    // The plot draws the tolerance band (orange) only when one is given.
+    let dir = tempfile::tempdir().unwrap();
+    let (with, without) = (dir.path().join("t.svg"), dir.path().join("n.svg"));
+    stdout_of(
+        ballbar()
+            .arg("plot")
+            .arg(fixture("backlash-x.b5r"))
+            .arg("-o")
+            .arg(&with)
+            .args(["--circular-tolerance-um", "10"]),
+    );
+    stdout_of(ballbar().arg("plot").arg(fixture("backlash-x.b5r")).arg("-o").arg(&without));
+    let (with, without) =
+        (std::fs::read_to_string(&with).unwrap(), std::fs::read_to_string(&without).unwrap());
+    assert_eq!(with.matches("#e08a00").count(), 2, "two tolerance circles");
+    assert!(with.contains("Tolerance 10 µm (orange): PASS") && !without.contains("#e08a00"));
     // The real file carries Renishaw's warning bands: centre ±0.1 mm, feed 900–1100.
     let Some(real) = real_file() else { return };
     let text = stdout_of(ballbar().arg("analyse").arg(&real));
