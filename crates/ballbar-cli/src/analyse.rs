@@ -566,6 +566,20 @@ fn verdict(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
     Ok(())
 }
 
+/// A vendor `DT` code as the unit people read (`UT_LENGTH_UM` → µm).
+pub(crate) fn unit_name(dt: &str) -> &str {
+    match dt {
+        "UT_LENGTH_MM" => "mm",
+        "UT_LENGTH_UM" => "µm",
+        "UT_FEEDRATE" => "mm/min",
+        "UT_SQUARENESS" => "µm/m",
+        "UT_SERVO_MISMATCH" => "ms",
+        "UT_ANGLE" => "°",
+        "UT_SCALE_ERROR" => "ppm",
+        other => other,
+    }
+}
+
 /// The vendor's stored results beside ours, where the file holds them:
 /// the diagnostics row by row (not their ranks and shares), and the ISO
 /// 230-4 and ASME values as their largest difference.
@@ -576,18 +590,7 @@ fn vendor_text(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
     if cmp.is_empty() {
         return Ok(());
     }
-    fn unit(dt: &str) -> &str {
-        match dt {
-            "UT_LENGTH_MM" => "mm",
-            "UT_LENGTH_UM" => "µm",
-            "UT_FEEDRATE" => "mm/min",
-            "UT_SQUARENESS" => "µm/m",
-            "UT_SERVO_MISMATCH" => "ms",
-            "UT_ANGLE" => "°",
-            "UT_SCALE_ERROR" => "ppm",
-            other => other,
-        }
-    }
+    let unit = unit_name;
     let diag: Vec<_> = cmp
         .iter()
         .filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS")

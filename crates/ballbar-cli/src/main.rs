@@ -18,6 +18,7 @@ mod output;
 mod panics;
 mod plot;
 mod plot_cmd;
+mod report;
 mod simulate;
 mod text;
 mod tune;
@@ -69,6 +70,9 @@ enum Command {
     Analyse(AnalyseArgs),
     /// The polar plot of a test (or deviation against angle).
     Plot(PlotArgs),
+    /// One self-contained HTML report of one or more tests: verdict, plot,
+    /// ISO 230-4, findings with causes and remedies, the vendor's values.
+    Report(ReportArgs),
     /// Search the position controller's (Kp, Kd) for the smallest simulated
     /// reversal spike within overshoot and oscillation limits.
     Tune {
@@ -302,6 +306,18 @@ struct PlotArgs {
 }
 
 #[derive(Debug, Args)]
+struct ReportArgs {
+    /// Test files: .b5r, CSV or JSON.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// The report: an .html file (or - for standard output).
+    #[arg(short = 'o', long = "output", value_name = "OUT.html")]
+    output: PathBuf,
+    #[command(flatten)]
+    opts: AnalysisOpts,
+}
+
+#[derive(Debug, Args)]
 struct BatchArgs {
     /// Test files, or folders whose .b5r, .csv and .json files are all taken.
     #[arg(required = true)]
@@ -393,6 +409,7 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
         Command::Plot(a) => {
             plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, a.raw, &a.opts)
         }
+        Command::Report(a) => report::run(&a.files, &a.output, &a.opts),
         Command::Tune { drive, format } => tune::run(drive.as_deref(), format, out),
         Command::Batch(a) => {
             batch::run(&a.inputs, a.output.as_deref(), a.jobs.map(usize::from), &a.opts, out)
