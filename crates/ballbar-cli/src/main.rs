@@ -37,9 +37,21 @@ use crate::output::Out;
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// What `ballbar --help` ends with: the commands a first user types.
+const EXAMPLES: &str = "Examples:
+  ballbar analyse \"my test.b5r\"                      ISO 230-4, the fitted errors, the findings
+  ballbar analyse \"my test.b5r\" --circular-tolerance-um 10   with a pass/fail verdict
+  ballbar plot \"my test.b5r\" -o test.png --model     the polar plot, about the fitted circle
+  ballbar report a.b5r b.b5r -o report.html          one HTML page for both tests
+  ballbar compare before.b5r after.b5r               what a remedy changed
+  ballbar batch tests/ -o summary.csv                one row per test
+  ballbar demo                                       the paper's whole loop, simulated
+
+Every command and JSON member: docs/cli.md";
+
 /// Ballbar (telescoping circular test) analysis for CNC machine tools.
 #[derive(Debug, Parser)]
-#[command(name = "ballbar", version, about, long_about = None)]
+#[command(name = "ballbar", version, about, long_about = None, after_help = EXAMPLES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

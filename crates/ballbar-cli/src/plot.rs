@@ -380,6 +380,19 @@ impl Plot {
             self.axis_names[0],
             self.axis_names[1]
         );
+        // The bands as lines: the measured one (green, dotted), the
+        // tolerance (orange, dashed).
+        let bands =
+            [(self.band_um, "#2ca02c", "2 3", 0.9), (self.tolerance_um, "#e08a00", "7 4", 1.2)];
+        for (band, colour, dash, w) in bands {
+            for v in band.iter().flat_map(|&(lo, hi)| [lo, hi]) {
+                let _ = writeln!(
+                    s,
+                    r#"<line x1="{x0}" y1="{yy:.1}" x2="{x1}" y2="{yy:.1}" stroke="{colour}" stroke-width="{w}" stroke-dasharray="{dash}"/>"#,
+                    yy = y(v)
+                );
+            }
+        }
         for t in &self.traces {
             // Break the line where the angle wraps within the arc.
             let mut d = String::new();

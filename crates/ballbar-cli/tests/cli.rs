@@ -153,4 +153,10 @@ fn version_and_help() {
     assert!(stdout_of(ballbar().arg("--version")).starts_with("ballbar "));
     let help = stdout_of(ballbar().args(["drive", "reversal", "--help"]));
     assert!(help.contains("codes·s per count") && help.contains("--plot"));
+    // The top-level help ends with the commands a first user types.
+    let help = stdout_of(ballbar().arg("--help"));
+    let examples = help.split("Examples:").nth(1).expect("examples");
+    for cmd in ["ballbar analyse", "--circular-tolerance-um", "ballbar plot", "ballbar report"] {
+        assert!(examples.contains(cmd), "{cmd} in {examples}");
+    }
 }
