@@ -219,6 +219,22 @@ pub fn read_path(path: impl AsRef<Path>, csv_options: &csv::CsvOptions) -> Resul
     read_path_with(path, csv_options, ReadLimits::default())
 }
 
+/// [`read_path`] with the default CSV options: a `.b5r` or JSON test needs
+/// none, and a CSV file that names its radius and feed in its header none
+/// either.
+///
+/// ```no_run
+/// let test = ballbar_data::read("my test.b5r")?;
+/// println!("{} runs of the {} plane", test.runs.len(), test.plane.test_plane.as_str());
+/// # Ok::<(), ballbar_data::Error>(())
+/// ```
+///
+/// # Errors
+/// As [`read_path_with`].
+pub fn read(path: impl AsRef<Path>) -> Result<Test, Error> {
+    read_path(path, &csv::CsvOptions::default())
+}
+
 /// [`read_path`] within the given limits.
 ///
 /// # Errors
