@@ -489,18 +489,11 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
             noise.join(", ")
         )?;
     }
-    let missing: Vec<String> = a
-        .analysis
-        .fit
-        .terms
-        .iter()
-        .filter(|t| !t.identifiable)
-        .map(|t| format!("  {}: {}", t.term.renishaw_name(), t.reason.as_deref().unwrap_or("")))
-        .collect();
+    let missing = not_identifiable(a);
     if !missing.is_empty() {
         writeln!(out, "Not identifiable from this test (no value, no finding):")?;
         for m in missing {
-            writeln!(out, "{m}")?;
+            writeln!(out, "  {m}")?;
         }
     }
     vendor_text(out, a)?;
@@ -566,6 +559,31 @@ fn verdict(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
     Ok(())
 }
 
+/// The terms the test cannot identify, each `NAME: reason`.
+pub(crate) fn not_identifiable(a: &Analysed) -> Vec<String> {
+    let terms = a.analysis.fit.terms.iter().filter(|t| !t.identifiable);
+    terms
+        .map(|t| format!("{}: {}", t.term.renishaw_name(), t.reason.as_deref().unwrap_or("")))
+        .collect()
+}
+
+/// Our results beside the vendor's stored ones (empty without them).
+pub(crate) fn vendor_comparison_of(a: &Analysed) -> Vec<ballbar_fit::VendorComparison> {
+    let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
+    ballbar_fit::vendor_comparison(&a.test, &renishaw)
+}
+
+/// The diagnostics rows of a comparison a reader is shown: not their
+/// ranks, shares and influences.
+pub(crate) fn diagnostic_rows(
+    cmp: &[ballbar_fit::VendorComparison],
+) -> Vec<&ballbar_fit::VendorComparison> {
+    cmp.iter()
+        .filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS")
+        .filter(|c| !["_RANK", "_PERC", "_IC"].iter().any(|s| c.feature.ends_with(s)))
+        .collect()
+}
+
 /// A vendor `DT` code as the unit people read (`UT_LENGTH_UM` → µm).
 pub(crate) fn unit_name(dt: &str) -> &str {
     match dt {
@@ -585,17 +603,12 @@ pub(crate) fn unit_name(dt: &str) -> &str {
 /// 230-4 and ASME values as their largest difference.
 fn vendor_text(out: &mut dyn Write, a: &Analysed) -> std::io::Result<()> {
     use ballbar_fit::ComparisonStatus;
-    let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
-    let cmp = ballbar_fit::vendor_comparison(&a.test, &renishaw);
+    let cmp = vendor_comparison_of(a);
     if cmp.is_empty() {
         return Ok(());
     }
     let unit = unit_name;
-    let diag: Vec<_> = cmp
-        .iter()
-        .filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS")
-        .filter(|c| !["_RANK", "_PERC", "_IC"].iter().any(|s| c.feature.ends_with(s)))
-        .collect();
+    let diag = diagnostic_rows(&cmp);
     writeln!(out)?;
     if !diag.is_empty() {
         writeln!(out, "Renishaw's diagnostics stored in the file, beside ours")?;

@@ -223,14 +223,7 @@ fn findings(out: &mut String, a: &Analysed) {
         let _ =
             writeln!(out, "<p class=\"muted\">Within tolerance: {}.</p>", esc(&within.join(", ")));
     }
-    let missing: Vec<String> = a
-        .analysis
-        .fit
-        .terms
-        .iter()
-        .filter(|t| !t.identifiable)
-        .map(|t| format!("{}: {}", t.term.renishaw_name(), t.reason.as_deref().unwrap_or("")))
-        .collect();
+    let missing = crate::analyse::not_identifiable(a);
     if !missing.is_empty() {
         out.push_str("<p>Not identifiable from this test (no value, no finding):</p><ul>");
         for m in missing {
@@ -241,13 +234,8 @@ fn findings(out: &mut String, a: &Analysed) {
 }
 
 fn vendor(out: &mut String, a: &Analysed) {
-    let renishaw = ballbar_fit::renishaw_features(&a.test, &a.analysis);
-    let cmp = ballbar_fit::vendor_comparison(&a.test, &renishaw);
-    let diag: Vec<_> = cmp
-        .iter()
-        .filter(|c| c.analysis == "RENISHAW_DIAGNOSTICS")
-        .filter(|c| !["_RANK", "_PERC", "_IC"].iter().any(|s| c.feature.ends_with(s)))
-        .collect();
+    let cmp = crate::analyse::vendor_comparison_of(a);
+    let diag = crate::analyse::diagnostic_rows(&cmp);
     if diag.is_empty() {
         return;
     }
