@@ -144,8 +144,8 @@ pub(crate) fn run(
         {
             // Another plane's axes are other axes: both names then.
             let (nb, na) = (
-                crate::analyse::term_label(t, &b.test.plane),
-                crate::analyse::term_label(t, &a.test.plane),
+                crate::report_text::term_label(t, &b.test.plane),
+                crate::report_text::term_label(t, &a.test.plane),
             );
             let name = match (t.axis(), nb == na) {
                 (_, true) | (None, _) => na,

@@ -11,7 +11,8 @@ use ballbar_data::Test;
 use ballbar_diagnose::{Tolerances, Tuning};
 use ballbar_sim::{AxisDrive, Controller, DriveParameters, Scenario, scenario, simulate};
 
-use crate::analyse::{Analysed, analysed, finding_detail, plot_of};
+use crate::analyse::{Analysed, analysed, plot_of};
+use crate::report_text::finding_detail;
 use anyhow::anyhow;
 
 use crate::files::{Overwrite, create_new_dir, write_new};

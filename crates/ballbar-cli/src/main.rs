@@ -19,6 +19,7 @@ mod panics;
 mod plot;
 mod plot_cmd;
 mod report;
+mod report_text;
 mod simulate;
 mod text;
 mod tune;

@@ -223,7 +223,7 @@ fn findings(out: &mut String, a: &Analysed) {
         let _ =
             writeln!(out, "<p class=\"muted\">Within tolerance: {}.</p>", esc(&within.join(", ")));
     }
-    let missing = crate::analyse::not_identifiable(a);
+    let missing = crate::report_text::not_identifiable(a);
     if !missing.is_empty() {
         out.push_str("<p>Not identifiable from this test (no value, no finding):</p><ul>");
         for m in missing {
@@ -234,8 +234,8 @@ fn findings(out: &mut String, a: &Analysed) {
 }
 
 fn vendor(out: &mut String, a: &Analysed) {
-    let cmp = crate::analyse::vendor_comparison_of(a);
-    let diag = crate::analyse::diagnostic_rows(&cmp);
+    let cmp = crate::report_text::vendor_comparison_of(a);
+    let diag = crate::report_text::diagnostic_rows(&cmp);
     if diag.is_empty() {
         return;
     }
@@ -261,7 +261,7 @@ fn vendor(out: &mut String, a: &Analysed) {
             out,
             "<tr><td>{}</td><td>{vendor}</td><td>{ours}</td><td>{diff}</td><td>{}</td></tr>",
             esc(&c.feature),
-            esc(crate::analyse::unit_name(&c.dt))
+            esc(crate::report_text::unit_name(&c.dt))
         );
     }
     out.push_str("</table>\n");
