@@ -18,6 +18,7 @@ mod output;
 mod panics;
 mod plot;
 mod plot_cmd;
+mod plot_data;
 mod report;
 mod report_text;
 mod simulate;
