@@ -99,17 +99,18 @@ fn verdict(out: &mut String, a: &Analysed) {
             let _ = write!(out, "<p>Circularity <b>{g:.2} µm</b> (no tolerance given)</p>");
         }
     }
+    let limit = |v: Option<f64>| v.map_or("—".to_string(), |v| v.to_string());
     for s in acc.set_up.iter().filter(|s| !s.within) {
         let _ = write!(
             out,
-            "<p>Set-up {}: {} of the {} run, {:.4}, is outside the file's band {:?} … {:?} ({})</p>",
+            "<p>Set-up {}: {} of the {} run, {:.4} {}, is outside the file's band {} … {}</p>",
             esc(&s.level),
             esc(&s.feature),
             s.run,
             s.value,
-            s.lower_limit,
-            s.upper_limit,
-            esc(&s.unit)
+            esc(crate::report_text::unit_name(&s.unit)),
+            limit(s.lower_limit),
+            limit(s.upper_limit)
         );
     }
     match a.diagnosis.exceeding().next() {

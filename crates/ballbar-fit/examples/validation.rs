@@ -90,7 +90,7 @@ them invalid: its trace fitted as data gives 40.5 µm/m without them and 28.2 wi
 value; we fit them too (not reported). On the data that gives 23.3: over this arc the \
 squareness correlates 0.98 with A's bow, so how the reversal zones are modelled moves it \
 by several µm/m (in the plain model: 21 with decaying spikes, 18 leaving the zones out, \
-21–22 with triangular spikes).
+20.7–21.7 with triangular spikes).
 - **Lateral play ± halves and mismatch** (XY A −0.3/+0.3, B +0.2/0.0; ZX A −0.1/+0.2, \
 B −0.2/−0.3; global = the halves' mean, mismatch = half their difference, as for \
 backlash). Tried on both stored traces: halves split by the play's own axis (their \
