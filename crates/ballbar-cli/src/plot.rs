@@ -140,15 +140,6 @@ impl Plot {
                 r#"<circle cx="{:.1}" cy="{:.1}" r="{r:.1}" fill="none" stroke="{stroke}" stroke-width="{w}"/>"#,
                 g.cx, g.cy
             );
-            if k % 2 == 0 && k != DIVISIONS {
-                let _ = writeln!(
-                    s,
-                    r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#777">{:+} µm</text>"##,
-                    g.cx + 3.0,
-                    g.cy - r - 2.0,
-                    off * g.scale_um
-                );
-            }
         }
         // Axes through the centre with their names.
         let ext = g.r0 + (DIVISIONS as f64 + 0.8) * g.div_px;
@@ -229,6 +220,22 @@ impl Plot {
                 t.width,
                 pts.join(" "),
                 xml(&t.label)
+            );
+        }
+        // Every ring's value, over the traces on a white halo so that none
+        // is hidden by them.
+        for k in 0..=(2 * DIVISIONS) {
+            let off = k as f64 - DIVISIONS as f64;
+            let r = g.r0 + off * g.div_px;
+            if r <= 0.0 {
+                continue;
+            }
+            let _ = writeln!(
+                s,
+                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#555" stroke="white" stroke-width="3" paint-order="stroke">{:+} µm</text>"##,
+                g.cx + 3.0,
+                g.cy - r - 2.0,
+                off * g.scale_um
             );
         }
         // Start point of each run (CCW starts at the start angle, CW at the
