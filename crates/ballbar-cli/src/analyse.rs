@@ -372,6 +372,44 @@ pub(crate) fn run(
     Ok(())
 }
 
+/// `analyse --feeds`: every file analysed first (the set is checked before
+/// anything is printed), their reports, then the terms across the feeds.
+pub(crate) fn run_feeds(
+    files: &[PathBuf],
+    format: ReportFormat,
+    plot: Option<&Path>,
+    traces: bool,
+    opts: &AnalysisOpts,
+    out: &mut impl Write,
+) -> Result<(), Failure> {
+    if plot.is_some() {
+        return Err(input(anyhow!("--plot takes one FILE; --feeds takes several")));
+    }
+    for f in files {
+        crate::files::remember_input(f);
+    }
+    let analysed = analyse_files(files, opts)?;
+    let sep = crate::analyse_feeds::separation(&analysed)?;
+    match format {
+        ReportFormat::Json => {
+            let tests =
+                analysed.iter().map(|a| json_of(a, traces)).collect::<Result<Vec<_>, _>>()?;
+            let j = json!({ "tests": tests, "feeds": sep });
+            writeln!(out, "{}", serde_json::to_string_pretty(&j).map_err(input)?)?;
+        }
+        ReportFormat::Text => {
+            for a in &analysed {
+                crate::report_text::text(a, out)?;
+                writeln!(out)?;
+            }
+            let p = &analysed[0].test.plane;
+            let axes = [p.a_axis_name.as_str(), p.b_axis_name.as_str()];
+            out.write_all(crate::analyse_feeds::text(&sep, axes).as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
 /// The acceptance as JSON: its members and `pass`.
 fn acceptance_json(acc: &ballbar_diagnose::Acceptance) -> serde_json::Value {
     let mut v = json!(acc);

@@ -310,6 +310,12 @@ pub(crate) struct AnalyseArgs {
     /// samples.
     #[arg(long)]
     pub(crate) traces: bool,
+    /// The FILEs are tests of one machine, plane and radius at two or more
+    /// feeds: after their reports, tell each term geometric (the same at
+    /// every feed) or feed-dependent (the drive's). JSON becomes
+    /// `{"tests": [...], "feeds": {...}}`.
+    #[arg(long)]
+    pub(crate) feeds: bool,
     #[command(flatten)]
     pub(crate) opts: AnalysisOpts,
 }

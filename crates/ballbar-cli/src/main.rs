@@ -6,6 +6,7 @@
 //! Output to a closed pipe ends quietly with 0.
 
 mod analyse;
+mod analyse_feeds;
 mod args;
 mod batch;
 mod compare;
@@ -108,7 +109,11 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
         }
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, out),
         Command::Analyse(a) => {
-            analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
+            if a.feeds {
+                analyse::run_feeds(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
+            } else {
+                analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
+            }
         }
         Command::Plot(a) => {
             plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, a.raw, &a.opts)

@@ -26,7 +26,7 @@ use thiserror::Error;
 use crate::{DiagnoseError, TuneOptions};
 
 /// Feeds closer than this fraction are one feed: they add no lever arm.
-const SAME_FEED: f64 = 0.01;
+pub(crate) const SAME_FEED: f64 = 0.01;
 /// Radii closer than this fraction are one radius.
 const SAME_RADIUS: f64 = 1e-6;
 /// The smallest standard error a weight takes, µm or ms: a noise-free test
@@ -245,13 +245,13 @@ pub fn tune_options_for(base: &TuneOptions, kv_per_s: f64) -> Result<TuneOptions
 }
 
 /// A weighted straight line y = a + b·x with standard errors.
-struct Line {
-    a: Estimate,
-    b: Estimate,
-    birge: f64,
+pub(crate) struct Line {
+    pub(crate) a: Estimate,
+    pub(crate) b: Estimate,
+    pub(crate) birge: f64,
 }
 
-fn weighted_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Line {
+pub(crate) fn weighted_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Line {
     let w: Vec<f64> = sigma.iter().map(|s| s.max(MIN_STD_ERR).powi(-2)).collect();
     let sw: f64 = w.iter().sum();
     let xm = x.iter().zip(&w).map(|(x, w)| w * x).sum::<f64>() / sw;
@@ -272,7 +272,7 @@ fn weighted_line(x: &[f64], y: &[f64], sigma: &[f64]) -> Line {
 }
 
 /// The weighted mean and its Birge ratio.
-fn weighted_mean(y: &[f64], sigma: &[f64]) -> (Estimate, f64) {
+pub(crate) fn weighted_mean(y: &[f64], sigma: &[f64]) -> (Estimate, f64) {
     let w: Vec<f64> = sigma.iter().map(|s| s.max(MIN_STD_ERR).powi(-2)).collect();
     let sw: f64 = w.iter().sum();
     let m = y.iter().zip(&w).map(|(y, w)| w * y).sum::<f64>() / sw;
@@ -282,7 +282,7 @@ fn weighted_mean(y: &[f64], sigma: &[f64]) -> (Estimate, f64) {
 }
 
 /// Checks that the tests are of one machine, plane and radius.
-fn check_set(tests: &[(&Test, &Analysis)]) -> Result<(), IdentifyError> {
+pub(crate) fn check_set(tests: &[(&Test, &Analysis)]) -> Result<(), IdentifyError> {
     let (first, _) = tests.first().ok_or(IdentifyError::Empty)?;
     for (i, (t, _)) in tests.iter().enumerate().skip(1) {
         let index = i + 1;

@@ -37,6 +37,7 @@ mod acceptance;
 mod docs;
 mod engine;
 mod error;
+pub mod feeds;
 mod finding;
 pub mod identify;
 pub mod rules;
@@ -49,6 +50,7 @@ pub use acceptance::{Acceptance, CircularCheck, SpecCheck, acceptance};
 pub use docs::rules_markdown;
 pub use engine::{Context, Diagnosis, Drive, Observation, SIGNIFICANCE, diagnose};
 pub use error::DiagnoseError;
+pub use feeds::{FeedSeparation, separate_feeds};
 pub use finding::{Category, Finding, Measured, Remedy, WhatIf};
 pub use identify::{
     FeedIdentification, IdentifyError, IdentifyOptions, identify_feeds, tune_options_for,
