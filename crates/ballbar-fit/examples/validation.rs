@@ -79,7 +79,8 @@ const TRIED: &str = "## Not reproduced yet, and what was tried
 0.005 µm before the reversal. Renishaw models a ±9° zone about each reversal on its own; \
 our columns do not, which leaves 0.18–0.24 µm RMS when its trace is fitted as data and \
 splits backlash from spikes differently: A's backlash reads 0.35–0.4 µm low even on \
-Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B) are low.
+Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B+) are low.
+- **A lone reversal on a partial arc.** On the ZX arc A has one reversal (+A at 0°) and its −A end (180°) lies outside the arc, so A's nut changes flank only there: its step is fitted over the whole arc (`docs/fit.md`), which is also what Renishaw's `AF_BACKLASH_A_NEG` says (2.1 µm, marked invalid, equal to `_POS`, mismatch 0). That moved A's backlash 1.39 → 1.46 µm and B's 0.60/0.07 → 0.68/0.15 µm towards Renishaw's 2.1 and 1.2/0.6, and the simulator's lone reversals on 220° arcs from 2.92 to within 0.05 µm of 3.
 - **Spike shapes.** In a plain least-squares model of the harmonic, step and spike \
 columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's \
 trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm \

@@ -14,8 +14,8 @@
 //! | servo mismatch `m2` | `d·sin 2θ` | µm |
 //! | straightness A, B (bow δ) | `−sin 3θ/4`, `cos 3θ/4` | µm |
 //! | sin 4θ | `sin 4θ` | µm |
-//! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]`, with the take-up zone | µm |
-//! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]`, with the take-up zone | µm |
+//! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]` (the bracket 1 over an arc that holds only this reversal of A), with the take-up zone | µm |
+//! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]` (likewise), with the take-up zone | µm |
 //! | lateral play A, B | `½·d·|cos θ|`, `½·d·|sin θ|` | µm |
 //! | reversal spike A at 0° / 180°, B at 90° / 270° | `exp(−φ/φ₀)` (decay) or `(R(1 − cos φ) − b)₊/(R(1 − cos φ_b) − b)·[φ < φ_b]` (stick, b the lost motion), `φ = (d·(θ − θⱼ)) mod 2π` | µm (outward +) |
 //! | cyclic A (run r) | `cos θ·sin(2π·R cos θ/p)`, `cos θ·cos(…)`, `[run = r]` | µm |
@@ -293,6 +293,25 @@ pub(crate) struct Shape {
     /// Lost motion (µm) at each reversal from the previous iteration, which
     /// shapes the take-up zone of the backlash step.
     pub backlash_um: PerReversal<f64>,
+    /// The axes whose one reversal inside the arc steps over the whole arc
+    /// ([`whole_arc_steps`]), not over its own half of the circle.
+    pub whole_step: PerAxis<bool>,
+}
+
+/// For each axis, whether its backlash step holds over the whole data arc:
+/// when the arc holds one of its reversals (with room either side) and not
+/// the other at all, the nut never changes flank elsewhere, so the table
+/// sits on one side of the play before that reversal and on the other after
+/// it, all the way to the arc's ends (`docs/fit.md`, "Backlash").
+pub(crate) fn whole_arc_steps(start_deg: f64, span_deg: f64) -> PerAxis<bool> {
+    let mut out = PerAxis::both(false);
+    for axis in Axis::ALL {
+        let [plus, minus] = End::ALL.map(|end| axis.reversal_rad(end));
+        let inside = |at: f64| covers(start_deg, span_deg, at, REVERSAL_MARGIN_DEG);
+        let touched = |at: f64| covers(start_deg, span_deg, at, 0.0);
+        out[axis] = (inside(plus) && !touched(minus)) || (inside(minus) && !touched(plus));
+    }
+    out
 }
 
 /// The sign of `v`, zero at zero (the step of a backlash column is zero
@@ -338,6 +357,13 @@ fn backlash_error(s: &Sample, axis: Axis, end: End, shape: &Shape) -> f64 {
     } else {
         e
     }
+}
+
+/// 1 where the backlash step of the reversal at `end` acts, from the axis's
+/// own projection `own`: its half of the circle, or the whole arc.
+#[inline(always)]
+pub(crate) fn step_side(own: f64, end: End, whole: bool) -> f64 {
+    if whole || (own != 0.0 && (own > 0.0) == (end == End::Plus)) { 1.0 } else { 0.0 }
 }
 
 /// The travel past a reversal, rad in `[0, 2π)`, in the run's direction.
@@ -396,11 +422,11 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::StraightB => s.h()[3] / 4.0,
         Param::Sin4 => s.h()[4],
         Param::Backlash { axis: Axis::A, end } => {
-            let side = if s.cos != 0.0 && (s.cos > 0.0) == (end == End::Plus) { 1.0 } else { 0.0 };
+            let side = step_side(s.cos, end, shape.whole_step[Axis::A]);
             backlash_error(s, Axis::A, end, shape) * s.cos * side
         }
         Param::Backlash { axis: Axis::B, end } => {
-            let side = if s.sin != 0.0 && (s.sin > 0.0) == (end == End::Plus) { 1.0 } else { 0.0 };
+            let side = step_side(s.sin, end, shape.whole_step[Axis::B]);
             backlash_error(s, Axis::B, end, shape) * s.sin * side
         }
         Param::LateralPlay { axis: Axis::A } => 0.5 * s.d * s.cos.abs(),
@@ -486,6 +512,10 @@ pub(crate) struct Recipe {
     pub withheld: Vec<(Term, String)>,
 }
 
+/// The room a reversal term needs on each side of its reversal inside the
+/// data arc, degrees.
+const REVERSAL_MARGIN_DEG: f64 = 10.0;
+
 /// True when angle `at` (rad) lies inside the data arc with `margin` on
 /// both sides.
 fn covers(start_deg: f64, span_deg: f64, at_rad: f64, margin_deg: f64) -> bool {
@@ -548,7 +578,7 @@ pub(crate) fn recipe(
     for axis in Axis::ALL {
         let ends: Vec<End> = End::ALL
             .into_iter()
-            .filter(|&end| covers(start_deg, span_deg, axis.reversal_rad(end), 10.0))
+            .filter(|&end| covers(start_deg, span_deg, axis.reversal_rad(end), REVERSAL_MARGIN_DEG))
             .collect();
         let none =
             ends.is_empty().then(|| "no reversal of this axis inside the data arc".to_string());
@@ -573,6 +603,20 @@ pub(crate) fn recipe(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_lone_reversal_steps_over_the_whole_arc() {
+        let whole = |start, span| whole_arc_steps(start, span).into_array();
+        assert_eq!(whole(45.0, 360.0), [false, false]);
+        // Renishaw's vertical arcs: +A at 0° inside, −A at 180° outside.
+        assert_eq!(whole(250.0, 220.0), [true, false]);
+        // −20° → 200°: +B at 90° inside, −B at 270° outside.
+        assert_eq!(whole(-20.0, 220.0), [false, true]);
+        // −95° → 125°: −B at 270° inside the arc but too near its start to
+        // be fitted; B still changes flank there, so its +B step keeps its
+        // half. A's −A end is outside.
+        assert_eq!(whole(-95.0, 220.0), [true, false]);
+    }
 
     #[test]
     fn wrap_tau_is_rem_euclid_bit_for_bit() {
@@ -627,6 +671,7 @@ mod tests {
                 lag: Lag::new(lag),
                 pitch_mm: PerAxis::new(5.0, 7.3),
                 backlash_um: PerReversal::all(0.0),
+                whole_step: PerAxis::both(false),
             };
             for axis in Axis::ALL {
                 for run in Direction::ALL {

@@ -139,6 +139,36 @@ fn backlash_alone_at_the_reversals_inside_the_arc() {
     }
 }
 
+/// An axis with one reversal inside the arc and the other outside it
+/// keeps its nut on one flank before that reversal and on the other after
+/// it, to the arc's ends: its step is fitted over the whole arc, and its
+/// lost motion comes back without the bias a half-circle step has (2.92 µm
+/// for 3 on the 250° → 110° ZX arc).
+#[test]
+fn a_lone_reversal_steps_over_the_whole_arc() {
+    for t in arcs() {
+        let w = label(&t);
+        let lost = AxisErrors::default().with_backlash_um(3.0);
+        // A's −A end (180°) is outside the 250° → 110° arcs, B's −B end
+        // (270°) outside the −20° → 200° ones.
+        let (axis, errors) = if t.start_angle_deg > 0.0 {
+            ("A", MachineErrors { a: lost, ..Default::default() })
+        } else {
+            ("B", MachineErrors { b: lost, ..Default::default() })
+        };
+        let e = analysed(errors, &t).fit.errors;
+        let (plus, minus) = if axis == "A" {
+            (e.backlash_a_pos_um, e.backlash_a_neg_um)
+        } else {
+            (e.backlash_b_pos_um, e.backlash_b_neg_um)
+        };
+        assert!(minus.is_none(), "{w}: {axis}− is outside the arc");
+        let got = plus.unwrap_or_else(|| panic!("{w}: {axis}+ not reported"));
+        assert!((got - 3.0).abs() < 0.05, "{w}: lone {axis}+ reads {got:.3} for 3.0");
+        quiet(&w, &e, &["backlash"]);
+    }
+}
+
 #[test]
 fn cyclic_error_alone() {
     for t in arcs() {

@@ -55,6 +55,8 @@ fn diagnostics_beside_renishaws_on_the_partial_arc() {
         ("AF_BEST_RADIUS", 0.15e-3),
         ("AF_SERVO_MISMATCH", 0.03),
         ("AF_BACKLASH_B_MISMATCH", 0.5),
+        ("AF_BACKLASH_B_NEG", 0.5),
+        ("AF_BACKLASH_B_GLOBAL", 0.5),
         ("AF_OFFSET_A_SHIFT", 0.5),
         ("AF_OFFSET_B_SHIFT", 0.5),
         ("AF_RADIUS_CHANGE", 0.5),
@@ -70,11 +72,9 @@ fn diagnostics_beside_renishaws_on_the_partial_arc() {
     // today's misses.
     misses_by_at_most(&cmp, "AF_SQUARENESS", 2.0, 5.5);
     misses_by_at_most(&cmp, "AF_SIN_4_THETA", 0.5, 0.7);
-    misses_by_at_most(&cmp, "AF_BACKLASH_B_NEG", 0.5, 0.65);
-    misses_by_at_most(&cmp, "AF_BACKLASH_A_GLOBAL", 0.5, 0.8);
-    misses_by_at_most(&cmp, "AF_BACKLASH_A_POS", 0.5, 0.8);
-    misses_by_at_most(&cmp, "AF_BACKLASH_B_GLOBAL", 0.5, 0.6);
-    misses_by_at_most(&cmp, "AF_BACKLASH_B_POS", 0.5, 0.65);
+    misses_by_at_most(&cmp, "AF_BACKLASH_A_GLOBAL", 0.5, 0.7);
+    misses_by_at_most(&cmp, "AF_BACKLASH_A_POS", 0.5, 0.7);
+    misses_by_at_most(&cmp, "AF_BACKLASH_B_POS", 0.5, 0.6);
     misses_by_at_most(&cmp, "AF_REVERSAL_SPIKES_B_POS", 1.0, 2.5);
     misses_by_at_most(&cmp, "AF_REVERSAL_SPIKES_B_NEG", 1.0, 1.8);
     // FIXME: the definition is met about Renishaw's centre (below); about

@@ -12,7 +12,7 @@ use crate::config::AnalysisConfig;
 use crate::error::FitError;
 use crate::identify;
 use crate::iso::RunPoints;
-use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
+use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe, whole_arc_steps};
 use crate::report::Analysis;
 use crate::solve::Base;
 
@@ -181,5 +181,6 @@ pub(super) fn base_shape(test: &Test, config: &AnalysisConfig) -> Shape {
         pitch_mm: PerAxis::both(config.pitch_range_mm.0),
         backlash_um: PerReversal::all(0.0),
         lag: Lag::new(0.0),
+        whole_step: whole_arc_steps(test.arc().start_angle_deg, test.arc().span_deg()),
     }
 }

@@ -213,6 +213,7 @@ mod tests {
                 lag: Lag::new(0.0),
                 pitch_mm: PerAxis::new(5.0, 5.0),
                 backlash_um: PerReversal::all(0.0),
+                whole_step: PerAxis::both(false),
             };
             let dirs = Direction::ALL;
             let un = Unlagged::of_samples(&samples);

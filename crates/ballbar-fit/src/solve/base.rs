@@ -150,7 +150,7 @@ impl Base {
         let made = samples.len() > limit;
         // Kept by the columns made from them; else needed only here, each
         // column kept over its support as soon as it is made.
-        let coords = Arc::new(Coordinates::of(samples));
+        let coords = Arc::new(Coordinates::of(samples, shape));
         let mut cols: Vec<Stored> = params
             .iter()
             .map(|&p| match geometry_column(p, &coords) {

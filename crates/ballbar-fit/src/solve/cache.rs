@@ -166,7 +166,7 @@ impl<'y> Columns<'y> {
                             None => Arc::new(Stored::from_vec(step_column(
                                 axis,
                                 end,
-                                &Coordinates::of(samples),
+                                &Coordinates::of(samples, shape),
                             ))),
                         };
                         self.next_id += 1;
@@ -347,6 +347,13 @@ mod tests {
 
     #[test]
     fn cached_columns_are_the_basis_at_every_sample() {
+        // Each step on its half of the circle, and A's over the whole arc.
+        for whole_step in [PerAxis::both(false), PerAxis::new(true, false)] {
+            cached_columns_are_the_basis(whole_step);
+        }
+    }
+
+    fn cached_columns_are_the_basis(whole_step: PerAxis<bool>) {
         // Backlash with and without take-up, decay and stick spikes, cyclic
         // errors with a lag, on both runs of a full circle: the cache's
         // columns, evaluated only within reach of their reversal and kept
@@ -367,6 +374,7 @@ mod tests {
             lag: Lag::new(0.0),
             pitch_mm: PerAxis::new(5.0, 7.0),
             backlash_um: PerReversal::all(0.0),
+            whole_step,
         };
         let base = Base::new(&geometry, &samples, &base_shape).unwrap();
         let mut caches = [Columns::default(), Columns::for_base(&base)];
@@ -395,6 +403,7 @@ mod tests {
                 lag: Lag::new(if b > 10.0 { 0.003 } else { 0.0 }),
                 pitch_mm: PerAxis::new(5.0, 7.0),
                 backlash_um: PerReversal::new([[b, 0.5 * b], [2.0 * b, b]]),
+                whole_step,
             };
             for cache in &mut caches {
                 let got = cache.get(&params, &samples, &shape);
@@ -413,7 +422,11 @@ mod tests {
                     // Kept over half the samples at most (a step's half
                     // circle, a cyclic error's run), a spike over far fewer.
                     let kept = col.kept();
-                    let most = if matches!(p, Param::Spike { .. }) { n / 4 } else { n + 32 };
+                    let most = match p {
+                        Param::Spike { .. } => n / 4,
+                        Param::Backlash { axis, .. } if whole_step[*axis] => 2 * n,
+                        _ => n + 32,
+                    };
                     assert!(kept <= most, "{p:?} keeps {kept} of {}", 2 * n);
                 }
             }

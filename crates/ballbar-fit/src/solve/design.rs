@@ -6,9 +6,9 @@
 
 use ballbar_data::Direction;
 
-use crate::axis::{Axis, End};
+use crate::axis::{Axis, End, PerAxis};
 use crate::kernels::{Kernel, dispatch};
-use crate::model::{Param, Sample, Shape, basis};
+use crate::model::{Param, Sample, Shape, basis, step_side};
 
 /// One column of the design.
 pub(super) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
@@ -53,10 +53,13 @@ pub(super) struct Coordinates {
     t_min: Vec<f64>,
     /// Consecutive samples `lo..hi` of one direction `d`.
     runs: Vec<(usize, usize, f64)>,
+    /// The shape's axes whose backlash step holds over the whole arc.
+    whole_step: PerAxis<bool>,
 }
 
 impl Coordinates {
-    pub(super) fn of(samples: &[Sample]) -> Coordinates {
+    /// The coordinates of `samples`, for the backlash steps of `shape`.
+    pub(super) fn of(samples: &[Sample], shape: &Shape) -> Coordinates {
         let mut runs = Vec::new();
         let mut lo = 0;
         for run in samples.chunk_by(|a, b| a.d.to_bits() == b.d.to_bits()) {
@@ -68,6 +71,7 @@ impl Coordinates {
             sin: samples.iter().map(|s| s.sin).collect(),
             t_min: samples.iter().map(|s| s.t_min).collect(),
             runs,
+            whole_step: shape.whole_step,
         }
     }
 
@@ -89,13 +93,13 @@ fn is_made(p: Param) -> bool {
 /// vectorises where the samples' records defeat it. Zero for the spikes
 /// and cyclic errors, which are not made so.
 pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Vec<f64>) {
-    struct Op<'a>(Param, &'a [f64], &'a [f64], &'a [f64], f64, &'a mut Vec<f64>);
+    struct Op<'a>(Param, &'a [f64], &'a [f64], &'a [f64], f64, PerAxis<bool>, &'a mut Vec<f64>);
     impl Kernel for Op<'_> {
         type Output = ();
         #[inline(always)]
         fn run<S: pulp::Simd>(self, _: S) {
             use crate::model::sign;
-            let Op(p, c, s, t, d, out) = self;
+            let Op(p, c, s, t, d, whole_step, out) = self;
             // Each kind its own loop.
             macro_rules! each {
                 (|$c:ident, $s:ident, $t:ident| $e:expr) => {
@@ -120,10 +124,9 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
                     // The axis's own projection and the other's, whose sign
                     // the step takes.
                     let half = if axis == Axis::A { 0.5 } else { -0.5 };
-                    let plus = end == End::Plus;
+                    let whole = whole_step[axis];
                     let step = |own: f64, other: f64| {
-                        let side = if own != 0.0 && (own > 0.0) == plus { 1.0 } else { 0.0 };
-                        half * d * sign(other) * own * side
+                        half * d * sign(other) * own * step_side(own, end, whole)
                     };
                     match axis {
                         Axis::A => each!(|c, s, _t| step(c, s)),
@@ -138,7 +141,7 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
     for &(a, e, d) in x.runs[first..].iter().take_while(|(a, _, _)| *a < hi) {
         let (a, e) = (a.max(lo), e.min(hi));
         let (c, s, t) = (&x.cos[a..e], &x.sin[a..e], &x.t_min[a..e]);
-        dispatch(Op(p, c, s, t, d, out));
+        dispatch(Op(p, c, s, t, d, x.whole_step, out));
     }
 }
 
@@ -185,14 +188,15 @@ mod tests {
         // Every geometry-only parameter of a two-run recipe, with a lag set
         // (which they must not see): the array form equals the basis.
         let samples = full_circle(501);
-        let coords = Coordinates::of(&samples);
-        let shape = Shape {
+        let mut shape = Shape {
             radius_mm: 100.0,
             spike: PerAxis::both(SpikeShape::Decay { width_deg: 1.0 }),
             lag: Lag::new(0.01),
             pitch_mm: PerAxis::new(5.0, 7.0),
             backlash_um: PerReversal::all(0.0),
+            whole_step: PerAxis::both(false),
         };
+        let coords = Coordinates::of(&samples, &shape);
         let recipe = recipe(&Direction::ALL, 45.0, 360.0, &|_| true);
         let mut seen = 0;
         for p in recipe.params {
@@ -209,12 +213,22 @@ mod tests {
             seen += 1;
         }
         assert!(seen >= 15, "{seen} geometry columns");
-        for axis in Axis::ALL {
-            for end in End::ALL {
-                let got = step_column(axis, end, &coords);
-                let want = column(Param::Backlash { axis, end }, &samples, &shape);
-                assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
-                assert_eq!(got.len(), want.len());
+        // The steps on their half of the circle, and over the whole arc.
+        for whole_step in
+            [PerAxis::both(false), PerAxis::new(true, false), PerAxis::new(false, true)]
+        {
+            shape.whole_step = whole_step;
+            let coords = Coordinates::of(&samples, &shape);
+            for axis in Axis::ALL {
+                for end in End::ALL {
+                    let got = step_column(axis, end, &coords);
+                    let want = column(Param::Backlash { axis, end }, &samples, &shape);
+                    assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()));
+                    assert_eq!(got.len(), want.len());
+                    let nonzero = got.iter().filter(|v| **v != 0.0).count();
+                    let half = nonzero < samples.len() * 3 / 4;
+                    assert_eq!(half, !whole_step[axis], "{axis:?} {end:?}: {nonzero} nonzero");
+                }
             }
         }
     }

@@ -207,6 +207,7 @@ mod tests {
             lag: Lag::new(0.002),
             pitch_mm: PerAxis::new(5.0, 7.0),
             backlash_um: PerReversal::new([[2.0, 1.0], [0.5, 0.0]]),
+            whole_step: PerAxis::both(false),
         };
         let shaped = |p: &Param| {
             matches!(p, Param::Cyclic { .. } | Param::Spike { .. } | Param::Backlash { .. })
