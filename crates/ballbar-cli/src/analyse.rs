@@ -318,9 +318,16 @@ pub(crate) fn run(
     format: ReportFormat,
     plot: Option<&Path>,
     traces: bool,
+    feeds: bool,
     opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
+    if feeds {
+        if plot.is_some() {
+            return Err(input(anyhow!("--plot takes one FILE; --feeds takes several")));
+        }
+        return run_feeds(files, format, traces, opts, out);
+    }
     if plot.is_some() && files.len() != 1 {
         return Err(input(anyhow!("--plot needs exactly one FILE ({} given)", files.len())));
     }
@@ -374,17 +381,13 @@ pub(crate) fn run(
 
 /// `analyse --feeds`: every file analysed first (the set is checked before
 /// anything is printed), their reports, then the terms across the feeds.
-pub(crate) fn run_feeds(
+fn run_feeds(
     files: &[PathBuf],
     format: ReportFormat,
-    plot: Option<&Path>,
     traces: bool,
     opts: &AnalysisOpts,
     out: &mut impl Write,
 ) -> Result<(), Failure> {
-    if plot.is_some() {
-        return Err(input(anyhow!("--plot takes one FILE; --feeds takes several")));
-    }
     for f in files {
         crate::files::remember_input(f);
     }

@@ -109,11 +109,7 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
         }
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, out),
         Command::Analyse(a) => {
-            if a.feeds {
-                analyse::run_feeds(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
-            } else {
-                analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, &a.opts, out)
-            }
+            analyse::run(&a.files, a.format, a.plot.as_deref(), a.traces, a.feeds, &a.opts, out)
         }
         Command::Plot(a) => {
             plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, a.raw, &a.opts)
