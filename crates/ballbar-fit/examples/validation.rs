@@ -81,6 +81,16 @@ our columns do not, which leaves 0.18–0.24 µm RMS when its trace is fitted as
 splits backlash from spikes differently: A's backlash reads 0.35–0.4 µm low even on \
 Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B+) are low.
 - **A lone reversal on a partial arc.** On the ZX arc A has one reversal (+A at 0°) and its −A end (180°) lies outside the arc, so A's nut changes flank only there: its step is fitted over the whole arc (`docs/fit.md`), which is also what Renishaw's `AF_BACKLASH_A_NEG` says (2.1 µm, marked invalid, equal to `_POS`, mismatch 0). That moved A's backlash 1.39 → 1.46 µm and B's 0.60/0.07 → 0.68/0.15 µm towards Renishaw's 2.1 and 1.2/0.6, and the simulator's lone reversals on 220° arcs from 2.92 to within 0.05 µm of 3.
+- **Stick or decay on the ZX arc.** The search keeps a stick for both axes there (breakaway \
+3.9° and 4.0°) because it leaves less residual (0.440 against 0.451 µm RMS with decays, \
+`--fit-config` `{\"spike_breakaways_deg\": []}`), but the sticks' heights (1.7 and \
+0.6–1.4 µm) are under 1 % of the travel a standing axis would show at breakaway, \
+`R(1 − cos φ_b) − b` ≈ 230 µm, where every stick the simulator makes reads 17–77 % of it: \
+the axis did not stand still, and the shape is a curve, not a stick. With decays (0.5°) \
+B's spikes read −2.24/−0.93 µm against Renishaw's −1.6/−0.2 and B+'s backlash 0.80 against \
+1.2, all within their targets, while A's spike falls to −0.24 against 1.2 (ours 1.66 with \
+the stick). Not adopted yet: the shape search scores candidates by their residual alone and \
+does not test a stick's height against its travel.
 - **Spike shapes.** In a plain least-squares model of the harmonic, step and spike \
 columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's \
 trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm \
