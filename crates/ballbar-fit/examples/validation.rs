@@ -84,13 +84,15 @@ Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B+) are
 - **Stick or decay on the ZX arc.** The search keeps a stick for both axes there (breakaway \
 3.9° and 4.0°) because it leaves less residual (0.440 against 0.451 µm RMS with decays, \
 `--fit-config` `{\"spike_breakaways_deg\": []}`), but the sticks' heights (1.7 and \
-0.6–1.4 µm) are under 1 % of the travel a standing axis would show at breakaway, \
-`R(1 − cos φ_b) − b` ≈ 230 µm, where every stick the simulator makes reads 17–77 % of it: \
-the axis did not stand still, and the shape is a curve, not a stick. With decays (0.5°) \
+0.6–1.4 µm) are under 1 % of the travel a standing axis would fall behind by the fitted \
+breakaway, `R(1 − cos φ_b) − b` ≈ 230 µm, where the simulator's friction sticks read 2.5–77 % \
+of it (the fitted breakaway runs past the true one, so the ratio is not a clean test of a \
+standing axis): the stick shape there is doubtful. With decays (0.5°) \
 B's spikes read −2.24/−0.93 µm against Renishaw's −1.6/−0.2 and B+'s backlash 0.80 against \
 1.2, all within their targets, while A's spike falls to −0.24 against 1.2 (ours 1.66 with \
-the stick). Not adopted yet: the shape search scores candidates by their residual alone and \
-does not test a stick's height against its travel.
+the stick). Not adopted: no rule that tells a stick from a curve by its height was found \
+that keeps every simulated friction stick (a tenth of the travel drops the search-retuned \
+paper machine's).
 - **Spike shapes.** In a plain least-squares model of the harmonic, step and spike \
 columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's \
 trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm \
