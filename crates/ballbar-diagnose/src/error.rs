@@ -102,6 +102,9 @@ pub enum DiagnoseError {
     /// The simulator refused the drive or test.
     #[error("simulation: {0}")]
     Simulation(#[from] ballbar_sim::SimError),
+    /// A simulated test could not be analysed.
+    #[error("the simulated test: {0}")]
+    Fit(ballbar_fit::FitError),
     /// No candidate setting meets the limits.
     #[error(
         "no controller setting on the grid meets the limits (overshoot ≤ {max_overshoot_percent} %, crossings ≤ {max_crossings}): {evaluated} evaluated, {unstable} of them unstable"

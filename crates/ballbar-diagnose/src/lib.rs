@@ -9,6 +9,9 @@
 //! - [`diagnose`]: runs the rules and ranks the findings.
 //! - [`tune()`]: searches (Kp, Kd) for the smallest simulated reversal spike
 //!   within overshoot and oscillation limits.
+//! - [`identify_machine`] and [`tune_identified`]: a machine's drives
+//!   identified from its tests, the change that holds on any control, and
+//!   the circularity it gives, simulated.
 //! - [`trend`]: a value's course over a machine's tests: its line, rate and
 //!   standard error, a step change (a repair), and the history's flags.
 //! - [`rules_markdown`]: `docs/diagnostics.md`, generated from the rules.
@@ -38,18 +41,21 @@ mod docs;
 mod engine;
 mod error;
 mod finding;
+pub mod identified;
 pub mod identify;
 pub mod rules;
 pub mod stick;
 mod tolerance;
 pub mod trend;
 pub mod tune;
+pub mod tune_identified;
 
 pub use acceptance::{Acceptance, CircularCheck, SpecCheck, acceptance};
 pub use docs::rules_markdown;
 pub use engine::{Context, Diagnosis, Drive, Observation, SIGNIFICANCE, diagnose};
 pub use error::DiagnoseError;
 pub use finding::{Category, Finding, Measured, Remedy, WhatIf};
+pub use identified::{Geometry, IdentifiedAxis, IdentifiedMachine, Source, identify_machine};
 pub use identify::{
     FeedIdentification, IdentifyError, IdentifyOptions, identify_feeds, tune_options_for,
     velocity_lag_ms_of,
@@ -58,3 +64,7 @@ pub use rules::{RULES, Rule};
 pub use stick::{Stick, sticks};
 pub use tolerance::Tolerances;
 pub use tune::{Assumptions, Setting, Status, TuneOptions, Tuning, tune};
+pub use tune_identified::{
+    AxisChange, Change, IdentifiedTuneOptions, IdentifiedTuning, PaperForm, Prediction,
+    apply_change, tune_identified,
+};

@@ -10,3 +10,4 @@ mod paper_loop;
 mod rules;
 mod support;
 mod tune;
+mod tune_identified;
