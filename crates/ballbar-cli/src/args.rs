@@ -58,6 +58,11 @@ pub(crate) enum Command {
         /// and YZ tests of one three-axis machine, their volumetric analysis.
         #[arg(long)]
         volumetric: bool,
+        /// The loop closed on a machine that is not the paper's: tests at
+        /// two feeds, the drive identified and tuned (`tune FILE…`), the
+        /// change applied and the machine tested again.
+        #[arg(long = "loop", conflicts_with = "volumetric")]
+        closed_loop: bool,
     },
     /// Print a test file's metadata and per-run sample counts.
     Info(InfoArgs),
@@ -71,20 +76,10 @@ pub(crate) enum Command {
     /// ISO 230-4, findings with causes and remedies, the vendor's values.
     Report(ReportArgs),
     /// Search the position controller's (Kp, Kd) for the smallest simulated
-    /// reversal spike within overshoot and oscillation limits.
-    Tune {
-        /// JSON with any of the tuning options (docs/cli.md): `params` (the
-        /// drive, as `ballbar drive params` names them), `friction`,
-        /// `current`, `kp_grid`, `kd_grid`, `max_overshoot_percent`,
-        /// `max_crossings`, `radius_mm`, `feed_mm_per_min`. Default: the
-        /// paper's Table 1 drive and X-axis friction. Unknown keys are
-        /// refused; every value has physical bounds (docs/drive-model.md).
-        #[arg(long, value_name = "FILE")]
-        drive: Option<PathBuf>,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
-        format: ReportFormat,
-    },
+    /// reversal spike within overshoot and oscillation limits; with test
+    /// files, tune the drive identified from them and predict the
+    /// circularity after the change (docs/identification.md).
+    Tune(TuneArgs),
     /// Analyse many tests in parallel and write one summary row per test.
     Batch(BatchArgs),
     /// What changed between two tests, with an overlay plot.
@@ -112,6 +107,40 @@ pub(crate) enum Command {
     /// feed and the servo mismatch; and the static friction of each
     /// stick-shaped reversal spike (docs/identification.md).
     Identify(IdentifyArgs),
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct TuneArgs {
+    /// Tests of one machine, plane and radius at two or more feeds: tune
+    /// the drive identified from them (without: the (Kp, Kd) search).
+    pub(crate) files: Vec<PathBuf>,
+    /// JSON with any of the tuning options (docs/cli.md): `params` (the
+    /// drive, as `ballbar drive params` names them), `friction`,
+    /// `current`, `kp_grid`, `kd_grid`, `max_overshoot_percent`,
+    /// `max_crossings`, `radius_mm`, `feed_mm_per_min`. Default: the
+    /// paper's Table 1 drive and X-axis friction. Unknown keys are
+    /// refused; every value has physical bounds (docs/drive-model.md).
+    /// With FILEs, its `params` are the motor, screw, velocity loop and
+    /// controller period assumed.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) drive: Option<PathBuf>,
+    /// With FILEs: τₑ, ms, the velocity loop's time constant plus half the
+    /// controller's period, 0 to 1000 (default: the --drive's τ + T/2).
+    #[arg(long, value_name = "MS", requires = "files")]
+    pub(crate) velocity_lag_ms: Option<f64>,
+    /// With FILEs: the largest overshoot of a frictionless step the raised
+    /// Kv may give, %, 0 to 100.
+    #[arg(long, value_name = "PERCENT", default_value_t = 5.0, requires = "files")]
+    pub(crate) max_overshoot_percent: f64,
+    /// With FILEs: the first test's measured and predicted traces, .svg or
+    /// .png.
+    #[arg(short = 'o', long = "output", value_name = "OUT.svg|OUT.png", requires = "files")]
+    pub(crate) plot: Option<PathBuf>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = ReportFormat::Text)]
+    pub(crate) format: ReportFormat,
+    #[command(flatten)]
+    pub(crate) opts: AnalysisOpts,
 }
 
 #[derive(Debug, Args)]

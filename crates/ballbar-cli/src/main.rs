@@ -13,6 +13,7 @@ mod dataset;
 mod dataset_columns;
 mod dataset_out;
 mod demo;
+mod demo_loop;
 mod demo_volumetric;
 mod drive;
 mod export;
@@ -36,6 +37,7 @@ mod report_volumetric;
 mod simulate;
 mod text;
 mod tune;
+mod tune_files;
 mod volumetric;
 
 use std::process::ExitCode;
@@ -100,10 +102,13 @@ pub(crate) fn one_line(e: &anyhow::Error) -> String {
 /// Runs one subcommand.
 fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
     match command {
-        Command::Demo { out: dir, force, volumetric: false } => {
+        Command::Demo { out: dir, force, closed_loop: true, .. } => {
+            demo_loop::run(dir.as_deref(), overwrite(force), out)
+        }
+        Command::Demo { out: dir, force, volumetric: false, .. } => {
             demo::run(dir.as_deref(), overwrite(force), out)
         }
-        Command::Demo { out: dir, force, volumetric: true } => {
+        Command::Demo { out: dir, force, volumetric: true, .. } => {
             demo_volumetric::run(dir.as_deref(), overwrite(force), out)
         }
         Command::Info(a) => info::run(&a.file, a.format, &a.csv, out),
@@ -114,7 +119,19 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
             plot_cmd::run(&a.file, &a.output, a.kind, a.model, a.scale, a.raw, &a.opts)
         }
         Command::Report(a) => report::run(&a.files, &a.output, &a.opts),
-        Command::Tune { drive, format } => tune::run(drive.as_deref(), format, out),
+        Command::Tune(a) if a.files.is_empty() => tune::run(a.drive.as_deref(), a.format, out),
+        Command::Tune(a) => tune_files::run(
+            &tune_files::TuneFiles {
+                files: &a.files,
+                drive: a.drive.as_deref(),
+                velocity_lag_ms: a.velocity_lag_ms,
+                max_overshoot_percent: a.max_overshoot_percent,
+                plot: a.plot.as_deref(),
+                format: a.format,
+                opts: &a.opts,
+            },
+            out,
+        ),
         Command::Batch(a) => {
             batch::run(&a.inputs, a.output.as_deref(), a.jobs.map(usize::from), &a.opts, out)
         }
