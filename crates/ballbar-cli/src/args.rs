@@ -16,9 +16,11 @@ pub(crate) const EXAMPLES: &str = "Examples:
   ballbar compare before.b5r after.b5r               what a remedy changed
   ballbar volumetric xy.b5r zx.b5r yz.b5r            three planes of one machine combined
   ballbar identify f1000.b5r f2000.b5r f3000.b5r     each axis's Kv from tests at several feeds
+  ballbar tune f1000.b5r f2000.b5r                   that drive tuned, the circularity after predicted
   ballbar batch tests/ -o summary.csv                one row per test
   ballbar history tests/ --plot history.svg          each machine's values over time
   ballbar demo                                       the paper's whole loop, simulated
+  ballbar demo --loop                                the loop closed on a machine that is not the paper's
   ballbar program --plane XY --radius 100 --feed 1000 --arc 360 --dialect fanuc -o o8000.nc
 
 Exit codes:

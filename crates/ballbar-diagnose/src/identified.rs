@@ -269,3 +269,30 @@ impl IdentifiedMachine {
         Ok(machine)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_weighted_mean_weighs_by_the_inverse_variance() {
+        let e = |value, std_err| Estimate { value, std_err };
+        // Weights 1/1 and 1/4: (1·1 + 4·0.25)/(1.25) = 1.6, σ = 1/√1.25.
+        let m = mean(&[e(1.0, 1.0), e(4.0, 2.0)]);
+        assert!((m.value - 1.6).abs() < 1e-12);
+        assert!((m.std_err - 1.25f64.sqrt().recip()).abs() < 1e-12);
+        assert_eq!(mean(&[]), e(0.0, 0.0));
+    }
+
+    #[test]
+    fn controller_and_friction_give_the_loop_gain_and_the_breakaway_error() {
+        let p = DriveParameters::paper_table_1();
+        let c = controller_for(&p, 30.0);
+        assert!((p.closed_loop(c.kp).k_per_s - 30.0).abs() < 1e-9);
+        // M_s·K2·Kg/Kv is the following error back, µm.
+        let m = static_friction_nm(&p, 30.0, 12.0);
+        let d = p.derived();
+        let e_um = m * d.k2_rad_per_n_m_s * d.kg_m_per_rad / 30.0 * 1e6;
+        assert!((e_um - 12.0).abs() < 1e-9);
+    }
+}

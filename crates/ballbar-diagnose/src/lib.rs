@@ -9,7 +9,7 @@
 //! - [`diagnose`]: runs the rules and ranks the findings.
 //! - [`tune()`]: searches (Kp, Kd) for the smallest simulated reversal spike
 //!   within overshoot and oscillation limits.
-//! - [`identify_machine`] and [`tune_identified`]: a machine's drives
+//! - [`identify_machine`] and [`tune_identified()`]: a machine's drives
 //!   identified from its tests, the change that holds on any control, and
 //!   the circularity it gives, simulated.
 //! - [`trend`]: a value's course over a machine's tests: its line, rate and

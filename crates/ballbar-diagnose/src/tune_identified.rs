@@ -307,3 +307,26 @@ pub fn tune_identified(
         predicted_tests,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_kv_limit_is_the_damping_that_overshoots_five_percent() {
+        // A 1 ms controller on the paper's motor: nearly the continuous
+        // loop K/(τₑs² + s + K), whose step overshoots 5 % at
+        // ξ = −ln 0.05/√(π² + ln² 0.05), that is K = 1/(4ξ²τₑ).
+        let params = ballbar_sim::modern_axis().params;
+        let tau_s = crate::velocity_lag_ms_of(&params) * 1e-3;
+        let l = 0.05f64.ln();
+        let xi = -l / (std::f64::consts::PI.powi(2) + l * l).sqrt();
+        let k = 1.0 / (4.0 * xi * xi * tau_s);
+        let got = kv_limit_per_s(&params, 10.0, 5.0);
+        assert!((got - k).abs() <= 0.02 * k, "limit {got} against {k}");
+        assert!(within_limits(&params, 0.999 * got, 5.0));
+        assert!(!within_limits(&params, 1.01 * got, 5.0));
+        // Already beyond the limits: no raise.
+        assert!((kv_limit_per_s(&params, 60.0, 5.0) - 60.0).abs() < 1e-12);
+    }
+}

@@ -69,6 +69,18 @@ fn the_tuned_true_machine_improves_as_predicted_within_ten_percent() {
     let lag = IdentifyOptions { velocity_lag_ms: velocity_lag_ms_of(&params) };
     let id = identify_machine(&pairs(&tests), lag).unwrap();
     let options = IdentifiedTuneOptions { params, ..IdentifiedTuneOptions::default() };
+    // What the model is built from, against the true machine's values.
+    for (x, (kv, lost)) in id.axes.iter().zip([(24.0, 3.0), (20.0, 2.0)]) {
+        assert!((x.kv_per_s.value - kv).abs() <= 0.02 * kv, "{x:?}");
+        for b in [x.lost_motion_pos_um.value, x.lost_motion_neg_um.value] {
+            assert!((b - lost).abs() <= 0.1 * lost, "{x:?}");
+        }
+        assert_eq!(x.sticks, 2, "{x:?}");
+    }
+    let g = &id.geometry;
+    assert!((g.squareness_um_per_m - 10.0).abs() < 0.5, "the simulator's sign: {g:?}");
+    assert!(g.scale_difference_ppm.abs() < 1.0, "the drive's part removed: {g:?}");
+    assert!((g.noise_um - 0.1).abs() < 0.02, "{g:?}");
     let tuned = tune_identified(&id, &pairs(&tests), &options).unwrap();
     let change = &tuned.change;
     // Both axes to one Kv: the slower (Y) raised by 20 % more than X.
