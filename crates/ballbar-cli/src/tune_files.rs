@@ -179,14 +179,24 @@ pub(crate) fn text(files: &[PathBuf], t: &IdentifiedTuning, motor: &str) -> Stri
             x.friction_compensation_assumed_nm
         );
     }
+    let fastest = c.axes[0].kv_per_s.max(c.axes[1].kv_per_s);
+    let limit = if c.kv_limit_per_s > fastest {
+        format!(
+            "the largest Kv at which the identified loop is stable and a step overshoots ≤ {} %",
+            t.options.max_overshoot_percent
+        )
+    } else {
+        format!(
+            "the faster axis's: the identified loop already overshoots more than {} % there, so no axis is raised beyond it",
+            t.options.max_overshoot_percent
+        )
+    };
     let _ = writeln!(
         s,
-        "  the pair: {} raised {:.1} % more than the other matches their lags; both at {:.2} 1/s, the largest Kv within the limits ({:.2} 1/s: a stable loop, step overshoot ≤ {} %)",
-        crate::text::printable(&c.lag_match_axis),
-        c.lag_match_raise_percent,
+        "  the pair: both at {:.2} 1/s, {limit}; {} raised {:.1} % more than the other matches their lags",
         c.axes[0].kv_after_per_s,
-        c.kv_limit_per_s,
-        t.options.max_overshoot_percent
+        crate::text::printable(&c.lag_match_axis),
+        c.lag_match_raise_percent
     );
     let _ = writeln!(
         s,
