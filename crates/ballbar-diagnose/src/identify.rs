@@ -102,6 +102,32 @@ pub enum IdentifyError {
         /// The velocity lag assumed, ms.
         velocity_lag_ms: f64,
     },
+    /// Neither axis sticks at its reversals clear of the noise: one test
+    /// then gives only the servo mismatch.
+    #[error(
+        "no axis sticks at its reversals, so one test identifies only the servo mismatch Δt = T_A − T_B = {servo_mismatch_ms:.3} ms; Kv per axis needs a sticking reversal or tests at two or more feeds"
+    )]
+    NoStick {
+        /// The servo mismatch found, ms.
+        servo_mismatch_ms: f64,
+    },
+    /// The drive's fit to an axis's reversal windows failed.
+    #[error("the {axis} axis's reversal fit: {message}")]
+    TraceFit {
+        /// The axis's name.
+        axis: String,
+        /// Why.
+        message: String,
+    },
+    /// The servo mismatch leaves an axis that does not stick no positive
+    /// lag.
+    #[error("the servo mismatch leaves the {axis} axis a lag of {lag_ms:.3} ms: no loop gain")]
+    NoPositiveLag {
+        /// The axis's name.
+        axis: String,
+        /// Its lag, ms.
+        lag_ms: f64,
+    },
 }
 
 impl IdentifyError {

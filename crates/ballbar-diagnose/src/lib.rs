@@ -42,6 +42,7 @@ pub mod identify;
 pub mod rules;
 pub mod stick;
 mod tolerance;
+pub mod trace;
 pub mod trend;
 pub mod tune;
 
@@ -57,4 +58,5 @@ pub use identify::{
 pub use rules::{RULES, Rule};
 pub use stick::{Stick, sticks};
 pub use tolerance::Tolerances;
+pub use trace::{KvSource, TestIdentification, TraceAxis, TraceOptions, identify_test};
 pub use tune::{Assumptions, Setting, Status, TuneOptions, Tuning, tune};

@@ -9,4 +9,5 @@ mod identify;
 mod paper_loop;
 mod rules;
 mod support;
+mod trace;
 mod tune;

@@ -16,6 +16,7 @@
 pub mod circle;
 pub mod drive;
 mod error;
+pub mod identify;
 pub mod machine;
 pub mod program;
 pub mod scenario;
