@@ -116,7 +116,9 @@ pub(crate) enum Command {
 
 #[derive(Debug, Args)]
 pub(crate) struct IdentifyArgs {
-    /// Tests of one machine, plane and radius at two or more feeds.
+    /// One test (its drive fitted to the trace around its reversals), or
+    /// tests of one machine, plane and radius at two or more feeds (also
+    /// Kv from the feed slope).
     #[arg(required = true)]
     pub(crate) files: Vec<PathBuf>,
     /// τₑ, ms: the velocity loop's time constant plus half the position
@@ -129,7 +131,8 @@ pub(crate) struct IdentifyArgs {
     #[arg(long, value_name = "FILE")]
     pub(crate) drive: Option<PathBuf>,
     /// Write the --drive with its current Kp set to the identified Kv of
-    /// --drive-axis, for `tune --drive`.
+    /// --drive-axis and its static friction to the identified one, for
+    /// `tune --drive`.
     #[arg(long, value_name = "OUT.json", requires = "drive_axis")]
     pub(crate) drive_out: Option<PathBuf>,
     /// The axis (its name in the tests, e.g. X) whose Kv --drive-out takes.

@@ -1,5 +1,6 @@
-//! `ballbar identify FILE…`: each axis's position-loop gain Kv from tests
-//! of one machine, plane and radius at two or more feeds
+//! `ballbar identify FILE…`: each axis's feed drive from each test's trace
+//! around its reversals, and, from tests of one machine, plane and radius
+//! at two or more feeds, each axis's Kv from the feed slope
 //! (`docs/identification.md`): text or JSON.
 
 use std::fmt::Write as _;
@@ -8,7 +9,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use ballbar_diagnose::identify::Estimate;
-use ballbar_diagnose::{FeedIdentification, IdentifyOptions};
+use ballbar_diagnose::{FeedIdentification, IdentifyError, IdentifyOptions, TraceOptions};
+
+use crate::identify_trace::{self, TestTrace};
 
 use crate::{AnalysisOpts, Failure, ReportFormat, input};
 
@@ -42,55 +45,118 @@ pub(crate) fn run(
     }
     let analysed = crate::analyse::analyse_files(files, opts)?;
     let pairs: Vec<_> = analysed.iter().map(|a| (&a.test, &a.analysis)).collect();
-    let id = ballbar_diagnose::identify_feeds(&pairs, IdentifyOptions { velocity_lag_ms })
-        .map_err(|e| match e.test_index() {
-            Some(i) => input(anyhow!("{}: {e}", files[i - 1].display())),
-            None => input(e),
-        })?;
-    if let Some(p) = crate::finite::first_non_finite(&id) {
+    let trace_options = TraceOptions { drive: base.clone() };
+    let traces: Vec<TestTrace> = analysed
+        .iter()
+        .map(|a| {
+            let r = ballbar_diagnose::identify_test(&a.test, &a.analysis, &trace_options);
+            TestTrace {
+                file: a.file.display().to_string(),
+                error: r.as_ref().err().map(|e| e.to_string()),
+                identification: r.ok(),
+            }
+        })
+        .collect();
+    let feeds = match ballbar_diagnose::identify_feeds(&pairs, IdentifyOptions { velocity_lag_ms })
+    {
+        Ok(id) => Some(id),
+        // One feed: the tests' own fits are the estimate, if any sticks.
+        Err(e @ IdentifyError::OneFeed { .. }) => {
+            if traces.iter().all(|t| t.identification.is_none()) {
+                let why = traces.first().and_then(|t| t.error.clone()).unwrap_or_default();
+                return Err(input(if files.len() == 1 {
+                    anyhow!("{}: {why}", files[0].display())
+                } else {
+                    anyhow!("{e}; nor does any single test: {why}")
+                }));
+            }
+            None
+        }
+        Err(e) => {
+            return Err(match e.test_index() {
+                Some(i) => input(anyhow!("{}: {e}", files[i - 1].display())),
+                None => input(e),
+            });
+        }
+    };
+    let agreements = feeds.as_ref().map(|f| identify_trace::agreements(f, &traces));
+    // On the typed values: a JSON value would hold a NaN as null.
+    if let Some(p) = crate::finite::first_non_finite(&(&feeds, &traces)) {
         return Err(Failure::Analysis(anyhow!(
             "internal error (please report it): identification.{p} is not a finite number"
         )));
     }
-    let kv = [id.axes[0].kv_per_s, id.axes[1].kv_per_s];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    let mut j = serde_json::json!({
+        "files": names,
+        "identification": feeds,
+        "tests": traces,
+        "agreement": agreements,
+    });
     let sticks: Vec<TestSticks> = analysed
         .iter()
-        .map(|a| TestSticks {
-            file: a.file.display().to_string(),
-            reversals: ballbar_diagnose::sticks(&a.test, &a.analysis, kv, &base.params),
+        .zip(&traces)
+        .map(|(a, t)| {
+            let kv = kv_for_sticks(feeds.as_ref(), t.identification.as_ref());
+            TestSticks {
+                file: a.file.display().to_string(),
+                reversals: kv.map_or_else(Vec::new, |kv| {
+                    ballbar_diagnose::sticks(&a.test, &a.analysis, kv, &base.params)
+                }),
+            }
         })
         .collect();
     let written = match (drive.out, drive.axis) {
-        (Some(path), Some(name)) => Some(write_drive(&id, &base, path, name, opts.force)?),
+        (Some(path), Some(name)) => {
+            Some(write_drive(feeds.as_ref(), &traces, &base, path, name, opts.force)?)
+        }
         _ => None,
     };
     match format {
         ReportFormat::Json => {
-            let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
-            let j = serde_json::json!({
-                "files": names,
-                "identification": id,
-                "sticks": sticks,
-                "drive_out": written,
-            });
+            j["sticks"] = serde_json::to_value(&sticks).map_err(input)?;
+            j["drive_out"] = serde_json::to_value(&written).map_err(input)?;
             writeln!(out, "{}", serde_json::to_string_pretty(&j).map_err(input)?)?;
         }
         ReportFormat::Text => {
-            out.write_all(text(files, &id).as_bytes())?;
+            out.write_all(identify_trace::text(&traces, drive.base.is_some()).as_bytes())?;
+            if let Some(id) = &feeds {
+                out.write_all(text(files, id).as_bytes())?;
+            }
+            if let Some(a) = &agreements {
+                out.write_all(identify_trace::agreement_text(a).as_bytes())?;
+            }
             out.write_all(sticks_text(&sticks, drive.base.is_some()).as_bytes())?;
             if let (Some(w), Some(p)) = (&written, drive.out) {
+                let friction = match w.static_friction_nm {
+                    Some(ms) => format!("static friction {ms:.3} N·m identified"),
+                    None => "friction the base's (none identified)".to_string(),
+                };
                 writeln!(
                     out,
-                    "  wrote {}: the drive with the {} axis's Kp {:.4} (Kv {:.2} 1/s), for tune --drive",
+                    "  wrote {}: the drive with the {} axis's Kp {:.4} (Kv {:.2} 1/s, from {}), {friction}, for tune --drive",
                     crate::text::printable(&p.display().to_string()),
                     crate::text::printable(&w.axis),
                     w.kp,
-                    w.kv_per_s
+                    w.kv_per_s,
+                    w.kv_from
                 )?;
             }
         }
     }
     Ok(())
+}
+
+/// The Kv the sticks' static friction takes: the feed slope's, else the
+/// test's own.
+fn kv_for_sticks(
+    feeds: Option<&FeedIdentification>,
+    trace: Option<&ballbar_diagnose::TestIdentification>,
+) -> Option<[Estimate; 2]> {
+    if let Some(f) = feeds {
+        return Some([f.axes[0].kv_per_s, f.axes[1].kv_per_s]);
+    }
+    trace.map(|t| [t.axes[0].kv_per_s, t.axes[1].kv_per_s])
 }
 
 /// One test's reversal sticks.
@@ -140,34 +206,74 @@ struct Written {
     file: String,
     axis: String,
     kv_per_s: f64,
+    /// `feed slope` or `one-test fit`.
+    kv_from: &'static str,
     kp: f64,
+    /// The static friction written, N·m (none: the base's kept).
+    static_friction_nm: Option<f64>,
+}
+
+/// The mean of the values, if any.
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
 fn write_drive(
-    id: &FeedIdentification,
+    feeds: Option<&FeedIdentification>,
+    traces: &[TestTrace],
     base: &ballbar_diagnose::TuneOptions,
     path: &Path,
     name: &str,
     force: bool,
 ) -> Result<Written, Failure> {
-    let ax = id.axes.iter().find(|a| a.axis == name).ok_or_else(|| {
-        input(anyhow!(
-            "--drive-axis {}: the tests' axes are {} and {}",
-            crate::text::printable(name),
-            crate::text::printable(&id.axes[0].axis),
-            crate::text::printable(&id.axes[1].axis)
-        ))
-    })?;
-    let kv = ax.kv_per_s.value;
-    let options = ballbar_diagnose::tune_options_for(base, kv)
+    let axes: Vec<&ballbar_diagnose::TraceAxis> = traces
+        .iter()
+        .filter_map(|t| t.identification.as_ref())
+        .flat_map(|id| id.axes.iter())
+        .filter(|a| a.axis == name)
+        .collect();
+    let kv_fit = mean(&axes.iter().map(|a| a.kv_per_s.value).collect::<Vec<_>>());
+    let feed_kv =
+        feeds.and_then(|f| f.axes.iter().find(|a| a.axis == name)).map(|a| a.kv_per_s.value);
+    let (kv, kv_from) = match (feed_kv, kv_fit) {
+        (Some(k), _) => (k, "feed slope"),
+        (None, Some(k)) => (k, "one-test fit"),
+        (None, None) => {
+            let names = match traces.iter().find_map(|t| t.identification.as_ref()) {
+                Some(id) => format!(
+                    "{} and {}",
+                    crate::text::printable(&id.axes[0].axis),
+                    crate::text::printable(&id.axes[1].axis)
+                ),
+                None => "not identified".to_string(),
+            };
+            return Err(input(anyhow!(
+                "--drive-axis {}: the tests' axes are {names}",
+                crate::text::printable(name)
+            )));
+        }
+    };
+    let ms = mean(
+        &axes.iter().filter_map(|a| a.static_friction_nm.map(|m| m.value)).collect::<Vec<_>>(),
+    );
+    let mut options = ballbar_diagnose::tune_options_for(base, kv)
         .map_err(|e| input(anyhow!("--drive-out: Kv {kv:.3} 1/s on this drive: {e}")))?;
+    if let Some(ms) = ms {
+        options.friction =
+            ballbar_sim::Friction { coulomb_nm: base.friction.coulomb_nm.min(ms), static_nm: ms };
+        options.validate().map_err(|e| {
+            input(anyhow!("--drive-out: static friction {ms:.3} N·m on this drive: {e}"))
+        })?;
+    }
     let text = serde_json::to_string_pretty(&options).map_err(input)?;
     crate::files::write_new(path, &format!("{text}\n"), crate::overwrite(force))?;
     Ok(Written {
         file: path.display().to_string(),
-        axis: ax.axis.clone(),
+        axis: name.to_string(),
         kv_per_s: kv,
+        kv_from,
         kp: options.current.map_or(0.0, |c| c.kp),
+        static_friction_nm: ms,
     })
 }
 

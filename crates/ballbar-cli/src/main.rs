@@ -22,6 +22,7 @@ mod history;
 mod history_plot;
 mod history_text;
 mod identify;
+mod identify_trace;
 mod info;
 mod ordered;
 mod output;

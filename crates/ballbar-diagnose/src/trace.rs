@@ -14,7 +14,7 @@
 use ballbar_data::{Direction, Test};
 use ballbar_fit::{Analysis, Axis, CyclicValues, End, SpikeShape};
 use ballbar_sim::identify::{
-    DriveStart, ParameterCorrelation, PlaneAxis, ReversalEnd, ReversalFitProblem, fit_reversals,
+    DriveStart, ParameterCorrelation, PlaneAxis, ReversalFitProblem, fit_reversals,
     reversal_windows,
 };
 use ballbar_sim::{Controller, CyclicError, Friction, ServoAxis};
@@ -125,13 +125,6 @@ fn plane_axis(axis: Axis) -> PlaneAxis {
     match axis {
         Axis::A => PlaneAxis::A,
         Axis::B => PlaneAxis::B,
-    }
-}
-
-fn end_of(end: End) -> ReversalEnd {
-    match end {
-        End::Plus => ReversalEnd::Plus,
-        End::Minus => ReversalEnd::Minus,
     }
 }
 
