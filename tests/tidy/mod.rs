@@ -94,6 +94,12 @@ fn only_fit_uses_the_numeric_libraries() {
                 assert_eq!(k, "ballbar-fit", "{k} depends on {lib}");
             }
         }
+        // The optimiser of the drive's identification, the simulator's.
+        for lib in ["argmin", "argmin-math"] {
+            if names(&deps, lib) {
+                assert_eq!(k, "ballbar-sim", "{k} depends on {lib}");
+            }
+        }
     }
 }
 
@@ -133,7 +139,7 @@ fn numeric_library_table() -> Vec<(String, Vec<String>)> {
 fn numeric_libraries_are_named_only_where_the_architecture_says() {
     let table = numeric_library_table();
     let libs: Vec<&str> = table.iter().map(|(l, _)| l.as_str()).collect();
-    assert_eq!(libs, ["faer", "nalgebra", "rustfft", "pulp"], "the table's libraries");
+    assert_eq!(libs, ["faer", "nalgebra", "rustfft", "pulp", "argmin"], "the table's libraries");
     for (lib, places) in &table {
         for place in places {
             assert!(

@@ -239,13 +239,13 @@ fn write_drive(
         (Some(k), _) => (k, "feed slope"),
         (None, Some(k)) => (k, "one-test fit"),
         (None, None) => {
-            let names = match traces.iter().find_map(|t| t.identification.as_ref()) {
-                Some(id) => format!(
-                    "{} and {}",
-                    crate::text::printable(&id.axes[0].axis),
-                    crate::text::printable(&id.axes[1].axis)
-                ),
-                None => "not identified".to_string(),
+            let pair = |a: &str, b: &str| {
+                format!("{} and {}", crate::text::printable(a), crate::text::printable(b))
+            };
+            let names = match (feeds, traces.iter().find_map(|t| t.identification.as_ref())) {
+                (Some(f), _) => pair(&f.axes[0].axis, &f.axes[1].axis),
+                (None, Some(id)) => pair(&id.axes[0].axis, &id.axes[1].axis),
+                (None, None) => "not identified".to_string(),
             };
             return Err(input(anyhow!(
                 "--drive-axis {}: the tests' axes are {names}",

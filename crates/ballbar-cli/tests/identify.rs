@@ -106,6 +106,63 @@ fn the_papers_drive_gives_its_loop_gain_and_its_static_friction() {
         }
     }
     assert_eq!(x, 4, "{}", j["sticks"]);
+    // Each test's own trace fit agrees with the feed slope.
+    let tests = j["tests"].as_array().unwrap();
+    assert_eq!(tests.len(), 2);
+    for t in tests {
+        let kv = t["identification"]["axes"][0]["kv_per_s"]["value"].as_f64().unwrap();
+        assert!((kv - 38.35).abs() < 0.10 * 38.35, "{t}");
+    }
+    for a in j["agreement"].as_array().unwrap() {
+        assert_eq!(a["agree"], true, "{a}");
+    }
+}
+
+#[test]
+fn one_test_gives_its_drive_from_the_trace_around_its_reversals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.json");
+    let file = fixture("paper-initial.b5r");
+    let j: serde_json::Value = serde_json::from_str(&stdout_of(
+        ballbar()
+            .args(["identify", "--format", "json", "--drive-axis", "X", "--drive-out"])
+            .arg(&out)
+            .arg(&file),
+    ))
+    .unwrap();
+    assert!(j["identification"].is_null(), "one feed: no feed slope");
+    let x = &j["tests"][0]["identification"]["axes"][0];
+    assert_eq!(x["axis"], "X");
+    assert_eq!(x["kv_source"], "reversal_fit");
+    // Table 1's loop (Kp for ξ = 0.707) and the scenario's 2.2 N·m on X.
+    let kv = x["kv_per_s"]["value"].as_f64().unwrap();
+    assert!((kv - 38.35).abs() < 0.10 * 38.35, "{x}");
+    let ms = x["static_friction_nm"]["value"].as_f64().unwrap();
+    assert!((ms - 2.2).abs() < 0.2 * 2.2, "{x}");
+    assert_eq!(j["tests"][0]["identification"]["axes"][1]["kv_source"], "servo_mismatch");
+    // The written drive carries both, and tune starts from it.
+    assert_eq!(j["drive_out"]["kv_from"], "one-test fit");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let static_nm = written["friction"]["static_nm"].as_f64().unwrap();
+    assert!((static_nm - ms).abs() < 1e-9, "{written}");
+    let kp = written["current"]["kp"].as_f64().unwrap();
+    assert!((kp * 3.816 - kv).abs() < 0.01 * kv, "{kp}");
+    let tuned: serde_json::Value = serde_json::from_str(&stdout_of(
+        ballbar().args(["tune", "--format", "json", "--drive"]).arg(&out),
+    ))
+    .unwrap();
+    assert!((tuned["before"]["kp"].as_f64().unwrap() - kp).abs() < 1e-9);
+
+    let text = stdout_of(ballbar().arg("identify").arg(&file));
+    assert!(text.contains("X: Kv "), "{text}");
+    assert!(text.contains("N·m for the assumed motor"), "{text}");
+    // No friction: no stick, and one test gives only the servo mismatch.
+    fails_with(
+        ballbar().arg("identify").arg(fixture("servo-mismatch.b5r")),
+        2,
+        "no axis sticks at its reversals, so one test identifies only the servo mismatch",
+    );
 }
 
 #[test]

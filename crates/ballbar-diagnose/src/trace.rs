@@ -291,8 +291,17 @@ pub fn identify_test(
         std_err: s.servo_mismatch_ms.unwrap_or(0.0),
     };
     let base = base_axis(&options.drive);
-    let fits =
-        [fit_axis(test, analysis, Axis::A, &base)?, fit_axis(test, analysis, Axis::B, &base)?];
+    // An axis whose windows do not separate its drive takes its K from the
+    // other's and Δt, as one that does not stick; both failing is an error.
+    let fits = match (
+        fit_axis(test, analysis, Axis::A, &base),
+        fit_axis(test, analysis, Axis::B, &base),
+    ) {
+        (Ok(a), Ok(b)) => [a, b],
+        (Ok(Some(a)), Err(_)) => [Some(a), None],
+        (Err(_), Ok(Some(b))) => [None, Some(b)],
+        (Err(e), _) | (_, Err(e)) => return Err(e),
+    };
     let names = [test.plane.a_axis_name.clone(), test.plane.b_axis_name.clone()];
     let comb = |a: Estimate, sign: f64| Estimate {
         value: a.value + sign * dt.value,
