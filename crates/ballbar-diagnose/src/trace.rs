@@ -248,7 +248,7 @@ fn from_mismatch(
     lag: Estimate,
     lost: [Option<Estimate>; 2],
 ) -> Result<TraceAxis, IdentifyError> {
-    if !(lag.value > 0.0) {
+    if lag.value.is_nan() || lag.value <= 0.0 {
         return Err(IdentifyError::NoPositiveLag { axis: name, lag_ms: lag.value });
     }
     Ok(TraceAxis {

@@ -18,6 +18,17 @@ pub fn reversal_angle_deg(axis: PlaneAxis, end: ReversalEnd) -> f64 {
     }
 }
 
+/// One pass of a run past a reversal: its samples in the window, and
+/// whether the run reaches beyond the window on either side.
+#[derive(Default)]
+struct Pass {
+    turn: i64,
+    phi: Vec<f64>,
+    measured: Vec<f64>,
+    before: bool,
+    after: bool,
+}
+
 /// The windows `from_deg ≤ φ ≤ to_deg` around `axis`'s reversals in each
 /// run of `test` that covers them whole; `cyclic(direction)` gives the A
 /// and B cyclic errors of a run. A window the run does not reach on both
@@ -38,28 +49,28 @@ pub fn reversal_windows(
             let theta_j = reversal_angle_deg(axis, end);
             // A run with long overshoot arcs passes a reversal more than
             // once: one window for each pass, told apart by the turn.
-            let mut passes: Vec<(i64, Vec<f64>, Vec<f64>, bool, bool)> = Vec::new();
+            let mut passes: Vec<Pass> = Vec::new();
             for (i, r) in readings.iter().enumerate() {
                 let psi = d * (run.angle_of_deg(i, arc) - theta_j);
                 let turn = (psi / 360.0).round();
                 let p = psi - 360.0 * turn;
                 let turn = turn as i64;
-                let k = match passes.iter().position(|w| w.0 == turn) {
+                let k = match passes.iter().position(|w| w.turn == turn) {
                     Some(k) => k,
                     None => {
-                        passes.push((turn, Vec::new(), Vec::new(), false, false));
+                        passes.push(Pass { turn, ..Pass::default() });
                         passes.len() - 1
                     }
                 };
                 let w = &mut passes[k];
-                w.3 |= p < from_deg;
-                w.4 |= p > to_deg;
+                w.before |= p < from_deg;
+                w.after |= p > to_deg;
                 if (from_deg..=to_deg).contains(&p) {
-                    w.1.push(p);
-                    w.2.push(r * 1e3);
+                    w.phi.push(p);
+                    w.measured.push(r * 1e3);
                 }
             }
-            for (_, phi, measured, before, after) in passes {
+            for Pass { phi, measured, before, after, .. } in passes {
                 if !(before && after) || phi.len() < 3 || phi.windows(2).any(|w| w[1] <= w[0]) {
                     continue;
                 }

@@ -334,10 +334,8 @@ fn invert_spd(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     let mut l = vec![vec![0.0; n]; n];
     for i in 0..n {
         for j in 0..=i {
-            let mut v = a[i][j] / (scale[i] * scale[j]);
-            for k in 0..j {
-                v -= l[i][k] * l[j][k];
-            }
+            let v =
+                a[i][j] / (scale[i] * scale[j]) - (0..j).map(|k| l[i][k] * l[j][k]).sum::<f64>();
             if i == j {
                 if v <= 1e-12 {
                     return None;
@@ -350,14 +348,18 @@ fn invert_spd(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     }
     // Columns of L⁻¹, then (L⁻¹)ᵀ·L⁻¹.
     let mut li = vec![vec![0.0; n]; n];
-    for c in 0..n {
-        for i in c..n {
-            let mut v = if i == c { 1.0 } else { 0.0 };
-            for k in c..i {
-                v -= l[i][k] * li[k][c];
-            }
-            li[i][c] = v / l[i][i];
-        }
+    for i in 0..n {
+        // Row i of L⁻¹ from the rows above it.
+        let row: Vec<f64> = (0..n)
+            .map(|c| {
+                if c > i {
+                    return 0.0;
+                }
+                let unit = if i == c { 1.0 } else { 0.0 };
+                (unit - (c..i).map(|k| l[i][k] * li[k][c]).sum::<f64>()) / l[i][i]
+            })
+            .collect();
+        li[i] = row;
     }
     let mut inv = vec![vec![0.0; n]; n];
     for i in 0..n {
