@@ -107,10 +107,11 @@ pub(crate) enum Command {
     /// planes that see it, the three squarenesses, the servo lags, one
     /// sphere.
     Volumetric(VolumetricArgs),
-    /// Each axis's position-loop gain Kv from tests of one machine, plane
-    /// and radius at two or more feeds: the radius reduction against the
-    /// feed and the servo mismatch; and the static friction of each
-    /// stick-shaped reversal spike (docs/identification.md).
+    /// Each axis's feed drive: from each test, the simulator's drive fitted
+    /// to the trace around the reversals (Kv, static friction, lost
+    /// motion); from tests at two or more feeds, also Kv from the radius
+    /// reduction against the feed and the servo mismatch
+    /// (docs/identification.md).
     Identify(IdentifyArgs),
 }
 

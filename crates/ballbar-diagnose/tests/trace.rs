@@ -3,7 +3,7 @@
 //! motion per axis, with noise and geometric errors, and the paper's
 //! initial machine.
 
-use ballbar_diagnose::{KvSource, TestIdentification, TraceOptions, identify_test};
+use ballbar_diagnose::{KvSource, TestIdentification, TraceOptions, TuneOptions, identify_test};
 use ballbar_sim::{
     AxisDrive, AxisErrors, CircularTest, Friction, Machine, MachineErrors, ServoAxis, scenario,
 };
@@ -56,8 +56,11 @@ fn check(id: &TestIdentification, truth: [&Truth; 2]) {
                 ax.axis,
                 t.static_nm
             );
+            // The fitted lost motion (an axis not fitted has the analysis's).
+            for b in ax.lost_motion_um.iter().flatten() {
+                assert!((b.value - t.lost_motion_um).abs() < 4.0, "{} lost motion {b:?}", ax.axis);
+            }
         }
-        eprintln!("{ax:?}");
     }
 }
 
@@ -97,4 +100,13 @@ fn the_papers_initial_machine_gives_back_its_table_1_loop() {
     let y = Truth { k_per_s: k, static_nm: 0.3, lost_motion_um: 40.0 };
     check(&id, [&x, &y]);
     assert_eq!(id.axes[0].kv_source, KvSource::ReversalFit);
+    // The drive for `tune`: X's loop gain and static friction on the base.
+    let base = TuneOptions::default();
+    let o = id.tune_options(&base, "X").unwrap().unwrap();
+    let kp = o.current.unwrap().kp;
+    assert!((base.params.closed_loop(kp).k_per_s - id.axes[0].kv_per_s.value).abs() < 1e-9);
+    let ms = id.axes[0].static_friction_nm.unwrap().value;
+    assert!((o.friction.static_nm - ms).abs() < 1e-12);
+    assert!((o.friction.coulomb_nm - 0.02).abs() < 1e-12);
+    assert!(id.tune_options(&base, "Z").is_none());
 }

@@ -4,7 +4,8 @@
 //! simulator ([`circle`]) with injectable machine errors, whose output is a
 //! [`ballbar_data::Test`] like the ones users record; the part programs
 //! that run a test on a control, and their path as the simulator's test
-//! ([`program`]).
+//! ([`program`]); one axis's drive fitted to a test's trace around its
+//! reversals ([`identify`]).
 //!
 //! Every input has physical bounds and every simulation a length limit
 //! ([`limits`], `docs/drive-model.md`), checked before anything is

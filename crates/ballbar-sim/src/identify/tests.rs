@@ -35,9 +35,9 @@ fn a_known_drive_comes_back_from_its_reversals() {
         start: DriveStart { k_per_s: 38.35, breakaway_error_um: 150.0, lost_motion_um: [15.0; 2] },
     };
     let fit = fit_reversals(&problem).unwrap();
-    eprintln!("{fit:#?}");
     assert!((fit.k_per_s.value / 25.0 - 1.0).abs() < 0.1, "K {:?}", fit.k_per_s);
     assert!((fit.static_friction_nm.value / 1.5 - 1.0).abs() < 0.2, "{:?}", fit.static_friction_nm);
     let b = fit.lost_motion_um[0].unwrap().value;
-    assert!((b - 20.0).abs() < 4.0, "lost motion {b}");
+    assert!((b - 20.0).abs() < 2.0, "lost motion {b}");
+    assert!(fit.residual_rms_um < 1.0, "{}", fit.residual_rms_um);
 }
