@@ -39,15 +39,6 @@ pub(crate) fn agree(a: &Estimate, b: &Estimate) -> bool {
         || d <= AGREE_SIGMAS * a.std_err.hypot(b.std_err)
 }
 
-/// Whether the fits' lag difference matches the servo mismatch: within
-/// [`AGREE_SIGMAS`] combined standard errors or [`AGREE_SHARE`] of the
-/// mean lag.
-fn lags_agree(fits: &Estimate, dt: &Estimate, axes: &[ballbar_diagnose::TraceAxis; 2]) -> bool {
-    let mean_lag_ms = 0.5 * axes.iter().map(|a| 1e3 / a.kv_per_s.value).sum::<f64>();
-    let d = (fits.value - dt.value).abs();
-    d <= AGREE_SIGMAS * fits.std_err.hypot(dt.std_err) || d <= AGREE_SHARE * mean_lag_ms
-}
-
 pub(crate) fn agreements(feeds: &FeedIdentification, traces: &[TestTrace]) -> Vec<Agreement> {
     feeds
         .axes
@@ -104,9 +95,7 @@ pub(crate) fn text(traces: &[TestTrace], own_drive: bool) -> String {
             let _ = write!(s, "; the fits' 1/K_{a} − 1/K_{b}: {} ms", pm(d, 3));
         }
         s.push('\n');
-        if let Some(d) = &id.fitted_lag_difference_ms
-            && !lags_agree(d, &id.servo_mismatch_ms, &id.axes)
-        {
+        if id.fitted_lags_agree == Some(false) {
             let _ = writeln!(
                 s,
                 "  the two fits' lags disagree with the servo mismatch: the assumed drive does not reproduce this machine's reversals, and these Kv are not reliable (give --drive, or test at two or more feeds)"

@@ -29,6 +29,11 @@ const BEFORE_DEG: f64 = 4.0;
 /// the slowest loop the bounds allow is over by then.
 const AFTER_BREAKAWAY_DEG: f64 = 4.0;
 
+/// See [`TestIdentification::fitted_lags_agree`].
+pub const LAGS_AGREE_SIGMAS: f64 = 3.0;
+/// See [`TestIdentification::fitted_lags_agree`].
+pub const LAGS_AGREE_SHARE: f64 = 0.10;
+
 /// What the one-test identification assumes.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct TraceOptions {
@@ -92,6 +97,11 @@ pub struct TestIdentification {
     /// 1/K_A − 1/K_B from two reversal fits, ms, to compare with Δt
     /// (none when one axis took its K from Δt).
     pub fitted_lag_difference_ms: Option<Estimate>,
+    /// Whether that difference matches Δt, within [`LAGS_AGREE_SIGMAS`]
+    /// combined standard errors or [`LAGS_AGREE_SHARE`] of the mean lag:
+    /// when not, the assumed drive does not reproduce the machine's
+    /// reversals and the Kv are not reliable.
+    pub fitted_lags_agree: Option<bool>,
     /// The A and B axes.
     pub axes: [TraceAxis; 2],
 }
@@ -327,7 +337,14 @@ pub fn identify_test(
         }
         (None, None) => return Err(IdentifyError::NoStick { servo_mismatch_ms: dt.value }),
     };
+    let agree = diff.map(|d| {
+        let mean_lag_ms = 0.5 * axes.iter().map(|a| 1e3 / a.kv_per_s.value).sum::<f64>();
+        let gap = (d.value - dt.value).abs();
+        gap <= LAGS_AGREE_SIGMAS * d.std_err.hypot(dt.std_err)
+            || gap <= LAGS_AGREE_SHARE * mean_lag_ms
+    });
     Ok(TestIdentification {
+        fitted_lags_agree: agree,
         plane: test.plane.test_plane.as_str(),
         radius_mm: test.test_radius_mm,
         feed_mm_per_min: test.programmed_feed_mm_per_min,

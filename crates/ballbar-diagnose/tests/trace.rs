@@ -86,6 +86,8 @@ fn known_drives_come_back_from_one_test_each() {
         for ax in &id.axes {
             assert_eq!(ax.kv_source, KvSource::ReversalFit, "{}", ax.axis);
         }
+        // The two fits' lags against the analysis's servo mismatch.
+        assert_eq!(id.fitted_lags_agree, Some(true), "{:?}", id.fitted_lag_difference_ms);
     }
 }
 
