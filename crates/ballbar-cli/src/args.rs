@@ -104,10 +104,11 @@ pub(crate) enum Command {
     /// planes that see it, the three squarenesses, the servo lags, one
     /// sphere.
     Volumetric(VolumetricArgs),
-    /// Each axis's position-loop gain Kv from tests of one machine, plane
-    /// and radius at two or more feeds: the radius reduction against the
-    /// feed and the servo mismatch; and the static friction of each
-    /// stick-shaped reversal spike (docs/identification.md).
+    /// Each axis's feed drive: from each test, the simulator's drive fitted
+    /// to the trace around the reversals (Kv, static friction, lost
+    /// motion); from tests at two or more feeds, also Kv from the radius
+    /// reduction against the feed and the servo mismatch
+    /// (docs/identification.md).
     Identify(IdentifyArgs),
 }
 
@@ -147,7 +148,9 @@ pub(crate) struct TuneArgs {
 
 #[derive(Debug, Args)]
 pub(crate) struct IdentifyArgs {
-    /// Tests of one machine, plane and radius at two or more feeds.
+    /// One test (its drive fitted to the trace around its reversals), or
+    /// tests of one machine, plane and radius at two or more feeds (also
+    /// Kv from the feed slope).
     #[arg(required = true)]
     pub(crate) files: Vec<PathBuf>,
     /// τₑ, ms: the velocity loop's time constant plus half the position
@@ -160,7 +163,8 @@ pub(crate) struct IdentifyArgs {
     #[arg(long, value_name = "FILE")]
     pub(crate) drive: Option<PathBuf>,
     /// Write the --drive with its current Kp set to the identified Kv of
-    /// --drive-axis, for `tune --drive`.
+    /// --drive-axis and its static friction to the identified one, for
+    /// `tune --drive`.
     #[arg(long, value_name = "OUT.json", requires = "drive_axis")]
     pub(crate) drive_out: Option<PathBuf>,
     /// The axis (its name in the tests, e.g. X) whose Kv --drive-out takes.

@@ -47,6 +47,7 @@ pub mod identify;
 pub mod rules;
 pub mod stick;
 mod tolerance;
+pub mod trace;
 pub mod trend;
 pub mod tune;
 pub mod tune_identified;
@@ -65,6 +66,7 @@ pub use identify::{
 pub use rules::{RULES, Rule};
 pub use stick::{Stick, sticks};
 pub use tolerance::Tolerances;
+pub use trace::{KvSource, TestIdentification, TraceAxis, TraceOptions, identify_test};
 pub use tune::{Assumptions, Setting, Status, TuneOptions, Tuning, tune};
 pub use tune_identified::{
     AxisChange, Change, IdentifiedTuneOptions, IdentifiedTuning, PaperForm, Prediction,

@@ -9,5 +9,6 @@ mod identify;
 mod paper_loop;
 mod rules;
 mod support;
+mod trace;
 mod tune;
 mod tune_identified;
