@@ -10,7 +10,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
 use ballbar_diagnose::identify::Estimate;
-use ballbar_diagnose::{IdentifiedTuneOptions, IdentifiedTuning, IdentifyOptions, Tolerances};
+use ballbar_diagnose::{
+    IdentifiedTuneOptions, IdentifiedTuning, IdentifyError, IdentifyOptions, Tolerances,
+    TraceOptions,
+};
 use ballbar_fit::AnalysisConfig;
 
 use crate::analyse::{analysed, config_of, plot_of, tolerances_of};
@@ -40,7 +43,8 @@ pub(crate) fn run(a: &TuneFiles, out: &mut impl Write) -> Result<(), Failure> {
         crate::analyse::refuse_std_plot(p)?;
         crate::plot::check_plot_output(p, overwrite(a.opts.force))?;
     }
-    let params = crate::tune::options(a.drive)?.params;
+    let drive = crate::tune::options(a.drive)?;
+    let params = drive.params.clone();
     let velocity_lag_ms =
         a.velocity_lag_ms.unwrap_or_else(|| ballbar_diagnose::velocity_lag_ms_of(&params));
     if !(0.0..=1000.0).contains(&velocity_lag_ms) {
@@ -54,7 +58,16 @@ pub(crate) fn run(a: &TuneFiles, out: &mut impl Write) -> Result<(), Failure> {
     }
     let analysed_files = crate::analyse::analyse_files(a.files, a.opts)?;
     let pairs: Vec<_> = analysed_files.iter().map(|x| (&x.test, &x.analysis)).collect();
-    let id = ballbar_diagnose::identify_machine(&pairs, IdentifyOptions { velocity_lag_ms })
+    // Tests at one feed: each test's drive from its trace near the reversals.
+    let id =
+        match ballbar_diagnose::identify_machine(&pairs, IdentifyOptions { velocity_lag_ms }) {
+            Err(IdentifyError::OneFeed { .. }) => ballbar_diagnose::identify_machine_from_traces(
+                &pairs,
+                &TraceOptions { drive },
+                velocity_lag_ms,
+            ),
+            other => other,
+        }
         .map_err(|e| match e.test_index() {
             Some(i) => input(anyhow!("{}: {e}", a.files[i - 1].display())),
             None => input(e),
@@ -65,7 +78,8 @@ pub(crate) fn run(a: &TuneFiles, out: &mut impl Write) -> Result<(), Failure> {
         config: config_of(a.opts)?,
     };
     let t = ballbar_diagnose::tune_identified(&id, &pairs, &options).map_err(|e| match e {
-        ballbar_diagnose::DiagnoseError::NoAcceptableSetting { .. } => Failure::Analysis(e.into()),
+        ballbar_diagnose::DiagnoseError::NoAcceptableSetting { .. }
+        | ballbar_diagnose::DiagnoseError::ModelMismatch { .. } => Failure::Analysis(e.into()),
         other => input(anyhow!("the identified drive: {other}")),
     })?;
     if let Some(p) = crate::finite::first_non_finite(&t) {

@@ -74,12 +74,47 @@ fn the_demo_closes_the_loop_and_tune_repeats_it_from_the_files() {
     assert!(svg.contains("predicted: CCW") && svg.contains("measured: CW"));
 }
 
+/// The paper's initial machine from its one test: X's drive fitted to the
+/// trace near its reversals gives its Table 1 loop (K 38.35 1/s) within
+/// 10 %, and the model reproduces the test within the check's 20 %.
+#[test]
+fn one_test_of_the_paper_machine_is_tuned_from_its_trace() {
+    let out = stdout_of(
+        ballbar().args(["tune", "--format", "json"]).arg(support::fixture("paper-initial.b5r")),
+    );
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let id = &j["tuning"]["identified"];
+    assert_eq!(id["source"]["kind"], "traces", "{id}");
+    let kv = id["axes"][0]["kv_per_s"]["value"].as_f64().unwrap();
+    assert!((kv / 38.35 - 1.0).abs() < 0.10, "X Kv {kv}");
+    let p = &j["tuning"]["predictions"][0];
+    let (m, s) = (
+        p["measured_circularity_um"].as_f64().unwrap(),
+        p["simulated_circularity_um"].as_f64().unwrap(),
+    );
+    assert!((s - m).abs() <= 0.2 * m, "{p}");
+    assert!(p["predicted_circularity_um"].as_f64().unwrap() < 0.5 * m, "{p}");
+}
+
 #[test]
 fn one_test_or_options_without_tests_are_refused_in_one_line() {
     let dir = tempfile::tempdir().unwrap();
     demo(dir.path());
     let files = measured(dir.path());
-    fails_with(ballbar().arg("tune").arg(&files[0]), 2, "two or more feeds");
+    // One test: each axis's drive from its trace, refused where it cannot
+    // be trusted: with the paper's drive assumed, the fits' lags contradict
+    // the servo mismatch; with the machine's own drive, the model does not
+    // reproduce the test.
+    fails_with(
+        ballbar().arg("tune").arg(&files[0]),
+        2,
+        "the reversal fits' lags differ by 8.302 ms where the servo mismatch is -8.329 ms",
+    );
+    fails_with(
+        ballbar().arg("tune").arg(&files[0]).arg("--drive").arg(dir.path().join("drive.json")),
+        1,
+        "the identified drive does not reproduce the test at 1000 mm/min",
+    );
     fails_with(ballbar().args(["tune", "--velocity-lag-ms", "5"]), 2, "<FILES>");
     fails_with(
         ballbar().arg("tune").args(&files).args(["--max-overshoot-percent", "500"]),

@@ -119,4 +119,19 @@ pub enum DiagnoseError {
         /// Of them, settings whose loop is unstable.
         unstable: usize,
     },
+    /// The identified model does not reproduce a test: no change is
+    /// predicted from it.
+    #[error(
+        "the identified drive does not reproduce the test at {feed_mm_per_min:.0} mm/min (simulated circularity {simulated_um:.2} µm against the measured {measured_um:.2} µm, more than {limit_percent} % apart): no change is recommended from it; identify from tests at two or more feeds, or give the machine's motor and controller with --drive"
+    )]
+    ModelMismatch {
+        /// The test's feed, mm/min.
+        feed_mm_per_min: f64,
+        /// The model's circularity as the test was run, µm.
+        simulated_um: f64,
+        /// The test's, µm.
+        measured_um: f64,
+        /// The limit ([`crate::tune_identified::MODEL_CHECK_PERCENT`]), %.
+        limit_percent: f64,
+    },
 }

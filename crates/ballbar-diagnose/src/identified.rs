@@ -20,6 +20,7 @@ use ballbar_sim::{
 use serde::Serialize;
 
 use crate::identify::{Estimate, FeedIdentification, IdentifyError, IdentifyOptions};
+use crate::trace::{TestIdentification, TraceOptions, identify_test};
 use crate::{DiagnoseError, identify_feeds, sticks};
 
 /// What one axis's drive is identified as.
@@ -66,6 +67,12 @@ pub struct Geometry {
 pub enum Source {
     /// Tests at two or more feeds ([`identify_feeds`]).
     Feeds(Box<FeedIdentification>),
+    /// Tests at one feed, each axis's drive fitted to each test's trace
+    /// near its reversals ([`identify_test`]).
+    Traces {
+        /// Each test's drives, in the order given.
+        tests: Vec<TestIdentification>,
+    },
 }
 
 /// A machine's two drives and geometric errors, identified from its tests.
@@ -185,24 +192,97 @@ pub fn identify_machine(
             lost_motion_neg_um: lost(End::Minus),
         }
     };
-    let r_mm = feeds.radius_mm;
-    let geometry = Geometry {
+    Ok(IdentifiedMachine {
+        plane: tests[0].0.plane.test_plane,
+        radius_mm: feeds.radius_mm,
+        machine: feeds.machine.clone(),
+        velocity_lag_ms: options.velocity_lag_ms,
+        axes: [axis(Axis::A), axis(Axis::B)],
+        geometry: geometry_of(tests, feeds.radius_mm),
+        source: Source::Feeds(Box::new(feeds)),
+    })
+}
+
+/// [`identify_machine`] for tests all at one feed: each test's drives
+/// fitted to its trace near the reversals ([`identify_test`], with the
+/// drive `trace` assumes), Kv, breakaway following error and lost motion
+/// their weighted means over the tests.
+///
+/// # Errors
+/// [`IdentifyError`] as [`identify_test`] for any test, and
+/// [`IdentifyError::LagsDisagree`] for a test whose fitted lags the servo
+/// mismatch contradicts.
+pub fn identify_machine_from_traces(
+    tests: &[(&Test, &Analysis)],
+    trace: &TraceOptions,
+    velocity_lag_ms: f64,
+) -> Result<IdentifiedMachine, IdentifyError> {
+    crate::identify::check_set(tests)?;
+    let fits = tests
+        .iter()
+        .enumerate()
+        .map(|(i, (t, a))| {
+            let id = identify_test(t, a, trace)?;
+            match (id.fitted_lags_agree, id.fitted_lag_difference_ms) {
+                (Some(false), Some(d)) => Err(IdentifyError::LagsDisagree {
+                    fitted_ms: d.value,
+                    servo_mismatch_ms: id.servo_mismatch_ms.value,
+                    index: i + 1,
+                }),
+                _ => Ok(id),
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let axis = |k: Axis| {
+        let of = |id: &TestIdentification| id.axes[k.index()].clone();
+        let e_b: Vec<Estimate> =
+            fits.iter().filter_map(|id| of(id).breakaway_following_error_um).collect();
+        let lost = |end: End| {
+            let v: Vec<Estimate> = fits
+                .iter()
+                .zip(tests)
+                .filter_map(|(id, (_, a))| {
+                    of(id).lost_motion_um[end.index()].or_else(|| {
+                        let (e, s) = (&a.fit.errors, &a.fit.errors_std_err);
+                        let value = e.backlash_um(k, end)?;
+                        Some(Estimate { value, std_err: s.backlash_um(k, end).unwrap_or(0.0) })
+                    })
+                })
+                .collect();
+            mean(&v)
+        };
+        let kv: Vec<Estimate> = fits.iter().map(|id| of(id).kv_per_s).collect();
+        IdentifiedAxis {
+            axis: of(&fits[0]).axis,
+            kv_per_s: mean(&kv),
+            breakaway_following_error_um: mean(&e_b),
+            sticks: e_b.len(),
+            lost_motion_pos_um: lost(End::Plus),
+            lost_motion_neg_um: lost(End::Minus),
+        }
+    };
+    let first = tests[0].0;
+    Ok(IdentifiedMachine {
+        plane: first.plane.test_plane,
+        radius_mm: first.test_radius_mm,
+        machine: first.machine.clone(),
+        velocity_lag_ms,
+        axes: [axis(Axis::A), axis(Axis::B)],
+        geometry: geometry_of(tests, first.test_radius_mm),
+        source: Source::Traces { tests: fits },
+    })
+}
+
+/// The geometric errors at no feed, in the simulator's signs, and the noise.
+fn geometry_of(tests: &[(&Test, &Analysis)], r_mm: f64) -> Geometry {
+    Geometry {
         squareness_um_per_m: -at_no_feed(tests, |a| a.fit.errors.squareness_um_per_m),
         // mismatch = (s_A − s_B)·2R, µm with s in ppm and R in mm.
         scale_difference_ppm: at_no_feed(tests, |a| a.fit.errors.scale_mismatch_um) / (2e-3 * r_mm),
         straightness_a_um: -at_no_feed(tests, |a| a.fit.errors.straightness_a_um),
         straightness_b_um: -at_no_feed(tests, |a| a.fit.errors.straightness_b_um),
         noise_um: noise_um(tests),
-    };
-    Ok(IdentifiedMachine {
-        plane: tests[0].0.plane.test_plane,
-        radius_mm: r_mm,
-        machine: feeds.machine.clone(),
-        velocity_lag_ms: options.velocity_lag_ms,
-        axes: [axis(Axis::A), axis(Axis::B)],
-        geometry,
-        source: Source::Feeds(Box::new(feeds)),
-    })
+    }
 }
 
 /// The controller gain that gives loop gain `kv_per_s` on `params`, P only.

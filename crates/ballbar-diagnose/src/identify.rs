@@ -128,6 +128,19 @@ pub enum IdentifyError {
         /// Its lag, ms.
         lag_ms: f64,
     },
+    /// A test's trace fit gives lags whose difference the servo mismatch
+    /// contradicts: its Kv are not reliable enough to tune on.
+    #[error(
+        "test {index}: the reversal fits' lags differ by {fitted_ms:.3} ms where the servo mismatch is {servo_mismatch_ms:.3} ms: its Kv are not reliable; tune from tests at two or more feeds"
+    )]
+    LagsDisagree {
+        /// The fits' lag difference T_A − T_B, ms.
+        fitted_ms: f64,
+        /// The fitted servo mismatch, ms.
+        servo_mismatch_ms: f64,
+        /// The test, 1-based.
+        index: usize,
+    },
 }
 
 impl IdentifyError {
@@ -137,7 +150,8 @@ impl IdentifyError {
             IdentifyError::MixedPlanes { index, .. }
             | IdentifyError::MixedRadii { index, .. }
             | IdentifyError::MixedMachines { index, .. }
-            | IdentifyError::NotFitted { index, .. } => Some(*index),
+            | IdentifyError::NotFitted { index, .. }
+            | IdentifyError::LagsDisagree { index, .. } => Some(*index),
             _ => None,
         }
     }

@@ -58,7 +58,10 @@ pub use engine::{Context, Diagnosis, Drive, Observation, SIGNIFICANCE, diagnose}
 pub use error::DiagnoseError;
 pub use feeds::{FeedSeparation, separate_feeds};
 pub use finding::{Category, Finding, Measured, Remedy, WhatIf};
-pub use identified::{Geometry, IdentifiedAxis, IdentifiedMachine, Source, identify_machine};
+pub use identified::{
+    Geometry, IdentifiedAxis, IdentifiedMachine, Source, identify_machine,
+    identify_machine_from_traces,
+};
 pub use identify::{
     FeedIdentification, IdentifyError, IdentifyOptions, identify_feeds, tune_options_for,
     velocity_lag_ms_of,

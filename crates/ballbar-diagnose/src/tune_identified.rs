@@ -264,6 +264,11 @@ fn paper_form(id: &IdentifiedMachine) -> Result<Vec<PaperForm>, DiagnoseError> {
     Ok(out)
 }
 
+/// The identified model, simulated as each test was run, must give the
+/// test's circularity within this share before its prediction after the
+/// change is given, %.
+pub const MODEL_CHECK_PERCENT: f64 = 20.0;
+
 /// Tunes the identified machine: the change ([`recommend`]), each test
 /// simulated on the model as it is and with the change, and the paper's
 /// Kp/Kd form when `options.params` is the paper's Table 1.
@@ -271,7 +276,9 @@ fn paper_form(id: &IdentifiedMachine) -> Result<Vec<PaperForm>, DiagnoseError> {
 /// # Errors
 /// [`DiagnoseError::Simulation`] when the model is outside the simulator's
 /// bounds or a test's path cannot be simulated; [`DiagnoseError::Fit`]
-/// when a simulated test cannot be analysed; the paper form's search errors.
+/// when a simulated test cannot be analysed; [`DiagnoseError::ModelMismatch`]
+/// when the model does not reproduce a test's circularity within
+/// [`MODEL_CHECK_PERCENT`]; the paper form's search errors.
 pub fn tune_identified(
     id: &IdentifiedMachine,
     tests: &[(&Test, &Analysis)],
@@ -292,6 +299,17 @@ pub fn tune_identified(
             predicted_circularity_um: after.iso230_4.largest_circular_deviation_um(),
         });
         predicted_tests.push(after_test);
+    }
+    if let Some(p) = predictions.iter().find(|p| {
+        let off = (p.simulated_circularity_um - p.measured_circularity_um).abs();
+        !(off <= MODEL_CHECK_PERCENT / 100.0 * p.measured_circularity_um)
+    }) {
+        return Err(DiagnoseError::ModelMismatch {
+            feed_mm_per_min: p.feed_mm_per_min,
+            simulated_um: p.simulated_circularity_um,
+            measured_um: p.measured_circularity_um,
+            limit_percent: MODEL_CHECK_PERCENT,
+        });
     }
     let paper_form = if options.params == DriveParameters::paper_table_1() {
         paper_form(id)?
