@@ -302,7 +302,7 @@ pub fn tune_identified(
     }
     if let Some(p) = predictions.iter().find(|p| {
         let off = (p.simulated_circularity_um - p.measured_circularity_um).abs();
-        !(off <= MODEL_CHECK_PERCENT / 100.0 * p.measured_circularity_um)
+        off.is_nan() || off > MODEL_CHECK_PERCENT / 100.0 * p.measured_circularity_um
     }) {
         return Err(DiagnoseError::ModelMismatch {
             feed_mm_per_min: p.feed_mm_per_min,
