@@ -161,8 +161,17 @@ fn file_kind(t: std::fs::FileType) -> Option<&'static str> {
 /// # Errors
 /// [`ErrorKind::Io`] or [`ErrorKind::TooLarge`].
 pub fn read_bounded(reader: impl std::io::Read, limits: ReadLimits) -> Result<Vec<u8>, Error> {
+    read_bounded_into(reader, limits, Vec::new())
+}
+
+/// [`read_bounded`] into `bytes` (empty, with room for what is expected):
+/// a file of known length is read without growing its buffer step by step.
+fn read_bounded_into(
+    reader: impl std::io::Read,
+    limits: ReadLimits,
+    mut bytes: Vec<u8>,
+) -> Result<Vec<u8>, Error> {
     use std::io::Read;
-    let mut bytes = Vec::new();
     reader
         .take(limits.max_bytes.saturating_add(1))
         .read_to_end(&mut bytes)
@@ -196,7 +205,10 @@ pub fn read_file_bounded(path: impl AsRef<Path>, limits: ReadLimits) -> Result<V
     if let Some(what) = file_kind(meta.file_type()) {
         return Err(at(Error::new(ErrorKind::NotRegularFile { what })));
     }
-    read_bounded(file, limits).map_err(at)
+    // Room for the length seen and the read that finds the end; a file
+    // grown since is read on, within the limit.
+    let room = usize::try_from(meta.len().min(limits.max_bytes)).unwrap_or(0).saturating_add(1);
+    read_bounded_into(file, limits, Vec::with_capacity(room)).map_err(at)
 }
 
 /// Reads a test from bytes in any supported format, chosen by the name's

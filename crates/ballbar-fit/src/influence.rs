@@ -13,17 +13,6 @@ use crate::model::{Sample, Term};
 use crate::report::{Correlation, TermReport};
 use crate::solve::{Solution, Statistics};
 
-/// Each run's samples, consecutive in the design (`run_of` gives each
-/// sample's run).
-pub(crate) fn run_ranges(run_of: &[usize], runs: usize) -> Vec<Range<usize>> {
-    (0..runs)
-        .map(|k| {
-            let lo = run_of.iter().position(|&r| r == k).unwrap_or(0);
-            lo..lo + run_of[lo..].iter().take_while(|&&r| r == k).count()
-        })
-        .collect()
-}
-
 /// What the report of the terms reads: the final fit, its runs and where
 /// their samples lie in the design, and why a term is not reported.
 pub(crate) struct Inputs<'a> {
@@ -37,7 +26,7 @@ pub(crate) struct Inputs<'a> {
     pub own_circles: &'a [Fitted],
     /// The design's samples.
     pub samples: &'a [Sample],
-    /// Each run's samples in the design ([`run_ranges`]).
+    /// Each run's samples in the design, consecutive.
     pub ranges: &'a [Range<usize>],
     /// Terms left out by the configuration, not reported at all.
     pub excluded: &'a [Term],
@@ -349,12 +338,6 @@ fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn each_runs_samples_are_found_from_the_run_of_each_sample() {
-        assert_eq!(run_ranges(&[0, 0, 0, 1, 1], 2), [0..3, 3..5]);
-        assert_eq!(run_ranges(&[0, 1, 1, 2], 3), [0..1, 1..3, 3..4]);
-    }
 
     #[test]
     fn a_contribution_over_part_of_a_run_also_sees_its_zeros() {

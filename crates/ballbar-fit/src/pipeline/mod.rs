@@ -50,7 +50,7 @@ pub(crate) use runs::run_points;
 
 use crate::config::AnalysisConfig;
 use crate::error::FitError;
-use crate::influence::{Inputs, run_ranges, term_reports};
+use crate::influence::{Inputs, term_reports};
 use crate::iso::{RunPoints, evaluate};
 use crate::model::Param;
 use crate::report::{Analysis, FitReport, FittedParameter, ModelTrace};
@@ -101,8 +101,7 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
     config.validate()?;
     let runs = runs::run_points(test)?;
     let plan = AnalysisPlan::of_runs(test, config, &runs)?;
-    let y: Vec<f64> = runs.iter().flat_map(|r| r.dev_um.iter().copied()).collect();
-    fit_planned(&plan, test, &runs, &y)
+    fit_planned(&plan, test, &runs, &runs::readings_of(&runs))
 }
 
 /// The ISO evaluation and the fit's steps on the readings `y` of the
@@ -129,19 +128,19 @@ fn fit_planned(
         fit.identify()?;
 
     let samples = &plan.samples[..];
-    let ranges = run_ranges(&plan.run_of, runs.len());
+    let ranges = &plan.ranges[..];
     let terms = term_reports(&Inputs {
         sol: &sol,
         stats: &stats,
         runs,
         own_circles: &own_circles,
         samples,
-        ranges: &ranges,
+        ranges,
         excluded: &plan.config.exclude,
         not_identifiable: &not_identifiable,
         flagged: &flagged,
     });
-    let mut estimates = error_values(test, &sol, &stats, runs, &ranges, &shape, pitches);
+    let mut estimates = error_values(test, &sol, &stats, runs, ranges, &shape, pitches);
     withhold_flagged(&mut estimates, &flagged);
     let errors = estimates.map(|e| Some(e.v));
     let errors_std_err = estimates.map(|e| e.std_err(&stats.corr));
@@ -150,7 +149,7 @@ fn fit_planned(
     (stats.columns, stats.extents) = (Vec::new(), Vec::new());
     let model_trace = runs
         .iter()
-        .zip(&ranges)
+        .zip(ranges)
         .map(|(r, at)| ModelTrace {
             direction: r.direction,
             angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),

@@ -3,9 +3,11 @@
 //! the geometry-only terms that trade), reused across tests of that
 //! geometry.
 
+use std::ops::Range;
+
 use ballbar_data::{Direction, Test};
 
-use super::runs::{MIN_FIT_SAMPLES, run_points, samples_of};
+use super::runs::{MIN_FIT_SAMPLES, ranges_of, readings_of, run_points, samples_of};
 use super::{fit_planned, is_shaped};
 use crate::axis::{PerAxis, PerReversal};
 use crate::config::AnalysisConfig;
@@ -14,7 +16,8 @@ use crate::identify;
 use crate::iso::RunPoints;
 use crate::model::{Lag, Param, Recipe, Sample, Shape, SpikeShape, Term, recipe};
 use crate::report::Analysis;
-use crate::solve::Base;
+use crate::search::spike_reach;
+use crate::solve::{Base, Columns, NearSeed};
 
 /// A reusable analysis plan: the configuration, the recipe and the
 /// factored geometry-only part of the design for one test geometry (arc,
@@ -29,7 +32,8 @@ pub struct AnalysisPlan {
     /// The arc's start and span (degrees), which the recipe reads.
     arc_bits: [u64; 2],
     pub(super) samples: Vec<Sample>,
-    pub(super) run_of: Vec<usize>,
+    /// Each run's samples in the design.
+    pub(super) ranges: Vec<Range<usize>>,
     pub(super) dirs: Vec<Direction>,
     /// The parameters the recipe and the geometry leave in, in design
     /// order.
@@ -40,6 +44,9 @@ pub struct AnalysisPlan {
     pub(super) flagged: Vec<(Term, String)>,
     /// The geometry-only columns, factored.
     pub(super) base: Base,
+    /// The samples near each reversal as far as the spike search reaches,
+    /// where spikes are fitted.
+    pub(super) near: Option<NearSeed>,
 }
 
 impl AnalysisPlan {
@@ -58,7 +65,10 @@ impl AnalysisPlan {
         config: &AnalysisConfig,
         runs: &[RunPoints],
     ) -> Result<AnalysisPlan, FitError> {
-        let (samples, _, run_of) = samples_of(runs);
+        // Allocated whole: the chained runs give no size to collect by.
+        let mut samples: Vec<Sample> =
+            Vec::with_capacity(ranges_of(runs).last().map_or(0, |r| r.end));
+        samples.extend(samples_of(runs));
         let dirs: Vec<Direction> = runs.iter().map(|r| r.direction).collect();
         let arc = test.arc();
         let Recipe { mut params, mut not_identifiable, withheld } =
@@ -101,6 +111,10 @@ impl AnalysisPlan {
                 }
             }
         };
+        let near = params.iter().any(|p| matches!(p, Param::Spike { .. })).then(|| {
+            let reach = spike_reach(&config.spike_widths_deg, &config.spike_breakaways_deg);
+            Columns::near_seed(&samples, reach)
+        });
         Ok(AnalysisPlan {
             config: config.clone(),
             radius_bits: test.test_radius_mm.to_bits(),
@@ -108,12 +122,13 @@ impl AnalysisPlan {
             feed_bits: test.programmed_feed_mm_per_min.to_bits(),
             arc_bits: arc_bits(test),
             samples,
-            run_of,
+            ranges: ranges_of(runs),
             dirs,
             params,
             not_identifiable,
             flagged,
             base,
+            near,
         })
     }
 
@@ -124,16 +139,15 @@ impl AnalysisPlan {
     /// [`crate::analyse`].
     pub fn analyse(&self, test: &Test) -> Result<Analysis, FitError> {
         let runs = run_points(test)?;
-        let (samples, y, run_of) = samples_of(&runs);
         // Everything the plan was made from: the recipe reads the arc and
-        // the runs (which `run_of` and the samples' directions give).
+        // the runs (which their ranges and the samples' directions give).
+        // The samples are compared as they are made, not kept.
         let same = test.test_radius_mm.to_bits() == self.radius_bits
             && test.nominal_length_mm.to_bits() == self.length_bits
             && test.programmed_feed_mm_per_min.to_bits() == self.feed_bits
             && arc_bits(test) == self.arc_bits
-            && run_of == self.run_of
-            && samples.len() == self.samples.len()
-            && samples.iter().zip(&self.samples).all(|(a, b)| {
+            && ranges_of(&runs) == self.ranges
+            && samples_of(&runs).zip(&self.samples).all(|(a, b)| {
                 a.theta.to_bits() == b.theta.to_bits()
                     && a.t_min.to_bits() == b.t_min.to_bits()
                     && a.d.to_bits() == b.d.to_bits()
@@ -141,7 +155,7 @@ impl AnalysisPlan {
         if !same {
             return Err(FitError::PlanMismatch);
         }
-        fit_planned(self, test, &runs, &y)
+        fit_planned(self, test, &runs, &readings_of(&runs))
     }
 }
 

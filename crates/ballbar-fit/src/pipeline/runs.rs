@@ -2,6 +2,8 @@
 //! arc, checked against the limits, with cos θ and sin θ made once, and the
 //! design's samples of all runs in order.
 
+use std::ops::Range;
+
 use ballbar_data::Test;
 
 use crate::error::FitError;
@@ -84,24 +86,38 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
     Ok(out)
 }
 
-/// The design's samples of all runs in order, their readings (µm) and
-/// each sample's run.
-pub(super) fn samples_of(runs: &[RunPoints]) -> (Vec<Sample>, Vec<f64>, Vec<usize>) {
-    let total: usize = runs.iter().map(|r| r.theta.len()).sum();
-    let mut samples = Vec::with_capacity(total);
-    let mut y = Vec::with_capacity(total);
-    let mut run_of = Vec::with_capacity(total);
-    for (k, r) in runs.iter().enumerate() {
+/// The design's samples of all runs in order, made as they are read: the
+/// plan keeps them, and a test checked against a plan is compared sample
+/// by sample without a copy.
+pub(super) fn samples_of(runs: &[RunPoints]) -> impl Iterator<Item = Sample> + '_ {
+    runs.iter().flat_map(|r| {
         let n = r.theta.len();
         // Minutes from the run's middle sample: one division per sample.
         let per = r.rate_hz.filter(|v| *v > 0.0).map_or(n as f64, |hz| hz * 60.0);
         let mid = 0.5 * (n - 1) as f64;
         let d = r.direction.sign();
-        samples.extend(r.theta.iter().zip(&r.sin).zip(&r.cos).enumerate().map(
-            |(i, ((&th, &sn), &cs))| Sample::with_sin_cos(th, (sn, cs), d, (i as f64 - mid) / per),
-        ));
-        y.extend_from_slice(&r.dev_um[..n]);
-        run_of.extend(std::iter::repeat_n(k, n));
+        r.theta.iter().zip(&r.sin).zip(&r.cos).enumerate().map(move |(i, ((&th, &sn), &cs))| {
+            Sample::with_sin_cos(th, (sn, cs), d, (i as f64 - mid) / per)
+        })
+    })
+}
+
+/// The readings of all runs in the design's order, µm.
+pub(super) fn readings_of(runs: &[RunPoints]) -> Vec<f64> {
+    let mut y = Vec::with_capacity(runs.iter().map(|r| r.dev_um.len()).sum());
+    for r in runs {
+        y.extend_from_slice(&r.dev_um);
     }
-    (samples, y, run_of)
+    y
+}
+
+/// Each run's samples in the design: consecutive, in the runs' order.
+pub(super) fn ranges_of(runs: &[RunPoints]) -> Vec<Range<usize>> {
+    let mut lo = 0;
+    runs.iter()
+        .map(|r| {
+            lo += r.theta.len();
+            lo - r.theta.len()..lo
+        })
+        .collect()
 }

@@ -11,7 +11,7 @@ use crate::error::FitError;
 use crate::identify;
 use crate::iso::RunPoints;
 use crate::model::{Lag, Param, Shape, Term};
-use crate::search::{Unlagged, scan_lag, scan_pitch, scan_spike_shape, spike_reach};
+use crate::search::{Unlagged, scan_lag, scan_pitch, scan_spike_shape};
 use crate::solve::{Base, Columns, Solution, Statistics, Stats, solve_with};
 use crate::values::value;
 
@@ -62,13 +62,10 @@ impl<'a, 'y> Fit<'a, 'y> {
     ) -> Fit<'a, 'y> {
         let extra: Vec<Param> = plan.params.iter().copied().filter(is_shaped).collect();
         let mut cache = Columns::for_base(&plan.base);
-        if extra.iter().any(|p| kind(p) == Kind::Spike) {
-            // The samples near each reversal are kept as far as the spike
-            // search reaches, found once for the take-up zones as well.
-            cache.keep_near(spike_reach(
-                &plan.config.spike_widths_deg,
-                &plan.config.spike_breakaways_deg,
-            ));
+        if let Some(near) = &plan.near {
+            // The samples near each reversal as far as the spike search
+            // reaches, found once per plan for the take-up zones as well.
+            cache.seed_near(near);
         }
         Fit {
             plan,

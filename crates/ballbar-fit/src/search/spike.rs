@@ -59,11 +59,12 @@ impl<'c> Near<'c> {
     }
 
     /// The column of this spike under `spike`, its zeros left out, with
-    /// the place in these samples of each value it keeps.
-    fn column(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
+    /// the place in these samples of each value it keeps where `places`
+    /// asks for them (else none).
+    fn column(&self, spike: SpikeShape, radius_um: f64, places: bool) -> (Sparse, Vec<usize>) {
         let n = self.idx.len();
         let mut out = Sparse::with_capacity(n);
-        let mut at = Vec::with_capacity(n);
+        let mut at = Vec::with_capacity(if places { n } else { 0 });
         let on = spike.on(radius_um, self.b_um);
         for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
             if p >= self.reach {
@@ -72,9 +73,13 @@ impl<'c> Near<'c> {
             let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.push(i, v);
-                at.push(t);
+                if places {
+                    at.push(t);
+                }
             }
         }
+        // A stick's values end at its breakaway, before the list does.
+        out.shrink_to_fit();
         (out, at)
     }
 }
@@ -198,16 +203,16 @@ pub(crate) fn scan_spike_shape<'y>(
                 let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
                 let p = match (spike[n.axis], rows) {
                     (SpikeShape::Stick { .. }, Some(rows)) => {
-                        let (col, at) = ns.column(spike[n.axis], radius_um);
+                        let (col, at) = ns.column(spike[n.axis], radius_um, true);
                         enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
                     }
                     // (Rows are made for every stick tried.)
                     (SpikeShape::Stick { .. }, None) => {
-                        let col = ns.column(spike[n.axis], radius_um).0;
+                        let col = ns.column(spike[n.axis], radius_um, false).0;
                         enough(&col).then(|| fixed.prepare(col))
                     }
                     (SpikeShape::Decay { .. }, _) => {
-                        let col = n.column(spike[n.axis], radius_um).0;
+                        let col = n.column(spike[n.axis], radius_um, false).0;
                         enough(&col).then(|| fixed.prepare(col))
                     }
                 };
@@ -226,6 +231,11 @@ pub(crate) fn scan_spike_shape<'y>(
             best = (c, r);
         }
     }
+    // Of the decays only the best is asked for again (the other axis's
+    // shape while sticks are tried): the others go.
+    made.borrow_mut().retain(|(k, _)| {
+        k.stick || near.iter().enumerate().any(|(r, n)| *k == Made::of(r, best.0[n.axis], false))
+    });
     // The rows of the axis last searched, for the next one's view of its
     // sticks.
     let mut last: Option<(Axis, Vec<Option<Vec<f64>>>)> = None;

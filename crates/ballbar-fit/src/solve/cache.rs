@@ -86,7 +86,8 @@ impl<'y> Columns<'y> {
             Some((at, wide)) if wide > 4.0 * reach && reach > 0.0 => {
                 let list = &self.near[at];
                 let (idx, phi): (Vec<usize>, Vec<f64>) =
-                    list.idx.iter().zip(&list.phi).filter(|(_, p)| **p < 2.0 * reach).unzip();
+                    list.idx.iter().zip(list.phi.iter()).filter(|(_, p)| **p < 2.0 * reach).unzip();
+                let (idx, phi) = (Arc::new(idx), Arc::new(phi));
                 self.near.push(NearList { at: (axis, end), reach: 2.0 * reach, idx, phi });
                 self.near.len() - 1
             }
@@ -112,6 +113,7 @@ impl<'y> Columns<'y> {
                 // (Pushed one by one: their spare capacity is let go.)
                 idx.shrink_to_fit();
                 phi.shrink_to_fit();
+                let (idx, phi) = (Arc::new(idx), Arc::new(phi));
                 self.near.retain(|l| l.at != (axis, end));
                 self.near.push(NearList { at: (axis, end), reach: wide, idx, phi });
                 self.near.len() - 1
@@ -138,6 +140,28 @@ impl<'y> Columns<'y> {
                 Some((&l.idx[..], &l.phi[..]))
             })
             .collect()
+    }
+
+    /// The lists of samples near every reversal that [`Columns::keep_near`]
+    /// with `reach` keeps, made from the geometry alone: a plan makes them
+    /// once for the tests of its geometry ([`Columns::seed_near`]).
+    pub(crate) fn near_seed(samples: &[Sample], reach: f64) -> NearSeed {
+        let mut c = Columns::default();
+        c.keep_near(reach);
+        for axis in Axis::ALL {
+            for end in End::ALL {
+                c.near(axis, end, samples, 0.0);
+            }
+        }
+        NearSeed { keep_reach: c.keep_reach, lists: c.near }
+    }
+
+    /// [`Columns::keep_near`] with the lists it keeps already made: each
+    /// holds every sample within its reach, as a list made here would, and
+    /// every reader takes only the samples within its own reach.
+    pub(crate) fn seed_near(&mut self, seed: &NearSeed) {
+        self.keep_reach = self.keep_reach.max(seed.keep_reach);
+        self.near.clone_from(&seed.lists);
     }
 
     /// Keeps every list of samples near a reversal out to `reach` rad at
@@ -262,16 +286,24 @@ impl<'y> Columns<'y> {
     }
 }
 
+/// The samples near every reversal, for [`Columns::seed_near`].
+#[derive(Clone, Debug, Default)]
+pub(crate) struct NearSeed {
+    keep_reach: f64,
+    lists: Vec<NearList>,
+}
+
 /// The samples near a reversal ([`Columns::near`]).
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct NearList {
     /// The reversal (axis, end).
     at: (Axis, End),
     /// Every sample whose travel past it is below this (rad) is listed.
     reach: f64,
-    idx: Vec<usize>,
+    /// (Shared: a plan's lists serve each of its tests.)
+    idx: Arc<Vec<usize>>,
     /// The travel past the reversal at each ([`spike_phi`]).
-    phi: Vec<f64>,
+    phi: Arc<Vec<f64>>,
 }
 
 /// A column's reach past its reversal in radians, with a margin: basis

@@ -236,6 +236,14 @@ impl Sparse {
         self.val.push(v);
     }
 
+    /// Gives back the room beyond the values pushed: a candidate made with
+    /// room for every sample its reversal's list holds keeps only those its
+    /// shape reaches, while the search keeps it.
+    pub(crate) fn shrink_to_fit(&mut self) {
+        self.idx.shrink_to_fit();
+        self.val.shrink_to_fit();
+    }
+
     /// Samples at a tenth of the peak or more ([`crate::identify::support`]).
     pub(crate) fn support(&self) -> usize {
         crate::identify::support(&self.val)

@@ -50,7 +50,7 @@ use faer::Mat;
 
 pub(crate) use base::Base;
 use base::{Design, design};
-pub(crate) use cache::Columns;
+pub(crate) use cache::{Columns, NearSeed};
 use condition::condition_of_gram;
 #[cfg(test)]
 pub(crate) use design::full_circle;
