@@ -58,13 +58,26 @@ impl<'c> Near<'c> {
         Near { axis: self.axis, idx, phi, reach, cos_phi, b_um: self.b_um }
     }
 
-    /// The column of this spike under `spike`, its zeros left out, with
-    /// the place in these samples of each value it keeps where `places`
-    /// asks for them (else none).
-    fn column(&self, spike: SpikeShape, radius_um: f64, places: bool) -> (Sparse, Vec<usize>) {
-        let n = self.idx.len();
-        let mut out = Sparse::with_capacity(n);
-        let mut at = Vec::with_capacity(if places { n } else { 0 });
+    /// The column of this spike under `spike`, its zeros left out.
+    fn column(&self, spike: SpikeShape, radius_um: f64) -> Sparse {
+        self.column_into(spike, radius_um, None)
+    }
+
+    /// [`Near::column`] with the place in these samples of each value it
+    /// keeps.
+    fn column_with_places(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
+        let mut at = Vec::with_capacity(self.idx.len());
+        (self.column_into(spike, radius_um, Some(&mut at)), at)
+    }
+
+    /// [`Near::column`], pushing each value's place to `at` where given.
+    fn column_into(
+        &self,
+        spike: SpikeShape,
+        radius_um: f64,
+        mut at: Option<&mut Vec<usize>>,
+    ) -> Sparse {
+        let mut out = Sparse::with_capacity(self.idx.len());
         let on = spike.on(radius_um, self.b_um);
         for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
             if p >= self.reach {
@@ -73,14 +86,14 @@ impl<'c> Near<'c> {
             let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.push(i, v);
-                if places {
+                if let Some(at) = at.as_deref_mut() {
                     at.push(t);
                 }
             }
         }
         // A stick's values end at its breakaway, before the list does.
         out.shrink_to_fit();
-        (out, at)
+        out
     }
 }
 
@@ -203,16 +216,16 @@ pub(crate) fn scan_spike_shape<'y>(
                 let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
                 let p = match (spike[n.axis], rows) {
                     (SpikeShape::Stick { .. }, Some(rows)) => {
-                        let (col, at) = ns.column(spike[n.axis], radius_um, true);
+                        let (col, at) = ns.column_with_places(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
                     }
                     // (Rows are made for every stick tried.)
                     (SpikeShape::Stick { .. }, None) => {
-                        let col = ns.column(spike[n.axis], radius_um, false).0;
+                        let col = ns.column(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare(col))
                     }
                     (SpikeShape::Decay { .. }, _) => {
-                        let col = n.column(spike[n.axis], radius_um, false).0;
+                        let col = n.column(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare(col))
                     }
                 };

@@ -401,8 +401,14 @@ mod tests {
             backlash_um: PerReversal::all(0.0),
         };
         let base = Base::new(&geometry, &samples, &base_shape).unwrap();
-        let mut caches = [Columns::default(), Columns::for_base(&base)];
+        // Also with the lists near each reversal made beforehand, as a plan
+        // makes them: one reaching past every column, one short of the
+        // spikes (which then make their own).
+        let mut caches = [0.0, 0.3, 0.3, 0.05].map(|_| Columns::for_base(&base));
+        caches[0] = Columns::default();
         caches[1].keep_near(0.3);
+        caches[2].seed_near(&Columns::near_seed(&samples, 0.3));
+        caches[3].seed_near(&Columns::near_seed(&samples, 0.05));
         let params: Vec<Param> = Axis::ALL
             .into_iter()
             .flat_map(|axis| {
