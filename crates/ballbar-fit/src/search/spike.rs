@@ -58,12 +58,26 @@ impl<'c> Near<'c> {
         Near { axis: self.axis, idx, phi, reach, cos_phi, b_um: self.b_um }
     }
 
-    /// The column of this spike under `spike`, its zeros left out, with
-    /// the place in these samples of each value it keeps.
-    fn column(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
-        let n = self.idx.len();
-        let mut out = Sparse::with_capacity(n);
-        let mut at = Vec::with_capacity(n);
+    /// The column of this spike under `spike`, its zeros left out.
+    fn column(&self, spike: SpikeShape, radius_um: f64) -> Sparse {
+        self.column_into(spike, radius_um, None)
+    }
+
+    /// [`Near::column`] with the place in these samples of each value it
+    /// keeps.
+    fn column_with_places(&self, spike: SpikeShape, radius_um: f64) -> (Sparse, Vec<usize>) {
+        let mut at = Vec::with_capacity(self.idx.len());
+        (self.column_into(spike, radius_um, Some(&mut at)), at)
+    }
+
+    /// [`Near::column`], pushing each value's place to `at` where given.
+    fn column_into(
+        &self,
+        spike: SpikeShape,
+        radius_um: f64,
+        mut at: Option<&mut Vec<usize>>,
+    ) -> Sparse {
+        let mut out = Sparse::with_capacity(self.idx.len());
         let on = spike.on(radius_um, self.b_um);
         for (t, (&i, &p)) in self.idx.iter().zip(&self.phi[..]).enumerate() {
             if p >= self.reach {
@@ -72,10 +86,14 @@ impl<'c> Near<'c> {
             let v = on.at(p, || self.cos_phi.get(t).copied().unwrap_or_else(|| p.cos()));
             if v != 0.0 {
                 out.push(i, v);
-                at.push(t);
+                if let Some(at) = at.as_deref_mut() {
+                    at.push(t);
+                }
             }
         }
-        (out, at)
+        // A stick's values end at its breakaway, before the list does.
+        out.shrink_to_fit();
+        out
     }
 }
 
@@ -198,16 +216,16 @@ pub(crate) fn scan_spike_shape<'y>(
                 let enough = |c: &Sparse| c.support() >= crate::identify::MIN_SUPPORT;
                 let p = match (spike[n.axis], rows) {
                     (SpikeShape::Stick { .. }, Some(rows)) => {
-                        let (col, at) = ns.column(spike[n.axis], radius_um);
+                        let (col, at) = ns.column_with_places(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare_rows(col, rows, &at))
                     }
                     // (Rows are made for every stick tried.)
                     (SpikeShape::Stick { .. }, None) => {
-                        let col = ns.column(spike[n.axis], radius_um).0;
+                        let col = ns.column(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare(col))
                     }
                     (SpikeShape::Decay { .. }, _) => {
-                        let col = n.column(spike[n.axis], radius_um).0;
+                        let col = n.column(spike[n.axis], radius_um);
                         enough(&col).then(|| fixed.prepare(col))
                     }
                 };
@@ -226,6 +244,11 @@ pub(crate) fn scan_spike_shape<'y>(
             best = (c, r);
         }
     }
+    // Of the decays only the best is asked for again (the other axis's
+    // shape while sticks are tried): the others go.
+    made.borrow_mut().retain(|(k, _)| {
+        k.stick || near.iter().enumerate().any(|(r, n)| *k == Made::of(r, best.0[n.axis], false))
+    });
     // The rows of the axis last searched, for the next one's view of its
     // sticks.
     let mut last: Option<(Axis, Vec<Option<Vec<f64>>>)> = None;
