@@ -11,9 +11,7 @@ use std::path::{Path, PathBuf};
 
 use ballbar_data::Test;
 use ballbar_diagnose::{IdentifiedTuneOptions, IdentifyOptions, apply_change};
-use ballbar_sim::{
-    AxisDrive, AxisErrors, CircularTest, Friction, Machine, MachineErrors, ServoAxis, modern_axis,
-};
+use ballbar_sim::{CircularTest, Machine, modern_axis};
 
 use ballbar_diagnose::Tolerances;
 use ballbar_fit::AnalysisConfig;
@@ -24,31 +22,6 @@ use crate::{CsvArgs, Failure, input};
 
 /// The feeds of the tests, mm/min.
 const FEEDS_MM_PER_MIN: [f64; 2] = [1000.0, 2000.0];
-
-/// The modern axis with loop gain `k_per_s` and static friction
-/// `static_nm`.
-fn axis(k_per_s: f64, static_nm: f64) -> ServoAxis {
-    let mut a = modern_axis();
-    a.controller.kp = k_per_s / a.params.closed_loop(1.0).k_per_s;
-    a.friction = Friction { coulomb_nm: 0.0, static_nm };
-    a
-}
-
-/// The machine: Kv 24 and 20 1/s, static friction 0.08 and 0.05 N·m,
-/// lost motion 3 and 2 µm, squareness 10 µm/m, noise 0.1 µm.
-fn machine() -> Machine {
-    Machine {
-        a: AxisDrive::Servo(axis(24.0, 0.08)),
-        b: AxisDrive::Servo(axis(20.0, 0.05)),
-        errors: MachineErrors {
-            a: AxisErrors::default().with_backlash_um(3.0),
-            b: AxisErrors::default().with_backlash_um(2.0),
-            squareness_um_per_m: 10.0,
-            noise_um: 0.1,
-            ..MachineErrors::default()
-        },
-    }
-}
 
 /// The machine's tests at the feeds, written as `{stem}-f{feed}.b5r`.
 fn tested(
@@ -78,7 +51,7 @@ pub(crate) fn run(
     out: &mut impl Write,
 ) -> Result<(), Failure> {
     let dir = crate::demo::out_dir(dir)?;
-    let truth = machine();
+    let truth = ballbar_sim::loop_example();
     let params = modern_axis().params;
     writeln!(
         out,

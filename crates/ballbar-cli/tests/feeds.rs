@@ -6,34 +6,9 @@
 #[allow(dead_code)]
 mod support;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use support::{ballbar, fails_with, stdout_of};
-
-/// The scenario's machine tested at `feeds` (mm/min), each from its program.
-fn tests_at(dir: &Path, scenario: &str, feeds: &[u32]) -> Vec<PathBuf> {
-    feeds
-        .iter()
-        .map(|f| {
-            let (nc, b5r) = (dir.join(format!("p{f}.nc")), dir.join(format!("{scenario}-{f}.b5r")));
-            let feed = f.to_string();
-            stdout_of(
-                ballbar()
-                    .args(["program", "--plane", "XY", "--radius", "100", "--feed"])
-                    .args([feed.as_str(), "--arc", "360", "--force", "-o"])
-                    .arg(&nc),
-            );
-            stdout_of(
-                ballbar()
-                    .args(["simulate", "--scenario", scenario, "--program"])
-                    .arg(&nc)
-                    .args(["--overshoot", "45", "-o"])
-                    .arg(&b5r),
-            );
-            b5r
-        })
-        .collect()
-}
+use support::{ballbar, fails_with, stdout_of, tests_at};
 
 fn feeds_json(files: &[PathBuf]) -> serde_json::Value {
     let out = stdout_of(ballbar().args(["analyse", "--feeds", "--format", "json"]).args(files));

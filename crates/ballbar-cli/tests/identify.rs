@@ -5,40 +5,13 @@
 #[allow(dead_code)]
 mod support;
 
-use std::path::{Path, PathBuf};
-
-use support::{ballbar, fails_with, fixture, stdout_of};
+use support::{ballbar, fails_with, fixture, stdout_of, tests_at};
 
 /// The modern axis's velocity loop (13.042 ms) plus half its 1 ms period.
 const VELOCITY_LAG_MS: &str = "13.542";
 /// Its loop gain for ξ = 0.707, 1/(4ξ²τ), and Y's with 0.5 ms more lag.
 const KV_X_PER_S: f64 = 38.35;
 const KV_Y_PER_S: f64 = 37.63;
-
-/// The scenario's machine tested at `feeds` (mm/min), each from its program.
-fn tests_at(dir: &Path, scenario: &str, feeds: &[u32]) -> Vec<PathBuf> {
-    feeds
-        .iter()
-        .map(|f| {
-            let (nc, b5r) = (dir.join(format!("p{f}.nc")), dir.join(format!("{scenario}-{f}.b5r")));
-            let feed = f.to_string();
-            stdout_of(
-                ballbar()
-                    .args(["program", "--plane", "XY", "--radius", "100", "--feed"])
-                    .args([feed.as_str(), "--arc", "360", "--dialect", "fanuc", "--force", "-o"])
-                    .arg(&nc),
-            );
-            stdout_of(
-                ballbar()
-                    .args(["simulate", "--scenario", scenario, "--program"])
-                    .arg(&nc)
-                    .args(["--dialect", "fanuc", "--overshoot", "45", "-o"])
-                    .arg(&b5r),
-            );
-            b5r
-        })
-        .collect()
-}
 
 #[test]
 fn four_feeds_give_each_axis_its_kv() {

@@ -9,36 +9,9 @@ use ballbar_diagnose::{
     velocity_lag_ms_of,
 };
 use ballbar_fit::Analysis;
-use ballbar_sim::{
-    AxisDrive, AxisErrors, CircularTest, Friction, Machine, MachineErrors, ServoAxis, modern_axis,
-};
+use ballbar_sim::{CircularTest, Machine, modern_axis};
 
 const FEEDS_MM_PER_MIN: [f64; 2] = [1000.0, 2000.0];
-
-/// The modern axis (the paper's motor, a 1 ms controller) with loop gain
-/// `k_per_s` and static friction `static_nm`.
-fn axis(k_per_s: f64, static_nm: f64) -> ServoAxis {
-    let mut a = modern_axis();
-    a.controller.kp = k_per_s / a.params.closed_loop(1.0).k_per_s;
-    a.friction = Friction { coulomb_nm: 0.0, static_nm };
-    a
-}
-
-/// Kv 24 and 20 1/s, sticks on both axes, lost motion 3 and 2 µm,
-/// squareness, noise.
-fn true_machine() -> Machine {
-    Machine {
-        a: AxisDrive::Servo(axis(24.0, 0.08)),
-        b: AxisDrive::Servo(axis(20.0, 0.05)),
-        errors: MachineErrors {
-            a: AxisErrors::default().with_backlash_um(3.0),
-            b: AxisErrors::default().with_backlash_um(2.0),
-            squareness_um_per_m: 10.0,
-            noise_um: 0.1,
-            ..MachineErrors::default()
-        },
-    }
-}
 
 fn tests_of(m: &Machine, seed: u64) -> Vec<(Test, Analysis)> {
     FEEDS_MM_PER_MIN
@@ -63,7 +36,7 @@ fn pairs(t: &[(Test, Analysis)]) -> Vec<(&Test, &Analysis)> {
 
 #[test]
 fn the_tuned_true_machine_improves_as_predicted_within_ten_percent() {
-    let machine = true_machine();
+    let machine = ballbar_sim::loop_example();
     let tests = tests_of(&machine, 11);
     let params = modern_axis().params;
     let lag = IdentifyOptions { velocity_lag_ms: velocity_lag_ms_of(&params) };

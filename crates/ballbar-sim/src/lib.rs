@@ -30,7 +30,10 @@ pub use drive::{
     step_response_sub_steps,
 };
 pub use error::{Bound, Num, OutOfRange, SimError};
-pub use machine::{AxisDrive, AxisErrors, CyclicError, Machine, MachineErrors, modern_axis};
+pub use machine::{
+    AxisDrive, AxisErrors, CyclicError, Machine, MachineErrors, loop_example, modern_axis,
+    modern_axis_with,
+};
 pub use scenario::{Scenario, scenario, scenarios};
 pub use three_axis::{
     MachineAxisModel, SetUp, Straightness, ThreeAxisMachine, volumetric_example, volumetric_tests,

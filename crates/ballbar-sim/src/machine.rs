@@ -191,6 +191,34 @@ impl Machine {
     }
 }
 
+/// A modern axis ([`modern_axis`]) with loop gain `k_per_s` (1/s, P only)
+/// and static friction `static_nm` (N·m), no Coulomb friction.
+pub fn modern_axis_with(k_per_s: f64, static_nm: f64) -> ServoAxis {
+    let mut a = modern_axis();
+    a.controller =
+        crate::drive::Controller { kp: k_per_s / a.params.closed_loop(1.0).k_per_s, kd: 0.0 };
+    a.friction = crate::drive::Friction { coulomb_nm: 0.0, static_nm };
+    a
+}
+
+/// The machine that is not the paper's, on which `demo --loop` and the
+/// tuning ground truth close the loop: modern axes of Kv 24 and 20 1/s,
+/// static friction 0.08 and 0.05 N·m, lost motion 3 and 2 µm, squareness
+/// 10 µm/m, noise 0.1 µm.
+pub fn loop_example() -> Machine {
+    Machine {
+        a: AxisDrive::Servo(modern_axis_with(24.0, 0.08)),
+        b: AxisDrive::Servo(modern_axis_with(20.0, 0.05)),
+        errors: MachineErrors {
+            a: AxisErrors::default().with_backlash_um(3.0),
+            b: AxisErrors::default().with_backlash_um(2.0),
+            squareness_um_per_m: 10.0,
+            noise_um: 0.1,
+            ..MachineErrors::default()
+        },
+    }
+}
+
 /// A modern drive for healthy-machine scenarios: the paper's motor and
 /// screw, a 1 ms controller, a 24-bit DAC and a fine encoder (1 nm BLU),
 /// with Kp for ξ = 0.707.
