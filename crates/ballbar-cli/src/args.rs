@@ -248,6 +248,15 @@ pub(crate) struct SimulateArgs {
     /// begins).
     #[arg(long, value_name = "DEG", requires = "program")]
     pub(crate) overshoot: Option<f64>,
+    /// Drive both servo axes of the scenario's machine (or only
+    /// `--drive-axis`) by this drive file: its `params`, `current`
+    /// controller and `friction`, as `tune --drive` reads it and
+    /// `identify --drive-out` writes it.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) drive: Option<PathBuf>,
+    /// The axis (X, Y or Z, of the test's plane) the `--drive` file drives.
+    #[arg(long, value_name = "NAME", requires = "drive")]
+    pub(crate) drive_axis: Option<String>,
     /// Output file: .b5r, .csv or .json, or - for standard output (with --to).
     #[arg(short = 'o', long = "output", value_name = "OUT", required_unless_present = "list")]
     pub(crate) output: Option<PathBuf>,

@@ -160,7 +160,11 @@ fn run(command: Command, out: &mut Out) -> Result<(), Failure> {
                     overshoot_deg: a.overshoot.unwrap_or(0.0),
                 });
                 let to = a.to.map(ExportFormat::format);
-                simulate::run(name, a.seed, program, o, to, overwrite(a.force))
+                let drive = a
+                    .drive
+                    .as_deref()
+                    .map(|path| simulate::Drive { path, axis: a.drive_axis.as_deref() });
+                simulate::run(name, a.seed, program, drive, o, to, overwrite(a.force))
             }
             _ => Err(input(anyhow::anyhow!("--scenario and -o are required"))),
         },

@@ -228,3 +228,45 @@ fn the_identified_drive_is_written_for_tune_and_its_velocity_lag_read_from_the_d
         "--drive-axis Z: the tests' axes are X and Y",
     );
 }
+
+/// The drive `identify --drive-out` writes from the paper's initial test
+/// drives a healthy machine's X in `simulate --drive`: the friction it
+/// identified comes back as the stick-slip spike it was read from.
+#[test]
+fn the_identified_drive_drives_the_simulator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (drive, test) = (dir.path().join("x.json"), dir.path().join("h.b5r"));
+    stdout_of(
+        ballbar()
+            .arg("identify")
+            .arg(fixture("paper-initial.b5r"))
+            .args(["--drive-axis", "X", "--drive-out"])
+            .arg(&drive),
+    );
+    stdout_of(
+        ballbar()
+            .args(["simulate", "--scenario", "healthy", "--drive-axis", "X", "--drive"])
+            .arg(&drive)
+            .arg("-o")
+            .arg(&test),
+    );
+    let j: serde_json::Value = serde_json::from_str(&stdout_of(
+        ballbar().args(["analyse", "--format", "json"]).arg(&test),
+    ))
+    .unwrap();
+    let e = &j["fit"]["errors"];
+    // paper-initial's X spikes read 150 µm with its 60 µm of lost motion;
+    // the healthy machine has none, so the stick shows whole.
+    let spike = e["reversal_spikes_a_pos_um"].as_f64().unwrap();
+    assert!(spike > 150.0 && spike < 260.0, "{spike}");
+    assert!(e["reversal_spikes_b_pos_um"].as_f64().unwrap().abs() < 1.0, "Y is not driven");
+    fails_with(
+        ballbar()
+            .args(["simulate", "--scenario", "healthy", "--drive-axis", "Q", "--drive"])
+            .arg(&drive)
+            .arg("-o")
+            .arg(dir.path().join("q.b5r")),
+        2,
+        "--drive-axis Q: the scenario's test is in XY with axes X and Y",
+    );
+}
