@@ -114,8 +114,9 @@ pub(crate) enum Command {
 
 #[derive(Debug, Args)]
 pub(crate) struct TuneArgs {
-    /// Tests of one machine, plane and radius at two or more feeds: tune
-    /// the drive identified from them (without: the (Kp, Kd) search).
+    /// Tests of one machine, plane and radius, at two or more feeds or
+    /// (each from its trace near the reversals) at one: tune the drive
+    /// identified from them (without: the (Kp, Kd) search).
     pub(crate) files: Vec<PathBuf>,
     /// JSON with any of the tuning options (docs/cli.md): `params` (the
     /// drive, as `ballbar drive params` names them), `friction`,

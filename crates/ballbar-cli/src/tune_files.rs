@@ -63,7 +63,13 @@ pub(crate) fn run(a: &TuneFiles, out: &mut impl Write) -> Result<(), Failure> {
         match ballbar_diagnose::identify_machine(&pairs, IdentifyOptions { velocity_lag_ms }) {
             Err(IdentifyError::OneFeed { .. }) => ballbar_diagnose::identify_machine_from_traces(
                 &pairs,
-                &TraceOptions { drive },
+                // P only, as the model that is tuned and checked.
+                &TraceOptions {
+                    drive: ballbar_diagnose::TuneOptions {
+                        current: drive.current.map(|c| ballbar_sim::Controller { kd: 0.0, ..c }),
+                        ..drive
+                    },
+                },
                 velocity_lag_ms,
             ),
             other => other,
@@ -207,7 +213,7 @@ pub(crate) fn text(files: &[PathBuf], t: &IdentifiedTuning, motor: &str) -> Stri
     };
     let _ = writeln!(
         s,
-        "  the pair: both at {:.2} 1/s, {limit}; {} raised {:.1} % more than the other matches their lags",
+        "  the pair: both at {:.2} 1/s, {limit}; the lags alone match with {}'s Kv raised by {:.1} % to the other's",
         c.axes[0].kv_after_per_s,
         crate::text::printable(&c.lag_match_axis),
         c.lag_match_raise_percent

@@ -122,7 +122,7 @@ pub enum DiagnoseError {
     /// The identified model does not reproduce a test: no change is
     /// predicted from it.
     #[error(
-        "the identified drive does not reproduce the test at {feed_mm_per_min:.0} mm/min (simulated circularity {simulated_um:.2} µm against the measured {measured_um:.2} µm, more than {limit_percent} % apart): no change is recommended from it; identify from tests at two or more feeds, or give the machine's motor and controller with --drive"
+        "the identified drive does not reproduce the test at {feed_mm_per_min:.0} mm/min (simulated circularity {simulated_um:.2} µm against the measured {measured_um:.2} µm, more than {limit_percent} % apart): no change is recommended from it (give the machine's motor, screw and velocity loop with --drive, or test at other feeds)"
     )]
     ModelMismatch {
         /// The test's feed, mm/min.

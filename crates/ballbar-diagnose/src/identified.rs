@@ -2,9 +2,10 @@
 //! drive"): per axis what ballbar tests tell of its drive (the loop gain
 //! Kv, the following error at which it breaks away after a reversal, the
 //! lost motion, each with its standard error) and the geometric errors the
-//! fit found, all built by [`identify_machine`]. It is the one seam between
-//! identification and tuning: whichever way the drive is identified (tests
-//! at several feeds today), tuning reads only this.
+//! fit found, built by [`identify_machine`] (tests at several feeds) or
+//! [`identify_machine_from_traces`] (tests at one feed, each from its
+//! trace). It is the one seam between identification and tuning: whichever
+//! way the drive is identified, tuning reads only this.
 //!
 //! [`IdentifiedMachine::model`] turns it into the simulator's [`Machine`]
 //! for an assumed motor and screw: the controller's Kp set to give each

@@ -90,10 +90,10 @@ pub struct Change {
     pub axes: [AxisChange; 2],
     /// The largest Kv within the limits on the identified loop, 1/s.
     pub kv_limit_per_s: f64,
-    /// The axis whose Kv is raised more to match the other's lag, and by
-    /// how much more than the other, % of its Kv (0 when they match).
+    /// The slower axis, whose Kv is raised more.
     pub lag_match_axis: String,
-    /// The part of its raise that matches the lags, %.
+    /// The raise of its Kv that alone matches the lags, `Kv_fast/Kv_slow − 1`,
+    /// % (0 when they match).
     pub lag_match_raise_percent: f64,
 }
 
@@ -289,27 +289,32 @@ pub fn tune_identified(
     let changed = apply_change(&model, &change);
     let mut predictions = Vec::new();
     let mut predicted_tests = Vec::new();
+    // Every test checked on the model before any change is simulated.
+    let mut checked = Vec::new();
     for (test, analysis) in tests {
         let (_, before) = simulated(&model, test, &options.config)?;
+        let measured_um = analysis.iso230_4.largest_circular_deviation_um();
+        let simulated_um = before.iso230_4.largest_circular_deviation_um();
+        let off = (simulated_um - measured_um).abs();
+        if off.is_nan() || off > MODEL_CHECK_PERCENT / 100.0 * measured_um {
+            return Err(DiagnoseError::ModelMismatch {
+                feed_mm_per_min: test.programmed_feed_mm_per_min,
+                simulated_um,
+                measured_um,
+                limit_percent: MODEL_CHECK_PERCENT,
+            });
+        }
+        checked.push((measured_um, simulated_um));
+    }
+    for ((test, _), (measured_um, simulated_um)) in tests.iter().zip(checked) {
         let (after_test, after) = simulated(&changed, test, &options.config)?;
         predictions.push(Prediction {
             feed_mm_per_min: test.programmed_feed_mm_per_min,
-            measured_circularity_um: analysis.iso230_4.largest_circular_deviation_um(),
-            simulated_circularity_um: before.iso230_4.largest_circular_deviation_um(),
+            measured_circularity_um: measured_um,
+            simulated_circularity_um: simulated_um,
             predicted_circularity_um: after.iso230_4.largest_circular_deviation_um(),
         });
         predicted_tests.push(after_test);
-    }
-    if let Some(p) = predictions.iter().find(|p| {
-        let off = (p.simulated_circularity_um - p.measured_circularity_um).abs();
-        off.is_nan() || off > MODEL_CHECK_PERCENT / 100.0 * p.measured_circularity_um
-    }) {
-        return Err(DiagnoseError::ModelMismatch {
-            feed_mm_per_min: p.feed_mm_per_min,
-            simulated_um: p.simulated_circularity_um,
-            measured_um: p.measured_circularity_um,
-            limit_percent: MODEL_CHECK_PERCENT,
-        });
     }
     let paper_form = if options.params == DriveParameters::paper_table_1() {
         paper_form(id)?
