@@ -226,18 +226,27 @@ fn write_drive(
     name: &str,
     force: bool,
 ) -> Result<Written, Failure> {
-    let axes: Vec<&ballbar_diagnose::TraceAxis> = traces
-        .iter()
-        .filter_map(|t| t.identification.as_ref())
+    // A test whose fitted lags its servo mismatch contradicts gives no
+    // drive (as `tune` refuses it).
+    let ids = || traces.iter().filter_map(|t| t.identification.as_ref());
+    let axes: Vec<&ballbar_diagnose::TraceAxis> = ids()
+        .filter(|id| id.fitted_lags_agree != Some(false))
         .flat_map(|id| id.axes.iter())
         .filter(|a| a.axis == name)
         .collect();
     let kv_fit = mean(&axes.iter().map(|a| a.kv_per_s.value).collect::<Vec<_>>());
     let feed_kv =
         feeds.and_then(|f| f.axes.iter().find(|a| a.axis == name)).map(|a| a.kv_per_s.value);
+    let unreliable = ids()
+        .any(|id| id.fitted_lags_agree == Some(false) && id.axes.iter().any(|a| a.axis == name));
     let (kv, kv_from) = match (feed_kv, kv_fit) {
         (Some(k), _) => (k, "feed slope"),
         (None, Some(k)) => (k, "one-test fit"),
+        (None, None) if unreliable => {
+            return Err(input(anyhow!(
+                "--drive-out: the tests' reversal fits give lags their servo mismatch contradicts: their Kv are not reliable, and no drive is written"
+            )));
+        }
         (None, None) => {
             let pair = |a: &str, b: &str| {
                 format!("{} and {}", crate::text::printable(a), crate::text::printable(b))

@@ -270,3 +270,23 @@ fn the_identified_drive_drives_the_simulator() {
         "--drive-axis Q: the scenario's test is in XY with axes X and Y",
     );
 }
+
+/// A test whose reversal fits give lags its servo mismatch contradicts
+/// (the loop demo's machine, its drive taken for the paper's) writes no
+/// drive: `tune` would refuse the same Kv.
+#[test]
+fn an_unreliable_fit_writes_no_drive() {
+    let dir = tempfile::tempdir().unwrap();
+    stdout_of(ballbar().args(["demo", "--loop", "--out"]).arg(dir.path()));
+    let out = dir.path().join("x.json");
+    fails_with(
+        ballbar()
+            .arg("identify")
+            .arg(dir.path().join("1-measured-f1000.b5r"))
+            .args(["--drive-axis", "X", "--drive-out"])
+            .arg(&out),
+        2,
+        "--drive-out: the tests' reversal fits give lags their servo mismatch contradicts",
+    );
+    assert!(!out.exists());
+}
