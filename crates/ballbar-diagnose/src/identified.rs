@@ -288,7 +288,7 @@ fn geometry_of(tests: &[(&Test, &Analysis)], r_mm: f64) -> Geometry {
 
 /// The controller gain that gives loop gain `kv_per_s` on `params`, P only.
 pub fn controller_for(params: &DriveParameters, kv_per_s: f64) -> Controller {
-    Controller { kp: kv_per_s / params.closed_loop(1.0).k_per_s, kd: 0.0 }
+    Controller { kp: params.kp_for_loop_gain(kv_per_s), kd: 0.0 }
 }
 
 /// The static friction torque that makes an axis of loop gain `kv_per_s`

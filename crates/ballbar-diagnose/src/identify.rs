@@ -278,7 +278,7 @@ pub fn velocity_lag_ms_of(params: &DriveParameters) -> f64 {
 /// [`DiagnoseError`] when the Kp that gives `kv_per_s` is outside its bounds.
 pub fn tune_options_for(base: &TuneOptions, kv_per_s: f64) -> Result<TuneOptions, DiagnoseError> {
     let kd = base.current.map_or(0.0, |c| c.kd);
-    let kp = kv_per_s / base.params.closed_loop(1.0).k_per_s;
+    let kp = base.params.kp_for_loop_gain(kv_per_s);
     let options = TuneOptions { current: Some(Controller { kp, kd }), ..base.clone() };
     options.validate()?;
     Ok(options)

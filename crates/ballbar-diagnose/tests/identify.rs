@@ -14,7 +14,7 @@ const BAR_LENGTH_ERROR_UM: f64 = 2.0;
 fn axis(k_per_s: f64, jl_kg_m2: f64) -> ServoAxis {
     let mut a = modern_axis();
     a.params.load_inertia_kg_m2 = jl_kg_m2;
-    a.controller.kp = k_per_s / a.params.closed_loop(1.0).k_per_s;
+    a.controller.kp = a.params.kp_for_loop_gain(k_per_s);
     a
 }
 

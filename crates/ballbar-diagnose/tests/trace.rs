@@ -17,7 +17,7 @@ struct Truth {
 
 fn axis(t: &Truth) -> ServoAxis {
     let mut a = ServoAxis::paper();
-    a.controller.kp = t.k_per_s / a.params.closed_loop(1.0).k_per_s;
+    a.controller.kp = a.params.kp_for_loop_gain(t.k_per_s);
     // The base drive's Coulomb friction, which the fit keeps.
     a.friction = Friction { coulomb_nm: 0.02, static_nm: t.static_nm };
     a

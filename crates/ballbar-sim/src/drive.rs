@@ -194,6 +194,12 @@ impl DriveParameters {
         1.0 / (4.0 * xi * xi * d.tau_s * d.kc_v_per_bit * d.k1_rad_per_v_s * d.ke_pulses_per_rad)
     }
 
+    /// The controller gain Kp that gives position-loop gain `k_per_s`
+    /// (1/s): the loop gain is linear in Kp (`K = K1·Kp·Kc·Ke`).
+    pub fn kp_for_loop_gain(&self, k_per_s: f64) -> f64 {
+        k_per_s / self.closed_loop(1.0).k_per_s
+    }
+
     /// The continuous closed loop for a position gain Kp (eqs. 17–20).
     pub fn closed_loop(&self, kp: f64) -> ClosedLoop {
         let d = self.derived();

@@ -195,8 +195,7 @@ impl Machine {
 /// and static friction `static_nm` (N·m), no Coulomb friction.
 pub fn modern_axis_with(k_per_s: f64, static_nm: f64) -> ServoAxis {
     let mut a = modern_axis();
-    a.controller =
-        crate::drive::Controller { kp: k_per_s / a.params.closed_loop(1.0).k_per_s, kd: 0.0 };
+    a.controller = crate::drive::Controller { kp: a.params.kp_for_loop_gain(k_per_s), kd: 0.0 };
     a.friction = crate::drive::Friction { coulomb_nm: 0.0, static_nm };
     a
 }

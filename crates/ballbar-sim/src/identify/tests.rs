@@ -7,7 +7,7 @@ use crate::machine::{AxisDrive, AxisErrors, Machine};
 
 fn axis_with(k_per_s: f64, static_nm: f64) -> ServoAxis {
     let mut a = ServoAxis::paper();
-    a.controller.kp = k_per_s / a.params.closed_loop(1.0).k_per_s;
+    a.controller.kp = a.params.kp_for_loop_gain(k_per_s);
     a.friction = Friction { coulomb_nm: 0.0, static_nm };
     a
 }

@@ -45,7 +45,7 @@ pub(super) struct Drive {
 pub(super) fn servo(base: &ServoAxis, drive: &Drive) -> ServoAxis {
     let mut axis = base.clone();
     let d = base.params.derived();
-    axis.controller.kp = drive.k_per_s / base.params.closed_loop(1.0).k_per_s;
+    axis.controller.kp = base.params.kp_for_loop_gain(drive.k_per_s);
     let ms = drive.k_per_s * drive.breakaway_error_um.max(0.0) * 1e-6
         / (d.k2_rad_per_n_m_s * d.kg_m_per_rad);
     axis.friction.static_nm = ms;
