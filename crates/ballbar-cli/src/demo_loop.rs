@@ -45,6 +45,29 @@ fn tested(
     Ok(files)
 }
 
+/// The machine in one line, from its own values.
+fn described(m: &Machine) -> String {
+    let servo = |d: &ballbar_sim::AxisDrive| match d {
+        ballbar_sim::AxisDrive::Servo(a) => Some((
+            a.params.closed_loop(a.controller.kp).k_per_s,
+            a.friction.static_nm,
+            a.params.sampling_period_s,
+        )),
+        ballbar_sim::AxisDrive::Ideal => None,
+    };
+    let (Some((ka, fa, ts)), Some((kb, fb, _))) = (servo(&m.a), servo(&m.b)) else {
+        return "two ideal axes".to_string();
+    };
+    let e = &m.errors;
+    format!(
+        "the paper's motor and screw with a {} ms controller; Kv {ka:.0} and {kb:.0} 1/s, static friction {fa} and {fb} N·m, lost motion {} and {} µm, squareness {} µm/m",
+        ts * 1e3,
+        e.a.backlash_pos_um,
+        e.b.backlash_pos_um,
+        e.squareness_um_per_m
+    )
+}
+
 pub(crate) fn run(
     dir: Option<&Path>,
     overwrite: Overwrite,
@@ -57,10 +80,7 @@ pub(crate) fn run(
         out,
         "The loop closed on a machine that is not the paper's, simulated with ballbar-sim (XY, R 100 mm):"
     )?;
-    writeln!(
-        out,
-        "  the paper's motor and screw with a 1 ms controller; Kv 24 and 20 1/s, static friction 0.08 and 0.05 N·m, lost motion 3 and 2 µm, squareness 10 µm/m"
-    )?;
+    writeln!(out, "  {}", described(&truth))?;
     writeln!(out)?;
     let files = tested(&truth, &dir, "1-measured", 11, overwrite)?;
     writeln!(
