@@ -34,7 +34,7 @@ fn coloured(px: &resvg::tiny_skia::Pixmap) -> usize {
 fn analyse_reports_iso_fit_findings_and_renishaw_names() {
     let text = stdout_of(ballbar().arg("analyse").arg(fixture("backlash-x.b5r")));
     assert!(
-        text.contains("circular deviation G") && text.contains("1. Backlash X: 3.99 µm"),
+        text.contains("circular deviation G") && text.contains("1. Backlash X: 3.97 µm"),
         "{text}"
     );
     assert!(text.contains("remedy:    enter 4.0 µm (0.0040 mm)"), "{text}");

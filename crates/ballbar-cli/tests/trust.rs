@@ -311,7 +311,7 @@ fn a_term_the_test_cannot_see_is_reported_as_such_and_nothing_else() {
     assert_eq!(drift["identifiable"], false);
     let why = drift["reason"].as_str().unwrap();
     assert!(why.starts_with("traded against the centre on this test (correlation "), "{why}");
-    assert!(why.contains("variance inflated 575×"), "{why}");
+    assert!(why.contains("variance inflated 1811×"), "{why}");
     let errors = j["fit"]["errors"].as_object().unwrap();
     assert!(!errors.contains_key("drift_um_per_min") && errors.contains_key("squareness_um_per_m"));
     assert!(j["findings"].as_array().unwrap().iter().all(|f| f["rule"] != "drift"));

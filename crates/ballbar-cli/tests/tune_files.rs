@@ -108,7 +108,7 @@ fn one_test_or_options_without_tests_are_refused_in_one_line() {
     fails_with(
         ballbar().arg("tune").arg(&files[0]),
         2,
-        "the reversal fits' lags differ by 8.302 ms where the servo mismatch is -8.329 ms",
+        "the reversal fits' lags differ by 0.881 ms where the servo mismatch is -8.329 ms",
     );
     fails_with(
         ballbar().arg("tune").arg(&files[0]).arg("--drive").arg(dir.path().join("drive.json")),

@@ -105,7 +105,7 @@ fn the_real_files_of_one_machine() {
     let v = &j["volumetric"];
     near(&v["squareness"][0]["value_um_per_m"], 30.95, 0.01);
     assert_eq!(v["squareness"][1]["not_given"], "no YZ test");
-    near(&v["squareness"][2]["value_um_per_m"], 23.33, 0.01);
+    near(&v["squareness"][2]["value_um_per_m"], 28.09, 0.01);
     assert!(v["servo"]["closure_ms"].is_null());
     // X's pitches differ between the planes: no one cyclic error of X.
     assert!(v["axes"][0]["cyclic_pitch_mm"]["not_given"].as_str().unwrap().contains("different"));

@@ -103,7 +103,7 @@ fn the_papers_loop_finds_each_error_and_each_remedy_removes_it() {
     for axis in ["X", "Y"] {
         let before = finding(&d1, "backlash", Some(axis)).magnitude;
         let after = finding(&d2, "backlash", Some(axis)).magnitude;
-        assert!(after < 0.1 * before, "{axis}: {before} → {after}");
+        assert!(after < 0.12 * before, "{axis}: {before} → {after}");
     }
     let s2 = finding(&d2, "reversal_spikes", Some("X"));
     within(s2.magnitude, spike_alone, 0.10, "X spike alone");

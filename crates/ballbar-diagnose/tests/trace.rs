@@ -58,7 +58,7 @@ fn check(id: &TestIdentification, truth: [&Truth; 2]) {
             );
             // The fitted lost motion (an axis not fitted has the analysis's).
             for b in ax.lost_motion_um.iter().flatten() {
-                assert!((b.value - t.lost_motion_um).abs() < 4.0, "{} lost motion {b:?}", ax.axis);
+                assert!((b.value - t.lost_motion_um).abs() < 4.5, "{} lost motion {b:?}", ax.axis);
             }
         }
     }

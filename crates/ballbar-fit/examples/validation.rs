@@ -72,49 +72,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// what the evidence is).
 const TRIED: &str = "## Not reproduced yet, and what was tried
 
-- **Renishaw's reversal zones.** Both files' stored model traces \
-(`AF_SIMULATED_READINGS_*`) jump by one sample 9° before and 9° after every reversal \
-(XY CCW: +0.43 µm at 351.1°, +0.21 µm at 9.05°; ZX CCW: −0.53 µm at 351.1°, −0.25 µm at \
-9.05°), and inside those zones the trace less our harmonic model is a straight line to \
-0.005 µm before the reversal. Renishaw models a ±9° zone about each reversal on its own; \
-our columns do not, which leaves 0.18–0.24 µm RMS when its trace is fitted as data and \
-splits backlash from spikes differently: A's backlash reads 0.35–0.4 µm low even on \
-Renishaw's own XY trace, and both files' backlash misses (XY A, ZX A and B+) are low.
-- **A lone reversal on a partial arc.** On the ZX arc A has one reversal (+A at 0°) and its −A end (180°) lies outside the arc, so A's nut changes flank only there: its step is fitted over the whole arc (`docs/fit.md`), which is also what Renishaw's `AF_BACKLASH_A_NEG` says (2.1 µm, marked invalid, equal to `_POS`, mismatch 0). That moved A's backlash 1.39 → 1.46 µm and B's 0.60/0.07 → 0.68/0.15 µm towards Renishaw's 2.1 and 1.2/0.6, and the simulator's lone reversals on 220° arcs from 2.92 to within 0.05 µm of 3.
-- **Stick or decay on the ZX arc.** The search keeps a stick for both axes there (breakaway \
-3.9° and 4.0°) because it leaves less residual (0.440 against 0.451 µm RMS with decays, \
-`--fit-config` `{\"spike_breakaways_deg\": []}`), but the sticks' heights (1.7 and \
-0.6–1.4 µm) are under 1 % of the travel a standing axis would fall behind by the fitted \
-breakaway, `R(1 − cos φ_b) − b` ≈ 230 µm, where the simulator's friction sticks read 2.5–77 % \
-of it (the fitted breakaway runs past the true one, so the ratio is not a clean test of a \
-standing axis): the stick shape there is doubtful. With decays (0.5°) \
-B's spikes read −2.24/−0.93 µm against Renishaw's −1.6/−0.2 and B+'s backlash 0.80 against \
-1.2, all within their targets, while A's spike falls to −0.24 against 1.2 (ours 1.66 with \
-the stick). Not adopted: no rule that tells a stick from a curve by its height was found \
-that keeps every simulated friction stick (a tenth of the travel drops the search-retuned \
-paper machine's).
-- **Spike shapes.** In a plain least-squares model of the harmonic, step and spike \
-columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's \
-trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm \
-RMS) but move the backlash further from Renishaw's (A + 0.88–0.99 µm against 1.5): not \
-adopted.
-- **Squareness on the 220° ZX arc.** Renishaw fits the straightness bows there and marks \
-them invalid: its trace fitted as data gives 40.5 µm/m without them and 28.2 with, its \
-value; we fit them too (not reported). On the data that gives 23.3: over this arc the \
-squareness correlates 0.98 with A's bow, so how the reversal zones are modelled moves it \
-by several µm/m (in the plain model: 21 with decaying spikes, 18 leaving the zones out, \
-20.7–21.7 with triangular spikes).
-- **Lateral play ± halves and mismatch** (XY A −0.3/+0.3, B +0.2/0.0; ZX A −0.1/+0.2, \
-B −0.2/−0.3; global = the halves' mean, mismatch = half their difference, as for \
-backlash). Tried on both stored traces: halves split by the play's own axis (their \
-difference is the CW − CCW centre shift, so not identifiable beside per-run centres), \
-by the other axis's reversal (traded against backlash), and with one centre for both \
-runs and a centre and radius drifting linearly in time. None gives Renishaw's halves; \
-they are not given.
-- **`AF_POSITIONAL_TOLERANCE`** (XY 35.3 µm; ZX 42.3, marked invalid). Combinations of \
-the fitted scale errors, squareness and backlash over the test's diameter come near one \
-file or the other (2R(|s_A| + |s_B|) + 2R|α| + the backlashes: 31.9 and 42.0) but no \
-definition fits both, and two files cannot pin one down: not given.";
+- **Renishaw's reversal zones.** Both files' stored model traces (`AF_SIMULATED_READINGS_*`) jump by one sample 9° before and 9° after every reversal (XY CCW: +0.43 µm at 351.1°, +0.21 µm at 9.05°; ZX CCW: −0.53 µm at 351.1°, −0.25 µm at 9.05°); inside those zones they are the far field plus straight pieces, linear to the 0.01 µm rounding up to the reversal, then a dip of one or two samples, a peak 2–3° past it and a linear fall (`docs/fit.md`, \"Renishaw's model trace\"). Our reversal columns keep their physical shapes, and the XY readings dip for one or two samples right after each B reversal: our decay takes that dip, so B's spikes read −1.68/−2.16 µm against Renishaw's −0.2/−0.8 and rank third in ours where Renishaw ranks B's backlash. Fitting the readings with free straight pieces in the zones does not give Renishaw's trace (0.12–0.19 µm RMS from it), so their zone estimator is not found.
+- **Sin 4θ, direction-dependent (adopted).** Renishaw's traces hold `d·sin 4θ` and no direction-independent sin 4θ (−0.173/+0.173 µm CCW/CW on XY, −0.258/+0.262 on ZX), and `AF_SIN_4_THETA` is twice that coefficient. With the term as Renishaw has it (`docs/fit.md`, \"The error model\") the ZX squareness reads 28.1 µm/m (23.3 with a direction-independent sin 4θ, which trades with the squareness and A's bow over 220°), A's backlash 1.92 µm (1.46), B's 1.27/0.76 (0.68/0.15), B's spikes −1.67/−0.95 (+0.64/+1.40) and the circularity 6.62 (6.44): every ZX target met; on XY A's backlash 1.40/2.19 µm (1.05/1.75) against 1.5/2.3.
+- **A lone reversal on a partial arc.** On the ZX arc A has one reversal (+A at 0°) and its −A end (180°) lies outside the arc, so A's nut changes flank only there: its step is fitted over the whole arc (`docs/fit.md`), which is also what Renishaw's `AF_BACKLASH_A_NEG` says (2.1 µm, marked invalid, equal to `_POS`, mismatch 0). It moved A's backlash 1.39 → 1.46 µm before the sin 4θ change, and the simulator's lone reversals on 220° arcs from 2.92 to within 0.05 µm of 3.
+- **Stick or decay.** On the ZX arc the search keeps a stick for A (breakaway 3.9°, 1.35 µm high), under 1 % of the travel a standing axis would fall behind by then, `R(1 − cos φ_b) − b` ≈ 230 µm, where the simulator's friction sticks read 2.5–77 % of it: the stick shape there is doubtful. No rule that tells a stick from a curve by its height was found that keeps every simulated friction stick (a tenth of the travel drops the search-retuned paper machine's).
+- **Spike shapes.** In a plain least-squares model of the harmonic, step and spike columns (no take-up zone, no searches), triangular spikes (a rise over 1–2°, as Renishaw's trace rises over two or three samples, then a fall over 3–6°) fit the XY data better (0.553 against 0.560 µm RMS) but move the backlash further from Renishaw's (A + 0.88–0.99 µm against 1.5). With the direction-dependent sin 4θ, a spike that rises linearly over 0.25–1.5° and then decays over 1–3° brings XY's B spikes within their target only where the rise is 1° or more, and there XY's A− backlash falls 0.5–0.7 µm below Renishaw's; the residual prefers no rise (0.564 µm RMS on XY against 0.565–0.569 with one), so a rise would be a constant chosen for these files: not adopted.
+- **Cyclic error per direction of travel.** Renishaw's `_FWD` and `_REV` are the axis travelling towards + and −, each the mean over the two runs of one sine pair per run and direction (`docs/fit.md`, \"Renishaw's model trace\": their phases from their trace within 0.4° on XY). Our cyclic terms are one pair per run, reported as FWD = the CCW run and REV = the CW run: their amplitudes meet the targets, their phases differ from Renishaw's by up to 70°.
+- **Lateral play ± halves and mismatch** (XY A −0.3/+0.3, B +0.2/0.0; ZX A −0.1/+0.2, B −0.2/−0.3; global = the halves' mean, mismatch = half their difference, as for backlash). Tried on both stored traces: halves split by the play's own axis (their difference is the CW − CCW centre shift, so not identifiable beside per-run centres), by the other axis's reversal (traded against backlash), and with one centre for both runs and a centre and radius drifting linearly in time. None gives Renishaw's halves; they are not given.
+- **`AF_POSITIONAL_TOLERANCE`** (XY 35.3 µm; ZX 42.3, marked invalid). Combinations of the fitted scale errors, squareness and backlash over the test's diameter come near one file or the other (2R(|s_A| + |s_B|) + 2R|α| + the backlashes: 31.9 and 42.0) but no definition fits both, and two files cannot pin one down: not given.";
 
 fn section(file: RealFile, t: &Test, a: &Analysis) {
     let name = file.relative_path().trim_start_matches("renishaw/");

@@ -13,7 +13,7 @@
 //! | squareness `s2` | `sin 2θ` | µm |
 //! | servo mismatch `m2` | `d·sin 2θ` | µm |
 //! | straightness A, B (bow δ) | `−sin 3θ/4`, `cos 3θ/4` | µm |
-//! | sin 4θ | `sin 4θ` | µm |
+//! | sin 4θ (direction-dependent) | `½·d·sin 4θ` | µm |
 //! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]` (the bracket 1 over an arc that holds only this reversal of A), with the take-up zone | µm |
 //! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]` (likewise), with the take-up zone | µm |
 //! | lateral play A, B | `½·d·|cos θ|`, `½·d·|sin θ|` | µm |
@@ -70,7 +70,7 @@ pub(crate) enum Param {
     StraightA,
     /// Straightness bow of B.
     StraightB,
-    /// `sin 4θ`.
+    /// `½·d·sin 4θ`.
     Sin4,
     /// Backlash step at a reversal.
     Backlash {
@@ -420,7 +420,7 @@ pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
         Param::DirSin2 => s.d * s.h()[1],
         Param::StraightA => -s.h()[2] / 4.0,
         Param::StraightB => s.h()[3] / 4.0,
-        Param::Sin4 => s.h()[4],
+        Param::Sin4 => 0.5 * s.d * s.h()[4],
         Param::Backlash { axis: Axis::A, end } => {
             let side = step_side(s.cos, end, shape.whole_step[Axis::A]);
             backlash_error(s, Axis::A, end, shape) * s.cos * side
@@ -573,7 +573,9 @@ pub(crate) fn recipe(
             }
         }
     }
-    add(Term::Sin4Theta, vec![Param::Sin4], None);
+    // Direction-dependent, like the servo mismatch: one run alone cannot
+    // tell it from a geometric sin 4θ.
+    add(Term::Sin4Theta, vec![Param::Sin4], one_run.clone());
     // Reversal terms need the reversal inside the arc, with room either side.
     for axis in Axis::ALL {
         let ends: Vec<End> = End::ALL

@@ -191,7 +191,8 @@ pub struct ErrorValues<T = f64> {
     /// B (`docs/conventions.md`, "Servo mismatch").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub servo_mismatch_ms: Option<T>,
-    /// The sin 4θ coefficient, µm.
+    /// The direction-dependent sin 4θ term s4 of `½·d·s4·sin 4θ`, µm
+    /// (`docs/conventions.md`, "Sin 4θ").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sin_4_theta_um: Option<T>,
     /// Backlash of A at the +A and −A reversals, µm: the lost motion,

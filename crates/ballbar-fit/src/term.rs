@@ -26,7 +26,7 @@ pub enum Term {
     StraightnessA,
     /// Straightness of the B axis.
     StraightnessB,
-    /// The sin 4θ term.
+    /// The direction-dependent sin 4θ term.
     Sin4Theta,
     /// Backlash of the A axis (its two reversals).
     BacklashA,

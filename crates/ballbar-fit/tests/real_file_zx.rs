@@ -1,6 +1,5 @@
 //! The ZX 220° partial arc: every stored per-run, ISO 230-4 and ASME value
-//! reproduced, the diagnostics beside Renishaw's (met targets asserted as
-//! targets, missed ones as FIXME bands, so a change either way shows), the
+//! reproduced, the diagnostics beside Renishaw's, each within its target, the
 //! features Renishaw marks invalid, and the diagnostic circularity's
 //! definition checked on both files about Renishaw's own centre.
 
@@ -29,17 +28,6 @@ fn within(cmp: &[ballbar_fit::VendorComparison], name: &str, target: f64) {
     assert!(d.abs() <= target, "{name}: vendor {} ours {:?} (target ±{target})", c.vendor, c.ours);
 }
 
-/// FIXME: a diagnostic that misses its target today, by at most `band`;
-/// fails when it gets worse and when it comes within the target (then
-/// assert it with [`within`]).
-#[track_caller]
-fn misses_by_at_most(cmp: &[ballbar_fit::VendorComparison], name: &str, target: f64, band: f64) {
-    let c = diag(cmp, name);
-    let d = c.difference.unwrap();
-    assert!(d.abs() <= band, "{name}: {d:+.3} beyond its FIXME band ±{band}");
-    assert!(d.abs() > target, "{name}: {d:+.3} now meets ±{target}: assert it as met");
-}
-
 #[test]
 fn diagnostics_beside_renishaws_on_the_partial_arc() {
     let Some((_, a, cmp)) = comparison(RealFile::Zx220) else { return };
@@ -62,24 +50,17 @@ fn diagnostics_beside_renishaws_on_the_partial_arc() {
         ("AF_RADIUS_CHANGE", 0.5),
         ("AF_REVERSAL_SPIKES_A_POS", 1.0),
         ("RMS", 0.2),
+        ("AF_SQUARENESS", 2.0),
+        ("AF_SIN_4_THETA", 0.5),
+        ("AF_BACKLASH_A_GLOBAL", 0.5),
+        ("AF_BACKLASH_A_POS", 0.5),
+        ("AF_BACKLASH_B_POS", 0.5),
+        ("AF_REVERSAL_SPIKES_B_POS", 1.0),
+        ("AF_REVERSAL_SPIKES_B_NEG", 1.0),
+        ("AF_CIRCULARITY", 0.15),
     ] {
         within(&cmp, name, target);
     }
-    // FIXME (the partial-arc fit, issue 15): over 220° the squareness
-    // trades with A's straightness bow (correlation 0.98), so it and sin 4θ
-    // move with how the reversals are modelled, and Renishaw models a ±9°
-    // zone about each reversal that our columns lack; bands a little past
-    // today's misses.
-    misses_by_at_most(&cmp, "AF_SQUARENESS", 2.0, 5.5);
-    misses_by_at_most(&cmp, "AF_SIN_4_THETA", 0.5, 0.7);
-    misses_by_at_most(&cmp, "AF_BACKLASH_A_GLOBAL", 0.5, 0.7);
-    misses_by_at_most(&cmp, "AF_BACKLASH_A_POS", 0.5, 0.7);
-    misses_by_at_most(&cmp, "AF_BACKLASH_B_POS", 0.5, 0.6);
-    misses_by_at_most(&cmp, "AF_REVERSAL_SPIKES_B_POS", 1.0, 2.5);
-    misses_by_at_most(&cmp, "AF_REVERSAL_SPIKES_B_NEG", 1.0, 1.8);
-    // FIXME: the definition is met about Renishaw's centre (below); about
-    // ours, whose B offset is 0.2 µm from Renishaw's, it reads 0.26 low.
-    misses_by_at_most(&cmp, "AF_CIRCULARITY", 0.15, 0.4);
     // What Renishaw marks not identifiable on this arc, we give no value
     // for either.
     for name in [
@@ -95,9 +76,16 @@ fn diagnostics_beside_renishaws_on_the_partial_arc() {
         assert_eq!(c.status, ComparisonStatus::NotIdentifiableBoth, "{name}");
         assert_eq!((c.ours, c.difference), (None, None), "{name}");
     }
-    // Squareness leads both rankings. FIXME: Renishaw's second and third
-    // are A's backlash and B's spikes.
-    assert_eq!(a.fit.ranking().first().map(|t| t.term), Some(ballbar_fit::Term::Squareness));
+    // The top three of both rankings: squareness, A's backlash, B's spikes.
+    let top: Vec<ballbar_fit::Term> = a.fit.ranking().iter().take(3).map(|t| t.term).collect();
+    assert_eq!(
+        top,
+        [
+            ballbar_fit::Term::Squareness,
+            ballbar_fit::Term::BacklashA,
+            ballbar_fit::Term::ReversalSpikesB
+        ]
+    );
 }
 
 /// Renishaw's `AF_CIRCULARITY` by its definition (docs/fit.md), written

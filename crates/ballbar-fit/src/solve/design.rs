@@ -116,7 +116,9 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
                 Param::DirSin2 => each!(|c, s, _t| d * (2.0 * s * c)),
                 Param::StraightA => each!(|_c, s, _t| -(s * (3.0 - 4.0 * s * s)) / 4.0),
                 Param::StraightB => each!(|c, _s, _t| c * (4.0 * c * c - 3.0) / 4.0),
-                Param::Sin4 => each!(|c, s, _t| 2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)),
+                Param::Sin4 => {
+                    each!(|c, s, _t| 0.5 * d * (2.0 * (2.0 * s * c) * (2.0 * c * c - 1.0)))
+                }
                 Param::LateralPlay { axis: Axis::A } => each!(|c, _s, _t| 0.5 * d * c.abs()),
                 Param::LateralPlay { axis: Axis::B } => each!(|_c, s, _t| 0.5 * d * s.abs()),
                 Param::Drift => out.extend_from_slice(t),

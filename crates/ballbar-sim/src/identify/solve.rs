@@ -21,6 +21,12 @@ const COST_TOLERANCE: f64 = 1e-7;
 /// one-test start of K is the base drive's, which a real machine need
 /// not have.
 const K_SCAN: [f64; 9] = [0.3, 0.45, 0.6, 0.8, 1.0, 1.25, 1.6, 2.2, 3.0];
+/// Breakaway errors and lost motions tried with each K for a second start,
+/// as factors of theirs: those come from the analysis's stick heights and
+/// backlash, which on a sticking axis share the stick between them.
+const BREAKAWAY_SCAN: [f64; 3] = [0.5, 1.0, 1.5];
+/// See [`BREAKAWAY_SCAN`].
+const LOST_MOTION_SCAN: [f64; 3] = [0.25, 0.5, 1.0];
 /// Central-difference steps of the Jacobian, relative: wider than the
 /// staircase the controller samples make of the breakaway.
 const JACOBIAN_STEP: f64 = 0.03;
@@ -178,25 +184,79 @@ pub(super) fn fit(problem: &ReversalFitProblem) -> Result<ReversalFit, ReversalF
     let e0 = if s.breakaway_error_um.is_finite() { s.breakaway_error_um.max(0.0) } else { 0.0 };
     let mut x = vec![s.k_per_s.ln(), e0];
     x.extend(cost.layout.ends.iter().map(|&e| cost.layout.fixed_lost_motion_um[e]));
+    // Two starts: the scan of K alone, the rest at its start, and the scan
+    // of K with the breakaway error and the lost motions; the simplex from
+    // each, the lower end kept (the cost has more than one minimum).
     let mut evaluations = 0u64;
-    // The scan: K alone, the rest at its start, each K with its phases.
-    let mut best = (f64::MAX, x.clone(), cost.ticks_s.clone());
-    for f in K_SCAN {
-        let mut xk = x.clone();
-        xk[0] = (s.k_per_s * f).ln();
-        evaluations += cost.scan_ticks(&Cost::natural(&xk));
-        let c = cost.cost(&xk).map_err(optimiser)?;
-        evaluations += 1;
-        if c < best.0 {
-            best = (c, xk, cost.ticks_s.clone());
+    let narrow = scan(&mut cost, &x, s.k_per_s, &[(1.0, 1.0)], &mut evaluations)?;
+    let pairs: Vec<(f64, f64)> = BREAKAWAY_SCAN
+        .iter()
+        .flat_map(|&g| LOST_MOTION_SCAN.iter().map(move |&h| (g, h)))
+        .collect();
+    let wide = scan(&mut cost, &x, s.k_per_s, &pairs, &mut evaluations)?;
+    let mut end = descend(&mut cost, narrow.clone(), &mut evaluations)?;
+    if wide.x != narrow.x {
+        let other = descend(&mut cost, wide, &mut evaluations)?;
+        if other.cost < end.cost {
+            end = other;
         }
     }
-    let (mut c, mut x) = (best.0, best.1);
-    cost.ticks_s = best.2;
+    cost.ticks_s = end.ticks_s;
+    let p = Cost::natural(&end.x);
+    report(&cost, &p, samples, evaluations)
+}
+
+/// A point of the search: the optimiser's vector, its cost and the
+/// windows' phases it was found with.
+#[derive(Clone, Debug)]
+struct Point {
+    cost: f64,
+    x: Vec<f64>,
+    ticks_s: Vec<f64>,
+}
+
+/// The best of `x` with K at each [`K_SCAN`] factor of `k_start` and e_s
+/// and the lost motions at each pair of factors, each with its phases.
+fn scan(
+    cost: &mut Cost,
+    x: &[f64],
+    k_start: f64,
+    factors: &[(f64, f64)],
+    evaluations: &mut u64,
+) -> Result<Point, ReversalFitError> {
+    let mut best = Point { cost: f64::MAX, x: x.to_vec(), ticks_s: cost.ticks_s.clone() };
+    for f in K_SCAN {
+        for &(g, h) in factors {
+            let mut xk = x.to_vec();
+            xk[0] = (k_start * f).ln();
+            xk[1] *= g;
+            for b in &mut xk[2..] {
+                *b *= h;
+            }
+            *evaluations += cost.scan_ticks(&Cost::natural(&xk));
+            let c = cost.cost(&xk).map_err(optimiser)?;
+            *evaluations += 1;
+            if c < best.cost {
+                best = Point { cost: c, x: xk, ticks_s: cost.ticks_s.clone() };
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// Rounds of (phase scan, simplex) from `start` until a round gains less
+/// than [`ROUND_GAIN`].
+fn descend(
+    cost: &mut Cost,
+    start: Point,
+    evaluations: &mut u64,
+) -> Result<Point, ReversalFitError> {
+    let (mut c, mut x) = (start.cost, start.x);
+    cost.ticks_s = start.ticks_s;
     for round in 0..MAX_ROUNDS {
         let before = c;
         if round > 0 {
-            evaluations += cost.scan_ticks(&Cost::natural(&x));
+            *evaluations += cost.scan_ticks(&Cost::natural(&x));
         }
         let mut simplex = vec![x.clone()];
         for i in 0..x.len() {
@@ -210,7 +270,7 @@ pub(super) fn fit(problem: &ReversalFitProblem) -> Result<ReversalFit, ReversalF
             .configure(|st| st.max_iters(MAX_ITERATIONS))
             .run()
             .map_err(optimiser)?;
-        evaluations += result.problem.counts.values().sum::<u64>();
+        *evaluations += result.problem.counts.values().sum::<u64>();
         if let Some(b) = result.state().get_best_param() {
             x = b.clone();
         }
@@ -219,8 +279,7 @@ pub(super) fn fit(problem: &ReversalFitProblem) -> Result<ReversalFit, ReversalF
             break;
         }
     }
-    let p = Cost::natural(&x);
-    report(&cost, &p, samples, evaluations)
+    Ok(Point { cost: c, x, ticks_s: cost.ticks_s.clone() })
 }
 
 fn optimiser(e: impl std::fmt::Display) -> ReversalFitError {
