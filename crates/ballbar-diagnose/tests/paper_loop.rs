@@ -96,14 +96,14 @@ fn the_papers_loop_finds_each_error_and_each_remedy_removes_it() {
         assert!(!f.exceeds && f.magnitude < 1.0, "{}", f.magnitude);
     }
 
-    // 3. Backlash compensated: the steps are gone (a few µm remain from the
-    //    drive's rebound after the X breakaway).
+    // 3. Backlash compensated: the steps fall by the lost motion taken out
+    //    (60 and 40 µm); a few µm remain, each axis's friction step.
     let (a2, d2) = diagnosed(&simulated("paper-backlash-compensated"), &tol, Some(tuning));
     let c2 = circularity(&a2);
-    for axis in ["X", "Y"] {
+    for (axis, lost) in [("X", 60.0), ("Y", 40.0)] {
         let before = finding(&d1, "backlash", Some(axis)).magnitude;
         let after = finding(&d2, "backlash", Some(axis)).magnitude;
-        assert!(after < 0.12 * before, "{axis}: {before} → {after}");
+        within(before - after, lost, 0.10, "backlash taken out");
     }
     let s2 = finding(&d2, "reversal_spikes", Some("X"));
     within(s2.magnitude, spike_alone, 0.10, "X spike alone");

@@ -13,7 +13,7 @@
 //! | squareness `s2` | `sin 2θ` | µm |
 //! | servo mismatch `m2` | `d·sin 2θ` | µm |
 //! | straightness A, B (bow δ) | `−sin 3θ/4`, `cos 3θ/4` | µm |
-//! | sin 4θ (direction-dependent) | `½·d·sin 4θ` | µm |
+//! | sin 4θ `s4` (direction-dependent) | `½·d·sin 4θ` | µm |
 //! | backlash A at the +A / −A reversal | `½·d·sign(sin θ)·cos θ·[cos θ ≷ 0]` (the bracket 1 over an arc that holds only this reversal of A), with the take-up zone | µm |
 //! | backlash B at the +B / −B reversal | `−½·d·sign(cos θ)·sin θ·[sin θ ≷ 0]` (likewise), with the take-up zone | µm |
 //! | lateral play A, B | `½·d·|cos θ|`, `½·d·|sin θ|` | µm |
@@ -701,6 +701,7 @@ mod tests {
         let r = recipe(&[Direction::Ccw], 0.0, 360.0, &|_| true);
         let out: Vec<Term> = r.not_identifiable.iter().map(|x| x.0).collect();
         assert!(out.contains(&Term::ServoMismatch) && out.contains(&Term::LateralPlayA));
+        assert!(out.contains(&Term::Sin4Theta));
         assert!(r.params.contains(&Param::Backlash { axis: Axis::A, end: End::Plus }));
     }
 }

@@ -120,13 +120,15 @@ fn diagnostics_beside_renishaws() {
     ] {
         within(n, 0.5);
     }
-    // FIXME: the target is ±1 µm; our B spikes read 1.4–1.5 µm more inward
-    // than Renishaw's (docs/validation.md). Asserted as they are, so a
-    // change either way shows.
     within("AF_REVERSAL_SPIKES_A_POS", 1.0);
     within("AF_REVERSAL_SPIKES_A_NEG", 1.0);
-    within("AF_REVERSAL_SPIKES_B_POS", 1.6);
-    within("AF_REVERSAL_SPIKES_B_NEG", 1.6);
+    // FIXME: the target is ±1 µm; our B spikes read 1.36 and 1.48 µm more
+    // inward than Renishaw's (docs/validation.md): asserted as misses within
+    // a band, so a change either way shows.
+    for name in ["AF_REVERSAL_SPIKES_B_POS", "AF_REVERSAL_SPIKES_B_NEG"] {
+        let d = diag(&cmp, name).difference.unwrap();
+        assert!((1.0..=1.6).contains(&d.abs()), "{name}: {d:+.3} (a miss of 1 to 1.6 µm)");
+    }
     for n in [
         "AF_CYCLIC_ERROR_A_FWD",
         "AF_CYCLIC_ERROR_A_REV",
@@ -166,7 +168,7 @@ fn diagnostics_beside_renishaws() {
 /// Renishaw's own fitted model trace (`SIMULATION`) put in place of the
 /// readings: noise-free data whose parameters are Renishaw's stored values.
 /// Our fit of it meets every target of the data comparison, the reversal
-/// terms too, though it leaves 0.175 µm RMS that a model spanning theirs would
+/// terms too, though it leaves 0.163 µm RMS that a model spanning theirs would
 /// not: inside about ±9° of each reversal their trace has shapes our columns
 /// lack (docs/fit.md, "Renishaw's model trace"). So the misses on the data
 /// come from how its noise projects onto reversal shapes that differ, not from
@@ -218,6 +220,7 @@ fn renishaws_own_model_trace_fitted_as_data_meets_the_targets() {
         ("AF_CYCLIC_ERROR_B_REV", 1.0),
         ("AF_CYCLIC_PITCH_A", 0.1),
         ("AF_CYCLIC_PITCH_B", 0.1),
+        ("AF_SIN_4_THETA", 0.1),
     ] {
         let d = diff(name);
         eprintln!("{name:28} {d:+.3}");

@@ -23,7 +23,8 @@ const COST_TOLERANCE: f64 = 1e-7;
 const K_SCAN: [f64; 9] = [0.3, 0.45, 0.6, 0.8, 1.0, 1.25, 1.6, 2.2, 3.0];
 /// Breakaway errors and lost motions tried with each K for a second start,
 /// as factors of theirs: those come from the analysis's stick heights and
-/// backlash, which on a sticking axis share the stick between them.
+/// backlash, which on a sticking axis share the stick between them. (The
+/// narrow start is the grid's point at 1 and 1.)
 const BREAKAWAY_SCAN: [f64; 3] = [0.5, 1.0, 1.5];
 /// See [`BREAKAWAY_SCAN`].
 const LOST_MOTION_SCAN: [f64; 3] = [0.25, 0.5, 1.0];
@@ -184,16 +185,11 @@ pub(super) fn fit(problem: &ReversalFitProblem) -> Result<ReversalFit, ReversalF
     let e0 = if s.breakaway_error_um.is_finite() { s.breakaway_error_um.max(0.0) } else { 0.0 };
     let mut x = vec![s.k_per_s.ln(), e0];
     x.extend(cost.layout.ends.iter().map(|&e| cost.layout.fixed_lost_motion_um[e]));
-    // Two starts: the scan of K alone, the rest at its start, and the scan
+    // Two starts: the best of K alone, the rest at its start, and the best
     // of K with the breakaway error and the lost motions; the simplex from
     // each, the lower end kept (the cost has more than one minimum).
     let mut evaluations = 0u64;
-    let narrow = scan(&mut cost, &x, s.k_per_s, &[(1.0, 1.0)], &mut evaluations)?;
-    let pairs: Vec<(f64, f64)> = BREAKAWAY_SCAN
-        .iter()
-        .flat_map(|&g| LOST_MOTION_SCAN.iter().map(move |&h| (g, h)))
-        .collect();
-    let wide = scan(&mut cost, &x, s.k_per_s, &pairs, &mut evaluations)?;
+    let (narrow, wide) = scan(&mut cost, &x, s.k_per_s, &mut evaluations)?;
     let mut end = descend(&mut cost, narrow.clone(), &mut evaluations)?;
     if wide.x != narrow.x {
         let other = descend(&mut cost, wide, &mut evaluations)?;
@@ -215,33 +211,48 @@ struct Point {
     ticks_s: Vec<f64>,
 }
 
-/// The best of `x` with K at each [`K_SCAN`] factor of `k_start` and e_s
-/// and the lost motions at each pair of factors, each with its phases.
+/// The grid about `x`: K at each [`K_SCAN`] factor of `k_start`, e_s and
+/// the lost motions at each [`BREAKAWAY_SCAN`] and [`LOST_MOTION_SCAN`]
+/// factor, each point with its phases (a point that repeats one already
+/// tried is skipped). The best with e_s and the lost motions at their
+/// start, and the best of all.
 fn scan(
     cost: &mut Cost,
     x: &[f64],
     k_start: f64,
-    factors: &[(f64, f64)],
     evaluations: &mut u64,
-) -> Result<Point, ReversalFitError> {
-    let mut best = Point { cost: f64::MAX, x: x.to_vec(), ticks_s: cost.ticks_s.clone() };
+) -> Result<(Point, Point), ReversalFitError> {
+    let none = || Point { cost: f64::MAX, x: x.to_vec(), ticks_s: cost.ticks_s.clone() };
+    let (mut narrow, mut wide) = (none(), none());
     for f in K_SCAN {
-        for &(g, h) in factors {
-            let mut xk = x.to_vec();
-            xk[0] = (k_start * f).ln();
-            xk[1] *= g;
-            for b in &mut xk[2..] {
-                *b *= h;
-            }
-            *evaluations += cost.scan_ticks(&Cost::natural(&xk));
-            let c = cost.cost(&xk).map_err(optimiser)?;
-            *evaluations += 1;
-            if c < best.cost {
-                best = Point { cost: c, x: xk, ticks_s: cost.ticks_s.clone() };
+        let mut tried: Vec<Vec<f64>> = Vec::new();
+        for g in BREAKAWAY_SCAN {
+            for h in LOST_MOTION_SCAN {
+                let mut xk = x.to_vec();
+                xk[0] = (k_start * f).ln();
+                xk[1] *= g;
+                for b in &mut xk[2..] {
+                    *b *= h;
+                }
+                if tried.contains(&xk) {
+                    continue;
+                }
+                *evaluations += cost.scan_ticks(&Cost::natural(&xk));
+                let c = cost.cost(&xk).map_err(optimiser)?;
+                *evaluations += 1;
+                let p = Point { cost: c, x: xk.clone(), ticks_s: cost.ticks_s.clone() };
+                let at_start = g.to_bits() == 1f64.to_bits() && h.to_bits() == 1f64.to_bits();
+                if at_start && c < narrow.cost {
+                    narrow = p.clone();
+                }
+                if c < wide.cost {
+                    wide = p;
+                }
+                tried.push(xk);
             }
         }
     }
-    Ok(best)
+    Ok((narrow, wide))
 }
 
 /// Rounds of (phase scan, simplex) from `start` until a round gains less
