@@ -6,7 +6,8 @@
 //! not be analysed.
 //!
 //! The rows are ordered by machine, plane and date: a first pass reads
-//! each file for its key alone (a `.b5r` without its readings). The second analyses them in parallel and
+//! each file for its key alone (of a `.b5r` only the head that holds it,
+//! `b5r::key_from_slice`). The second analyses them in parallel and
 //! writes each row as soon as it and all before it are done, with a
 //! bounded number waiting (`ordered.rs`): memory does not grow with the
 //! number of files, and a summary file is written beside its name and
@@ -63,8 +64,8 @@ struct Order {
 
 /// Which tests to take: every one, or those of one machine, one plane and
 /// a period (dates started, both ends included; a test without a date is
-/// outside every period). A file that cannot be read is always taken, so
-/// that it is reported.
+/// outside every period). A file whose key cannot be read is always taken,
+/// so that it is reported.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Select {
     pub machine: Option<String>,
@@ -86,7 +87,7 @@ impl Select {
     }
 }
 
-/// The order of a file, from a read of it (one that cannot be read sorts
+/// The order of a file, from its key (one whose key cannot be read sorts
 /// by its name alone, first, and is reported when its row is made).
 /// Standard input can be read only once: it is left to the second pass,
 /// and sorts as a file that cannot be read.
@@ -95,18 +96,18 @@ fn order_of(f: &Path, csv: &crate::CsvArgs) -> Order {
     if is_std(f) {
         return unknown();
     }
-    // A .b5r is read without its readings, most of its reading time.
+    // Of a .b5r only the head that holds the key is parsed.
     let read = || match ballbar_data::Format::from_extension(f) {
         Some(ballbar_data::Format::B5r) => crate::files::read_input(f)
-            .and_then(|bytes| ballbar_data::b5r::metadata_from_slice(&bytes).map_err(input)),
-        _ => crate::read_test(f, csv),
+            .and_then(|bytes| ballbar_data::b5r::key_from_slice(&bytes).map_err(input)),
+        _ => crate::read_test(f, csv).map(|t| ballbar_data::b5r::Key::of(&t)),
     };
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(read));
     match caught {
-        Ok(Ok(t)) => Order {
-            machine: t.machine,
-            plane: t.plane.test_plane.as_str(),
-            date: t.date_started,
+        Ok(Ok(k)) => Order {
+            machine: k.machine,
+            plane: k.test_plane.as_str(),
+            date: k.date_started,
             file: f.to_path_buf(),
         },
         _ => unknown(),

@@ -172,6 +172,21 @@ struct Open {
 /// [`ErrorKind::Empty`], [`ErrorKind::NotXml`] or [`ErrorKind::Truncated`],
 /// with the line and column where the parser stopped.
 pub(crate) fn parse(doc: &str) -> Result<Tree<'_>, Error> {
+    parse_until(doc, |_| false)
+}
+
+/// Parses a document until `done`, asked each time one of the root's
+/// children has closed, says that the tree holds what is wanted: the tree
+/// of the document so far, the root still open, the rest never read (so
+/// neither checked). A tree is the same whether its document goes on or
+/// ends at the stop.
+///
+/// # Errors
+/// As [`parse`], for the part of the document read.
+pub(crate) fn parse_until<'d>(
+    doc: &'d str,
+    mut done: impl FnMut(&Tree<'d>) -> bool,
+) -> Result<Tree<'d>, Error> {
     if doc.trim().is_empty() {
         return Err(Error::new(ErrorKind::Empty));
     }
@@ -204,6 +219,9 @@ pub(crate) fn parse(doc: &str) -> Result<Tree<'_>, Error> {
                 // check_end_names guarantees a matching open element.
                 if open.pop().is_none() {
                     return Err(not_xml(doc, before, "an end tag without a start tag"));
+                }
+                if open.len() == 1 && done(&tree) {
+                    return Ok(tree);
                 }
             }
             Event::Text(t) => {

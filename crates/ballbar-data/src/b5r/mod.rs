@@ -33,7 +33,7 @@ use std::io::{Read, Write};
 use std::path::Path;
 
 use crate::error::{Error, ErrorKind};
-use crate::model::Test;
+use crate::model::{DateTime, Test, TestPlane};
 
 pub(crate) use write::num;
 
@@ -54,6 +54,65 @@ pub fn from_str(text: &str) -> Result<Test, Error> {
 /// As [`from_slice`], but for errors in readings and traces.
 pub fn metadata_from_slice(bytes: &[u8]) -> Result<Test, Error> {
     read::read_str(crate::utf8(bytes)?, read::Readings::Skip)
+}
+
+/// What orders and selects a test among many: its machine, plane and
+/// start, as [`from_slice`] reads them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct Key {
+    /// [`Test::machine`].
+    pub machine: String,
+    /// [`Plane::test_plane`](crate::Plane::test_plane).
+    pub test_plane: TestPlane,
+    /// [`Test::date_started`].
+    pub date_started: Option<DateTime>,
+}
+
+impl Key {
+    /// The key of a test read whole.
+    pub fn of(test: &Test) -> Self {
+        Key {
+            machine: test.machine.clone(),
+            test_plane: test.plane.test_plane,
+            date_started: test.date_started,
+        }
+    }
+}
+
+/// How much of a file [`key_from_slice`] tries first: Renishaw's files
+/// give their key within their first few kilobytes.
+const KEY_HEAD_BYTES: usize = 16 * 1024;
+
+/// Reads a `.b5r` document's [`Key`] from as much of it as holds the key:
+/// up to the end of the first of the root's `TEST_SPEC`, `MACHINE_TESTED`
+/// and `DATE_STARTED` to close last (the whole document where one is
+/// missing). What follows is not read, so a document whose key reads may
+/// still fail to read; for ordering many files before reading each.
+///
+/// # Errors
+/// As [`from_slice`], for the part of the document read and the key's
+/// elements.
+pub fn key_from_slice(bytes: &[u8]) -> Result<Key, Error> {
+    // The head alone is checked as UTF-8 and parsed first; a head that
+    // does not hold the whole key (or does not read) leaves it to the
+    // whole file, which gives the same key or the error.
+    if let Some(head) = bytes.get(..KEY_HEAD_BYTES).and_then(utf8_prefix)
+        && let Ok((key, true)) = read::read_key(head)
+    {
+        return Ok(key);
+    }
+    read::read_key(crate::utf8(bytes)?).map(|(key, _)| key)
+}
+
+/// The longest prefix of the bytes that is UTF-8, when what follows it is
+/// only a character cut short by the end.
+fn utf8_prefix(bytes: &[u8]) -> Option<&str> {
+    match std::str::from_utf8(bytes) {
+        Ok(s) => Some(s),
+        Err(e) if e.error_len().is_none() => std::str::from_utf8(&bytes[..e.valid_up_to()]).ok(),
+        Err(_) => None,
+    }
 }
 
 /// Reads a `.b5r` document from bytes (UTF-8, BOM optional).
@@ -107,7 +166,7 @@ pub fn to_writer(test: &Test, mut writer: impl Write) -> Result<(), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Direction, Plane, Run, TestPlane};
+    use crate::{Direction, Plane, Run};
 
     #[test]
     fn the_metadata_is_the_test_without_its_readings() {
@@ -129,5 +188,65 @@ mod tests {
         let bad = text.replace("0.00300", "0.0x300");
         assert!(from_str(&bad).is_err());
         assert_eq!(metadata_from_slice(bad.as_bytes()).unwrap().machine, "Mill 3");
+    }
+
+    /// A test with a key and one run of `readings` readings.
+    fn keyed(readings: usize) -> Test {
+        let mut test = Test::new(100.0, 1000.0, Plane::new(TestPlane::Yz));
+        test.machine = "Mill <3> & \"4\"".into();
+        test.date_started = DateTime::parse_compact("20091029-150008");
+        let arc: Vec<f64> = (0..readings).map(|i| f64::from(i as u32 % 97) * 1e-5).collect();
+        test.runs.push(Run::from_arc(Direction::Ccw, arc).unwrap());
+        test
+    }
+
+    #[track_caller]
+    fn key_is_the_read_tests(text: &str) {
+        let test = from_str(text).unwrap();
+        let key = key_from_slice(text.as_bytes()).unwrap();
+        assert_eq!(key, Key::of(&test));
+        assert_eq!(key.machine, test.machine);
+    }
+
+    #[test]
+    fn the_key_is_the_tests_machine_plane_and_date_read_from_the_head() {
+        for readings in [3, 5_000] {
+            let text = to_string(&keyed(readings)).unwrap();
+            key_is_the_read_tests(&text);
+            // What follows the key is not read: its head alone gives it.
+            let cut = text.find("<RUN_RESULTS").unwrap();
+            let key = key_from_slice(text[..cut].as_bytes()).unwrap();
+            assert_eq!(key.machine, "Mill <3> & \"4\"");
+            assert_eq!(key.test_plane, TestPlane::Yz);
+            assert_eq!(key.date_started.map(|d| d.date.day), Some(29));
+        }
+        // A key element after the readings (or none) is read from the whole
+        // file, well past the head tried first.
+        let text = to_string(&keyed(5_000)).unwrap();
+        let machine = text.find("<MACHINE_TESTED").unwrap();
+        let line_end = machine + text[machine..].find('\n').unwrap() + 1;
+        let moved = text[machine..line_end].to_string();
+        let mut late = text.replacen(&moved, "", 1);
+        let close = late.rfind("</TEST_DOCUMENT>").unwrap();
+        late.insert_str(close, &moved);
+        assert!(
+            late.len() > 2 * KEY_HEAD_BYTES
+                && late.find("<MACHINE_TESTED").unwrap() > KEY_HEAD_BYTES
+        );
+        key_is_the_read_tests(&late);
+        let none = text.replacen(&moved, "", 1);
+        key_is_the_read_tests(&none);
+        assert_eq!(key_from_slice(none.as_bytes()).unwrap().machine, "");
+        // A bad key element is refused as the full read refuses it.
+        let bad = text.replace("20091029-150008", "2009-10-29");
+        let (a, b) = (key_from_slice(bad.as_bytes()), from_str(&bad));
+        assert_eq!(a.unwrap_err().to_string(), b.unwrap_err().to_string());
+        // Bad bytes past the key are not read; before it, they are refused.
+        let mut bytes = text.into_bytes();
+        let n = bytes.len();
+        bytes[n - 20] = 0xFF;
+        assert_eq!(key_from_slice(&bytes).unwrap().test_plane, TestPlane::Yz);
+        bytes[40] = 0xFF;
+        assert!(matches!(key_from_slice(&bytes).unwrap_err().kind(), ErrorKind::NotUtf8));
     }
 }

@@ -17,6 +17,8 @@ use crate::vendor::{
 };
 use crate::xml::{self, Element};
 
+use super::Key;
+
 fn parse_bool(text: &str) -> Option<bool> {
     let t = text.trim();
     if t.eq_ignore_ascii_case("true") {
@@ -235,26 +237,91 @@ pub(crate) enum Readings {
     Skip,
 }
 
+/// The elements every reading of a document starts from.
+struct Head<'t, 'x> {
+    root: Element<'t, 'x>,
+    spec: Element<'t, 'x>,
+    instrument: Element<'t, 'x>,
+    ballbar: Element<'t, 'x>,
+}
+
+const P0: &str = "TEST_DOCUMENT";
+const P3: &str = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT/DYNAMIC_BALLBAR";
+
+impl<'x> Ctx<'x> {
+    fn head<'t>(&self, tree: &'t xml::Tree<'x>) -> Result<Head<'t, 'x>, Error> {
+        let root = tree.root();
+        if root.name() != "TEST_DOCUMENT" {
+            return Err(self.at(
+                ErrorKind::WrongRoot { found: clip(root.name()) },
+                root.start(),
+                &root.name(),
+            ));
+        }
+        let spec = self.req(root, "TEST_SPEC", &P0)?;
+        let instrument = self.req(spec, "INSTRUMENT", &"TEST_DOCUMENT/TEST_SPEC")?;
+        let ballbar =
+            self.req(instrument, "DYNAMIC_BALLBAR", &"TEST_DOCUMENT/TEST_SPEC/INSTRUMENT")?;
+        Ok(Head { root, spec, instrument, ballbar })
+    }
+
+    /// The `PLANE` element and its required `TEST_PLANE`.
+    fn plane<'t>(&self, bb: Element<'t, 'x>) -> Result<(Element<'t, 'x>, TestPlane), Error> {
+        let plane_el = self.req(bb, "PLANE", &P3)?;
+        let pp = format_args!("{P3}/PLANE");
+        match plane_el.attr("TEST_PLANE") {
+            Some(t) => t
+                .parse()
+                .map(|p| (plane_el, p))
+                .map_err(|k| self.at(k, plane_el.start(), &format_args!("{pp}@TEST_PLANE"))),
+            None => Err(self.at(
+                ErrorKind::MissingAttribute { attribute: "TEST_PLANE".into() },
+                plane_el.start(),
+                &pp,
+            )),
+        }
+    }
+}
+
+/// The machine tested: the `NAME` of `MACHINE_TESTED`, empty without one.
+fn machine_of(root: Element<'_, '_>) -> String {
+    root.child("MACHINE_TESTED").and_then(|m| m.attr("NAME")).unwrap_or("").to_string()
+}
+
+/// The root's children that a [`Key`] is read from (`PLANE` is in
+/// `TEST_SPEC`).
+const KEY_ELEMENTS: [&str; 3] = ["TEST_SPEC", "MACHINE_TESTED", "DATE_STARTED"];
+
+/// Reads a document's [`Key`], parsing it only as far as the root's first
+/// children of [`KEY_ELEMENTS`]; the bool says that the parse stopped there
+/// (it read the whole document where one of them is missing).
+pub(crate) fn read_key(doc: &str) -> Result<(Key, bool), Error> {
+    let doc = doc.strip_prefix('\u{feff}').unwrap_or(doc);
+    let mut stopped = false;
+    let tree = xml::parse_until(doc, |t| {
+        let root = t.root();
+        stopped = KEY_ELEMENTS.iter().all(|n| root.child(n).is_some());
+        stopped
+    })?;
+    let cx = Ctx { doc };
+    let head = cx.head(&tree)?;
+    let (_, test_plane) = cx.plane(head.ballbar)?;
+    let key = Key {
+        machine: machine_of(head.root),
+        test_plane,
+        date_started: cx.opt_datetime(head.root, "DATE_STARTED", &P0)?,
+    };
+    Ok((key, stopped))
+}
+
 /// Reads a `.b5r` document from text (a leading BOM is allowed).
 pub(crate) fn read_str(doc: &str, mode: Readings) -> Result<Test, Error> {
     let doc = doc.strip_prefix('\u{feff}').unwrap_or(doc);
     let tree = xml::parse(doc)?;
-    let root = tree.root();
     let cx = Ctx { doc };
-    if root.name() != "TEST_DOCUMENT" {
-        return Err(cx.at(
-            ErrorKind::WrongRoot { found: clip(root.name()) },
-            root.start(),
-            &root.name(),
-        ));
-    }
-    let p0 = "TEST_DOCUMENT";
-    let spec = cx.req(root, "TEST_SPEC", &p0)?;
-    let p1 = "TEST_DOCUMENT/TEST_SPEC";
-    let instrument_el = cx.req(spec, "INSTRUMENT", &p1)?;
-    let p2 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT";
-    let bb = cx.req(instrument_el, "DYNAMIC_BALLBAR", &p2)?;
-    let p3 = "TEST_DOCUMENT/TEST_SPEC/INSTRUMENT/DYNAMIC_BALLBAR";
+    let Head { root, spec, instrument: instrument_el, ballbar: bb } = cx.head(&tree)?;
+    let p0 = P0;
+    let p3 = P3;
 
     // A results-only file (stored results, no readings) may leave out the
     // geometry: what it lacks is recorded, not guessed.
@@ -282,20 +349,8 @@ pub(crate) fn read_str(doc: &str, mode: Readings) -> Result<Test, Error> {
     let start_angle_deg = geometry("START_ANGLE")?;
     let end_angle_deg = geometry("END_ANGLE")?;
 
-    let plane_el = cx.req(bb, "PLANE", &p3)?;
+    let (plane_el, test_plane) = cx.plane(bb)?;
     let pp = format_args!("{p3}/PLANE");
-    let test_plane: TestPlane = match plane_el.attr("TEST_PLANE") {
-        Some(t) => {
-            t.parse().map_err(|k| cx.at(k, plane_el.start(), &format_args!("{pp}@TEST_PLANE")))?
-        }
-        None => {
-            return Err(cx.at(
-                ErrorKind::MissingAttribute { attribute: "TEST_PLANE".into() },
-                plane_el.start(),
-                &pp,
-            ));
-        }
-    };
     let view: View = match plane_el.attr("VIEW") {
         Some(v) => v.parse().map_err(|k| cx.at(k, plane_el.start(), &format_args!("{pp}@VIEW")))?,
         None => View::PlusAPlusB,
@@ -468,11 +523,7 @@ pub(crate) fn read_str(doc: &str, mode: Readings) -> Result<Test, Error> {
     let test = Test {
         name: spec.attr("NAME").unwrap_or("").to_string(),
         spec_version: spec.attr("version").unwrap_or("").to_string(),
-        machine: root
-            .child("MACHINE_TESTED")
-            .and_then(|m| m.attr("NAME"))
-            .unwrap_or("")
-            .to_string(),
+        machine: machine_of(root),
         operator: cx.opt_string(root, "OPERATOR"),
         comment: cx.opt_string(root, "COMMENT"),
         date_started: cx.opt_datetime(root, "DATE_STARTED", &p0)?,
