@@ -5,8 +5,8 @@
 use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
 
-use crate::iso;
-use crate::report::{Analysis, CyclicValues};
+use crate::iso::{self, IsoEvaluation, RunPoints};
+use crate::report::{Analysis, CyclicValues, ErrorValues};
 
 /// One result under a Renishaw feature name.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -343,19 +343,73 @@ fn diagnostics(o: &mut Out, test: &Test, a: &Analysis) {
     }
 }
 
+/// `AF_CIRCULARITY` as the diagnostics report it: made with the analysis
+/// ([`circularity_about_centre`]), or made again from the test for an
+/// analysis read back without it.
+fn diagnostic_circularity(test: &Test, a: &Analysis) -> Option<f64> {
+    if let Some(v) = a.diagnostic_circularity_um {
+        return Some(v);
+    }
+    match crate::pipeline::run_points(test) {
+        Ok(runs) => circularity_about_centre(test, &runs, &a.iso230_4, &a.fit.errors),
+        // (The analysis was made from the same runs, so this is not reached.)
+        Err(_) => own_circularity(&a.iso230_4),
+    }
+}
+
+/// The runs' largest ISO circular deviation, each about its own centre.
+fn own_circularity(iso: &IsoEvaluation) -> Option<f64> {
+    iso.runs.iter().map(|r| r.circular_deviation_um).reduce(f64::max)
+}
+
 /// `AF_CIRCULARITY` as the diagnostics report it: about the diagnostic
 /// fit's centre (`AF_CENTRE_OFFSET_A/B`, the mean of the runs' centres),
 /// largest over the runs (`docs/fit.md`). Where the test cannot tell that
 /// centre (a short arc), each run's own least-squares centre, the ISO value.
-fn diagnostic_circularity(test: &Test, a: &Analysis) -> Option<f64> {
-    let e = &a.fit.errors;
-    let own = || a.iso230_4.runs.iter().map(|r| r.circular_deviation_um).reduce(f64::max);
+pub(crate) fn circularity_about_centre(
+    test: &Test,
+    runs: &[RunPoints],
+    iso: &IsoEvaluation,
+    e: &ErrorValues,
+) -> Option<f64> {
     let (Some(ca), Some(cb)) = (e.centre_offset_a_um, e.centre_offset_b_um) else {
-        return own();
+        return own_circularity(iso);
     };
-    match crate::pipeline::run_points(test) {
-        Ok(runs) => Some(iso::circularity_about(test.nominal_length_mm, &runs, ca, cb)),
-        // (The analysis was made from the same runs, so this is not reached.)
-        Err(_) => own(),
+    Some(iso::circularity_about(test.nominal_length_mm, runs, ca, cb))
+}
+
+#[cfg(test)]
+mod tests {
+    use ballbar_data::{Direction, Plane, Run, TestPlane};
+
+    use super::*;
+
+    #[test]
+    fn the_circularity_made_with_the_analysis_is_the_one_made_again_from_the_test() {
+        // A centre 4 µm off along A and a 2 µm third lobe: about the fitted
+        // centre the range of the distances is about twice the lobe.
+        let mut test = Test::new(100.0, 1000.0, Plane::new(TestPlane::Xy));
+        for d in [Direction::Ccw, Direction::Cw] {
+            let readings = (0..720)
+                .map(|k| {
+                    let t = (d.sign() * (k as f64 + 0.5) * 0.5).to_radians();
+                    (4.0 * t.cos() + 2.0 * (3.0 * t).cos()) / 1000.0
+                })
+                .collect();
+            test.runs.push(Run::from_arc(d, readings).unwrap());
+        }
+        let a = crate::analyse(&test, &crate::AnalysisConfig::default()).unwrap();
+        let made = a.diagnostic_circularity_um.unwrap();
+        assert!((made - 4.0).abs() < 0.05, "{made}");
+        let again = Analysis { diagnostic_circularity_um: None, ..a.clone() };
+        let circularity = |a: &Analysis| {
+            let f = renishaw_features(&test, a);
+            let c = f
+                .iter()
+                .find(|f| f.feature == "AF_CIRCULARITY" && f.analysis == "RENISHAW_DIAGNOSTICS");
+            c.map(|c| c.value.to_bits())
+        };
+        assert_eq!(circularity(&a), Some(made.to_bits()));
+        assert_eq!(circularity(&again), Some(made.to_bits()));
     }
 }

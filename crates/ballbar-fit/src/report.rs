@@ -436,6 +436,12 @@ pub struct Analysis {
     pub iso230_4: IsoEvaluation,
     /// The error-term fit.
     pub fit: FitReport,
+    /// The diagnostics' `AF_CIRCULARITY` (`renishaw_features`), made with
+    /// the analysis from the runs it read, where they are at hand; not
+    /// reported on its own (an analysis read back from JSON has it made
+    /// again from its test).
+    #[serde(skip)]
+    pub(crate) diagnostic_circularity_um: Option<f64>,
 }
 
 #[cfg(test)]

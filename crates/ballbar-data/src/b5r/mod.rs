@@ -215,7 +215,7 @@ mod tests {
             key_is_the_read_tests(&text);
             // What follows the key is not read: its head alone gives it.
             let cut = text.find("<RUN_RESULTS").unwrap();
-            let key = key_from_slice(text[..cut].as_bytes()).unwrap();
+            let key = key_from_slice(&text.as_bytes()[..cut]).unwrap();
             assert_eq!(key.machine, "Mill <3> & \"4\"");
             assert_eq!(key.test_plane, TestPlane::Yz);
             assert_eq!(key.date_started.map(|d| d.date.day), Some(29));

@@ -147,6 +147,8 @@ fn fit_planned(
     // Only the residual is read from here on: the columns go before the
     // model traces are made.
     (stats.columns, stats.extents) = (Vec::new(), Vec::new());
+    let diagnostic_circularity_um =
+        crate::renishaw::circularity_about_centre(test, runs, &iso, &errors);
     let model_trace = runs
         .iter()
         .zip(ranges)
@@ -164,6 +166,7 @@ fn fit_planned(
         .map(|(p, (v, e))| FittedParameter::new(*p, *v, *e))
         .collect();
     Ok(Analysis {
+        diagnostic_circularity_um,
         iso230_4: iso,
         fit: FitReport {
             parameters,
