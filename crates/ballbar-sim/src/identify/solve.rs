@@ -225,7 +225,7 @@ fn scan(
     let none = || Point { cost: f64::MAX, x: x.to_vec(), ticks_s: cost.ticks_s.clone() };
     let (mut narrow, mut wide) = (none(), none());
     for f in K_SCAN {
-        let mut tried: Vec<Vec<f64>> = Vec::new();
+        let mut tried: Vec<Point> = Vec::new();
         for g in BREAKAWAY_SCAN {
             for h in LOST_MOTION_SCAN {
                 let mut xk = x.to_vec();
@@ -234,21 +234,25 @@ fn scan(
                 for b in &mut xk[2..] {
                     *b *= h;
                 }
-                if tried.contains(&xk) {
-                    continue;
-                }
-                *evaluations += cost.scan_ticks(&Cost::natural(&xk));
-                let c = cost.cost(&xk).map_err(optimiser)?;
-                *evaluations += 1;
-                let p = Point { cost: c, x: xk.clone(), ticks_s: cost.ticks_s.clone() };
+                // A start of zero makes several factors the same point.
+                let p = match tried.iter().find(|q| q.x == xk) {
+                    Some(q) => q.clone(),
+                    None => {
+                        *evaluations += cost.scan_ticks(&Cost::natural(&xk));
+                        let c = cost.cost(&xk).map_err(optimiser)?;
+                        *evaluations += 1;
+                        let p = Point { cost: c, x: xk, ticks_s: cost.ticks_s.clone() };
+                        tried.push(p.clone());
+                        p
+                    }
+                };
                 let at_start = g.to_bits() == 1f64.to_bits() && h.to_bits() == 1f64.to_bits();
-                if at_start && c < narrow.cost {
+                if at_start && p.cost < narrow.cost {
                     narrow = p.clone();
                 }
-                if c < wide.cost {
+                if p.cost < wide.cost {
                     wide = p;
                 }
-                tried.push(xk);
             }
         }
     }
