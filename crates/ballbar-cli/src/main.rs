@@ -54,7 +54,9 @@ use crate::output::Out;
 /// mimalloc, not the system allocator: a test's read and analysis make and
 /// drop thousands of short-lived vectors, which mimalloc's per-thread free
 /// lists serve in fewer instructions than glibc's bins and their
-/// consolidation.
+/// consolidation. Its v2 line (the `v2` feature): freed pages go back to
+/// the system after 10 ms, not v3's second, so a large test's peak is what
+/// it holds, not what it held in the last second.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

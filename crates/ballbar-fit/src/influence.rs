@@ -21,7 +21,7 @@ pub(crate) struct Inputs<'a> {
     /// Its statistics, the columns still in them.
     pub stats: &'a Statistics,
     /// The runs, each with its own geometric circle from the ISO evaluation.
-    pub runs: &'a [RunPoints],
+    pub runs: &'a [RunPoints<'a>],
     /// See `runs`.
     pub own_circles: &'a [Fitted],
     /// The design's samples.
@@ -233,7 +233,7 @@ fn per_run_pv(ranges: &[Range<usize>], v: &[f64], e: &Range<usize>) -> f64 {
 /// own part (and with it the what-if of a term absent from a run) is found
 /// once, the term's from its extent alone.
 struct WhatIf<'a> {
-    runs: &'a [RunPoints],
+    runs: &'a [RunPoints<'a>],
     ranges: &'a [Range<usize>],
     /// Each run's inverse Gram matrix of [1, cos θ, sin θ] (None when
     /// singular: no re-centring).
@@ -245,7 +245,7 @@ struct WhatIf<'a> {
 
 impl<'a> WhatIf<'a> {
     fn new(
-        runs: &'a [RunPoints],
+        runs: &'a [RunPoints<'a>],
         own_circles: &[Fitted],
         samples: &[Sample],
         ranges: &'a [Range<usize>],

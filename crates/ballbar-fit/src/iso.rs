@@ -22,6 +22,8 @@
 //!
 //! Locations are the samples' angles θ, wrapped to [0°, 360°).
 
+use std::borrow::Cow;
+
 use ballbar_data::{Direction, Test};
 use serde::{Deserialize, Serialize};
 
@@ -30,7 +32,7 @@ use crate::model::wrap;
 
 /// One direction's samples in the plane.
 #[derive(Clone, Debug)]
-pub(crate) struct RunPoints {
+pub(crate) struct RunPoints<'y> {
     pub direction: Direction,
     /// θ, rad.
     pub theta: Vec<f64>,
@@ -38,8 +40,8 @@ pub(crate) struct RunPoints {
     pub cos: Vec<f64>,
     /// See `cos`.
     pub sin: Vec<f64>,
-    /// Reading, µm.
-    pub dev_um: Vec<f64>,
+    /// Reading, µm: borrowed from the design's readings in the analysis.
+    pub dev_um: Cow<'y, [f64]>,
     /// Sample rate, Hz, when known.
     pub rate_hz: Option<f64>,
 }
@@ -69,7 +71,7 @@ pub(crate) struct Fitted {
 impl Fitted {
     /// The residuals of a run's samples from the circle, µm: the distance
     /// from its centre less its radius.
-    pub(crate) fn residuals(&self, run: &RunPoints) -> Vec<f64> {
+    pub(crate) fn residuals(&self, run: &RunPoints<'_>) -> Vec<f64> {
         let Fitted { l_um, a, b, r } = *self;
         // Elementwise in pulp's lanes (square roots correctly rounded, no
         // multiply-add formed: the bits of the plain loop).
@@ -81,7 +83,7 @@ impl Fitted {
 }
 
 /// Least-squares circle through points `(L + dev, θ)` of the runs.
-pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Fitted) {
+pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints<'_>]) -> (Circle, Fitted) {
     // Work relative to the nominal circle, in µm, for precision. The
     // points are read from the runs, not gathered.
     let count: usize = runs.iter().map(|r| r.cos.len().min(r.sin.len()).min(r.dev_um.len())).sum();
@@ -120,7 +122,7 @@ pub(crate) fn lsq_circle(length_mm: f64, runs: &[&RunPoints]) -> (Circle, Fitted
 /// Σu_y², Σuₓ, Σu_y, Σuₓf, Σu_yf, Σf`. Four partial sums each, in a fixed
 /// order (the compiler vectorises the four lanes; the result does not
 /// depend on the processor), one square root and one division per sample.
-fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> [f64; 8] {
+fn gauss_newton_sums(run: &RunPoints<'_>, l_um: f64, (a, b, r): (f64, f64, f64)) -> [f64; 8] {
     let terms = |c: f64, s: f64, d: f64| -> [f64; 8] {
         // sqrt, not hypot: the coordinates are near 10⁵ µm, far from
         // overflow, and hypot's care costs a fifth of the evaluation.
@@ -168,12 +170,12 @@ fn gauss_newton_sums(run: &RunPoints, l_um: f64, (a, b, r): (f64, f64, f64)) -> 
     out
 }
 
-fn limacon(runs: &[&RunPoints], count: usize) -> (f64, f64, f64) {
+fn limacon(runs: &[&RunPoints<'_>], count: usize) -> (f64, f64, f64) {
     let mut m = [[0.0f64; 3]; 3];
     let mut v = [0.0f64; 3];
     // Run by run, in the order of the points.
     for run in runs {
-        for ((&c, &s), &d) in run.cos.iter().zip(&run.sin).zip(&run.dev_um) {
+        for ((&c, &s), &d) in run.cos.iter().zip(&run.sin).zip(run.dev_um.iter()) {
             let row = [c, s, 1.0];
             for p in 0..3 {
                 v[p] += row[p] * d;
@@ -186,7 +188,7 @@ fn limacon(runs: &[&RunPoints], count: usize) -> (f64, f64, f64) {
     match solve3(m, v) {
         Some(x) => (x[0], x[1], x[2]),
         None => {
-            let devs = runs.iter().flat_map(|r| r.cos.iter().zip(&r.sin).zip(&r.dev_um));
+            let devs = runs.iter().flat_map(|r| r.cos.iter().zip(&r.sin).zip(r.dev_um.iter()));
             (0.0, 0.0, devs.map(|(_, d)| *d).sum::<f64>() / count.max(1) as f64)
         }
     }
@@ -343,7 +345,7 @@ impl IsoEvaluation {
 /// diagnostic fit's), not from each run's own least-squares centre.
 pub(crate) fn circularity_about(
     length_mm: f64,
-    runs: &[RunPoints],
+    runs: &[RunPoints<'_>],
     centre_a_um: f64,
     centre_b_um: f64,
 ) -> f64 {
@@ -377,7 +379,7 @@ fn minimum_zone(theta: &[f64], resid: &[f64]) -> f64 {
     crate::search::golden_min(&inner, -span, span, 60).1
 }
 
-fn feed(test: &Test, run: &RunPoints) -> Option<f64> {
+fn feed(test: &Test, run: &RunPoints<'_>) -> Option<f64> {
     let rate = run.rate_hz.filter(|r| *r > 0.0)?;
     let time_s = run.theta.len() as f64 / rate;
     Some(test.test_radius_mm * test.arc().span_deg().to_radians() / time_s * 60.0)
@@ -388,7 +390,7 @@ fn feed(test: &Test, run: &RunPoints) -> Option<f64> {
 /// (µm) is made again where needed.
 pub(crate) fn evaluate(
     test: &Test,
-    runs: &[RunPoints],
+    runs: &[RunPoints<'_>],
     minimum_zone_too: bool,
 ) -> Result<(IsoEvaluation, Vec<Fitted>), FitError> {
     let l = test.nominal_length_mm;
@@ -499,7 +501,12 @@ mod tests {
 
     /// A run whose points lie on the circle of `radius_um` about `centre_um`
     /// (relative to the nominal length `l_um`), over `arc_deg` from 0°.
-    fn on_circle(l_um: f64, centre_um: (f64, f64), radius_um: f64, arc_deg: f64) -> RunPoints {
+    fn on_circle(
+        l_um: f64,
+        centre_um: (f64, f64),
+        radius_um: f64,
+        arc_deg: f64,
+    ) -> RunPoints<'static> {
         let n = 720;
         let theta: Vec<f64> =
             (0..n).map(|k| ((k as f64 + 0.5) * arc_deg / n as f64).to_radians()).collect();
@@ -515,7 +522,14 @@ mod tests {
                 cu + (rho * rho - m2 + cu * cu).sqrt() - l_um
             })
             .collect();
-        RunPoints { direction: Direction::Ccw, theta, cos, sin, dev_um, rate_hz: None }
+        RunPoints {
+            direction: Direction::Ccw,
+            theta,
+            cos,
+            sin,
+            dev_um: Cow::Owned(dev_um),
+            rate_hz: None,
+        }
     }
 
     #[test]

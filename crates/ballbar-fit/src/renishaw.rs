@@ -350,8 +350,8 @@ fn diagnostic_circularity(test: &Test, a: &Analysis) -> Option<f64> {
     if let Some(v) = a.diagnostic_circularity_um {
         return Some(v);
     }
-    match crate::pipeline::run_points(test) {
-        Ok(runs) => circularity_about_centre(test, &runs, &a.iso230_4, &a.fit.errors),
+    match crate::pipeline::run_points(test, &mut Vec::new()) {
+        Ok((runs, _)) => circularity_about_centre(test, &runs, &a.iso230_4, &a.fit.errors),
         // (The analysis was made from the same runs, so this is not reached.)
         Err(_) => own_circularity(&a.iso230_4),
     }
@@ -368,7 +368,7 @@ fn own_circularity(iso: &IsoEvaluation) -> Option<f64> {
 /// centre (a short arc), each run's own least-squares centre, the ISO value.
 pub(crate) fn circularity_about_centre(
     test: &Test,
-    runs: &[RunPoints],
+    runs: &[RunPoints<'_>],
     iso: &IsoEvaluation,
     e: &ErrorValues,
 ) -> Option<f64> {

@@ -99,9 +99,10 @@ fn is_shaped(p: &Param) -> bool {
 /// Analyses a test: ISO evaluation and the error-term fit.
 pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
     config.validate()?;
-    let runs = runs::run_points(test)?;
+    let mut readings = Vec::new();
+    let (runs, y) = runs::run_points(test, &mut readings)?;
     let plan = AnalysisPlan::of_runs(test, config, &runs)?;
-    fit_planned(&plan, test, &runs, &runs::readings_of(&runs))
+    fit_planned(&plan, test, &runs, y)
 }
 
 /// The ISO evaluation and the fit's steps on the readings `y` of the
@@ -109,7 +110,7 @@ pub(crate) fn analyse(test: &Test, config: &AnalysisConfig) -> Result<Analysis, 
 fn fit_planned(
     plan: &AnalysisPlan,
     test: &Test,
-    runs: &[RunPoints],
+    runs: &[RunPoints<'_>],
     y: &[f64],
 ) -> Result<Analysis, FitError> {
     let (iso, own_circles) = evaluate(test, runs, plan.config.minimum_zone)?;
@@ -156,7 +157,7 @@ fn fit_planned(
             direction: r.direction,
             angle_deg: r.theta.iter().map(|t| t.to_degrees()).collect(),
             model_um: y[at.clone()].iter().zip(&residual[at.clone()]).map(|(a, e)| a - e).collect(),
-            measured_um: r.dev_um.clone(),
+            measured_um: r.dev_um.to_vec(),
         })
         .collect();
     let parameters = sol

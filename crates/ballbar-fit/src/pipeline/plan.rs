@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use ballbar_data::{Direction, Test};
 
-use super::runs::{MIN_FIT_SAMPLES, ranges_of, readings_of, run_points, samples_of};
+use super::runs::{MIN_FIT_SAMPLES, ranges_of, run_points, samples_of};
 use super::{fit_planned, is_shaped};
 use crate::axis::{PerAxis, PerReversal};
 use crate::config::AnalysisConfig;
@@ -56,14 +56,14 @@ impl AnalysisPlan {
     /// As [`crate::analyse`].
     pub fn new(test: &Test, config: &AnalysisConfig) -> Result<AnalysisPlan, FitError> {
         config.validate()?;
-        AnalysisPlan::of_runs(test, config, &run_points(test)?)
+        AnalysisPlan::of_runs(test, config, &run_points(test, &mut Vec::new())?.0)
     }
 
     /// [`AnalysisPlan::new`] for the test's runs already read.
     pub(super) fn of_runs(
         test: &Test,
         config: &AnalysisConfig,
-        runs: &[RunPoints],
+        runs: &[RunPoints<'_>],
     ) -> Result<AnalysisPlan, FitError> {
         // Allocated whole: the chained runs give no size to collect by.
         let mut samples: Vec<Sample> =
@@ -138,7 +138,8 @@ impl AnalysisPlan {
     /// [`FitError::PlanMismatch`] for a test of another geometry, else as
     /// [`crate::analyse`].
     pub fn analyse(&self, test: &Test) -> Result<Analysis, FitError> {
-        let runs = run_points(test)?;
+        let mut readings = Vec::new();
+        let (runs, y) = run_points(test, &mut readings)?;
         // Everything the plan was made from: the recipe reads the arc and
         // the runs (which their ranges and the samples' directions give).
         // The samples are compared as they are made, not kept.
@@ -155,7 +156,7 @@ impl AnalysisPlan {
         if !same {
             return Err(FitError::PlanMismatch);
         }
-        fit_planned(self, test, &runs, &readings_of(&runs))
+        fit_planned(self, test, &runs, y)
     }
 }
 

@@ -2,6 +2,7 @@
 //! arc, checked against the limits, with cos θ and sin θ made once, and the
 //! design's samples of all runs in order.
 
+use std::borrow::Cow;
 use std::ops::Range;
 
 use ballbar_data::Test;
@@ -24,15 +25,26 @@ pub(crate) const MIN_CIRCLE_SPAN_DEG: f64 = 1.0;
 /// fit the radius and centre only.
 pub(crate) const MIN_FIT_SAMPLES: usize = 16;
 
-/// Each run of the test with samples in its data arc.
+/// Each run of the test with samples in its data arc, and the readings of
+/// all runs in the design's order (µm), which the runs' readings borrow:
+/// the design's data vector is the only copy of them.
 ///
 /// # Errors
 /// [`FitError::TooManySamples`], [`FitError::TooFewForCircle`] or
 /// [`FitError::CollapsedArc`] for a run beyond the limits above, and
 /// [`FitError::NoData`] when no run has a sample in the arc.
-pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
+pub(crate) fn run_points<'y>(
+    test: &Test,
+    readings_um: &'y mut Vec<f64>,
+) -> Result<(Vec<RunPoints<'y>>, &'y [f64]), FitError> {
     let arc = test.arc();
-    let mut out = Vec::new();
+    readings_um.clear();
+    // Reserved whole (untouched pages cost nothing): the runs' readings are
+    // appended without a reallocation.
+    readings_um.reserve_exact(
+        test.runs.iter().map(|r| r.arc_len().min(MAX_SAMPLES_PER_RUN)).sum::<usize>(),
+    );
+    let mut made = Vec::new();
     for run in &test.runs {
         // Before the samples are made, which would cost the memory refused.
         if run.arc_len() > MAX_SAMPLES_PER_RUN {
@@ -71,25 +83,32 @@ pub(crate) fn run_points(test: &Test) -> Result<Vec<RunPoints>, FitError> {
         if !crate::kernels::times_sin_cos(&mut cos, &mut sin) {
             crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
         }
-        out.push(RunPoints {
-            direction: run.direction(),
+        let at = readings_um.len()..readings_um.len() + s.len();
+        readings_um.extend(s.iter().map(|x| x.deviation_um));
+        made.push((run.direction(), theta, cos, sin, at, run.sample_rate_hz()));
+    }
+    if made.is_empty() {
+        return Err(FitError::NoData);
+    }
+    let all: &'y [f64] = readings_um;
+    let runs = made
+        .into_iter()
+        .map(|(direction, theta, cos, sin, at, rate_hz)| RunPoints {
+            direction,
             theta,
             cos,
             sin,
-            dev_um: s.iter().map(|x| x.deviation_um).collect(),
-            rate_hz: run.sample_rate_hz(),
-        });
-    }
-    if out.is_empty() {
-        return Err(FitError::NoData);
-    }
-    Ok(out)
+            dev_um: Cow::Borrowed(&all[at]),
+            rate_hz,
+        })
+        .collect();
+    Ok((runs, all))
 }
 
 /// The design's samples of all runs in order, made as they are read: the
 /// plan keeps them, and a test checked against a plan is compared sample
 /// by sample without a copy.
-pub(super) fn samples_of(runs: &[RunPoints]) -> impl Iterator<Item = Sample> + '_ {
+pub(super) fn samples_of<'r>(runs: &'r [RunPoints<'_>]) -> impl Iterator<Item = Sample> + 'r {
     runs.iter().flat_map(|r| {
         let n = r.theta.len();
         // Minutes from the run's middle sample: one division per sample.
@@ -102,17 +121,8 @@ pub(super) fn samples_of(runs: &[RunPoints]) -> impl Iterator<Item = Sample> + '
     })
 }
 
-/// The readings of all runs in the design's order, µm.
-pub(super) fn readings_of(runs: &[RunPoints]) -> Vec<f64> {
-    let mut y = Vec::with_capacity(runs.iter().map(|r| r.dev_um.len()).sum());
-    for r in runs {
-        y.extend_from_slice(&r.dev_um);
-    }
-    y
-}
-
 /// Each run's samples in the design: consecutive, in the runs' order.
-pub(super) fn ranges_of(runs: &[RunPoints]) -> Vec<Range<usize>> {
+pub(super) fn ranges_of(runs: &[RunPoints<'_>]) -> Vec<Range<usize>> {
     let mut lo = 0;
     runs.iter()
         .map(|r| {

@@ -21,7 +21,7 @@ use crate::values::value;
 pub(super) struct Fit<'a, 'y> {
     plan: &'a AnalysisPlan,
     test: &'a Test,
-    runs: &'a [RunPoints],
+    runs: &'a [RunPoints<'y>],
     /// The readings, µm, in the design's order.
     y: &'y [f64],
     /// The shape constants found so far (the base shape before any step).
@@ -57,7 +57,7 @@ impl<'a, 'y> Fit<'a, 'y> {
     pub(super) fn new(
         plan: &'a AnalysisPlan,
         test: &'a Test,
-        runs: &'a [RunPoints],
+        runs: &'a [RunPoints<'y>],
         y: &'y [f64],
     ) -> Fit<'a, 'y> {
         let extra: Vec<Param> = plan.params.iter().copied().filter(is_shaped).collect();

@@ -56,7 +56,7 @@ pub(crate) struct Unlagged<'a> {
 impl<'a> Unlagged<'a> {
     /// From the runs in the order the design lays out their samples: runs
     /// of one direction in a row make one block (copied together).
-    pub(crate) fn of_runs(runs: &'a [RunPoints]) -> Unlagged<'a> {
+    pub(crate) fn of_runs(runs: &'a [RunPoints<'_>]) -> Unlagged<'a> {
         let mut blocks = Vec::new();
         let mut lo = 0;
         for group in runs.chunk_by(|a, b| a.direction == b.direction) {
@@ -314,7 +314,7 @@ mod tests {
         let samples = full_circle(500);
         let y = vec![0.0; samples.len()];
         // The same from the runs' own cos θ and sin θ, borrowed.
-        let runs: Vec<RunPoints> = samples
+        let runs: Vec<RunPoints<'_>> = samples
             .chunk_by(|a, b| (a.d > 0.0) == (b.d > 0.0))
             .map(|run| RunPoints {
                 direction: if run[0].d > 0.0 {
@@ -325,7 +325,7 @@ mod tests {
                 theta: run.iter().map(|s| s.theta).collect(),
                 cos: run.iter().map(|s| s.cos).collect(),
                 sin: run.iter().map(|s| s.sin).collect(),
-                dev_um: vec![0.0; run.len()],
+                dev_um: vec![0.0; run.len()].into(),
                 rate_hz: None,
             })
             .collect();

@@ -37,7 +37,7 @@ pub(crate) fn error_values(
     test: &Test,
     sol: &Solution,
     stats: &Statistics,
-    runs: &[RunPoints],
+    runs: &[RunPoints<'_>],
     ranges: &[std::ops::Range<usize>],
     shape: &Shape,
     pitches: PerAxis<Option<f64>>,
