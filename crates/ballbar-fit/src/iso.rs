@@ -40,7 +40,8 @@ pub(crate) struct RunPoints<'y> {
     pub cos: Vec<f64>,
     /// See `cos`.
     pub sin: Vec<f64>,
-    /// Reading, µm: borrowed from the design's readings in the analysis.
+    /// Reading, µm: in the analysis a range of the design's readings,
+    /// borrowed so that they are held once; owned by tests that make runs.
     pub dev_um: Cow<'y, [f64]>,
     /// Sample rate, Hz, when known.
     pub rate_hz: Option<f64>,

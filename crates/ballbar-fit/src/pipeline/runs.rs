@@ -39,12 +39,14 @@ pub(crate) fn run_points<'y>(
 ) -> Result<(Vec<RunPoints<'y>>, &'y [f64]), FitError> {
     let arc = test.arc();
     readings_um.clear();
-    // Reserved whole (untouched pages cost nothing): the runs' readings are
-    // appended without a reallocation.
+    // Exact: each run's readings are appended whole or the call fails, so
+    // the vector is never reallocated (a run over the limit is refused
+    // below, before anything is reserved for it).
     readings_um.reserve_exact(
-        test.runs.iter().map(|r| r.arc_len().min(MAX_SAMPLES_PER_RUN)).sum::<usize>(),
+        test.runs.iter().map(|r| r.arc_len()).filter(|&n| n <= MAX_SAMPLES_PER_RUN).sum::<usize>(),
     );
-    let mut made = Vec::new();
+    // Each run's range of the readings, which it borrows once all are in.
+    let (mut runs, mut ranges) = (Vec::new(), Vec::new());
     for run in &test.runs {
         // Before the samples are made, which would cost the memory refused.
         if run.arc_len() > MAX_SAMPLES_PER_RUN {
@@ -83,25 +85,24 @@ pub(crate) fn run_points<'y>(
         if !crate::kernels::times_sin_cos(&mut cos, &mut sin) {
             crate::kernels::sin_cos_slice(&theta, &mut sin, &mut cos);
         }
-        let at = readings_um.len()..readings_um.len() + s.len();
+        ranges.push(readings_um.len()..readings_um.len() + s.len());
         readings_um.extend(s.iter().map(|x| x.deviation_um));
-        made.push((run.direction(), theta, cos, sin, at, run.sample_rate_hz()));
-    }
-    if made.is_empty() {
-        return Err(FitError::NoData);
-    }
-    let all: &'y [f64] = readings_um;
-    let runs = made
-        .into_iter()
-        .map(|(direction, theta, cos, sin, at, rate_hz)| RunPoints {
-            direction,
+        runs.push(RunPoints {
+            direction: run.direction(),
             theta,
             cos,
             sin,
-            dev_um: Cow::Borrowed(&all[at]),
-            rate_hz,
-        })
-        .collect();
+            dev_um: Cow::Borrowed(&[]),
+            rate_hz: run.sample_rate_hz(),
+        });
+    }
+    if runs.is_empty() {
+        return Err(FitError::NoData);
+    }
+    let all: &'y [f64] = readings_um;
+    for (run, at) in runs.iter_mut().zip(ranges) {
+        run.dev_um = Cow::Borrowed(&all[at]);
+    }
     Ok((runs, all))
 }
 
