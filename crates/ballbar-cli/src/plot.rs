@@ -86,6 +86,14 @@ impl Polar {
     }
 }
 
+/// Whether the arc from `a` to `b` (degrees, either way round, less than a
+/// turn) meets the arc from `lo` up to `hi`: two arcs meet where one holds
+/// the other's start.
+fn spans(a: f64, b: f64, lo: f64, hi: f64) -> bool {
+    let (from, len) = if b >= a { (a, b - a) } else { (b, a - b) };
+    (lo - from).rem_euclid(360.0) <= len || (from - lo).rem_euclid(360.0) <= hi - lo
+}
+
 /// A round scale, 1, 2 or 5 × 10ⁿ µm per division, so that the largest
 /// deviation spans at most `DIVISIONS − 1` divisions.
 pub(crate) fn auto_scale(max_abs_um: f64) -> f64 {
@@ -222,22 +230,6 @@ impl Plot {
                 xml(&t.label)
             );
         }
-        // Every ring's value, over the traces on a white halo so that none
-        // is hidden by them.
-        for k in 0..=(2 * DIVISIONS) {
-            let off = k as f64 - DIVISIONS as f64;
-            let r = g.r0 + off * g.div_px;
-            if r <= 0.0 {
-                continue;
-            }
-            let _ = writeln!(
-                s,
-                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#555" stroke="white" stroke-width="3" paint-order="stroke">{:+} µm</text>"##,
-                g.cx + 3.0,
-                g.cy - r - 2.0,
-                off * g.scale_um
-            );
-        }
         // Start point of each run (CCW starts at the start angle, CW at the
         // end angle; one point for a full circle) and its direction.
         let arc = if self.arc_deg > 0.0 { self.arc_deg } else { 360.0 };
@@ -264,6 +256,7 @@ impl Plot {
                 }
             );
         }
+        let mut arrow_spans: Vec<(f64, f64)> = Vec::new();
         for (dir, colour) in [(1.0, CCW_COLOUR), (-1.0, CW_COLOUR)] {
             if !self.traces.iter().any(|t| t.colour == colour) {
                 continue;
@@ -272,6 +265,8 @@ impl Plot {
             let r_dev = (DIVISIONS as f64 + if dir > 0.0 { 0.15 } else { 0.35 }) * g.scale_um;
             let a0 = run_start(dir) + dir * 4.0;
             let a1 = run_start(dir) + dir * 22.0;
+            // With its name, which ends about 6° past the head.
+            arrow_spans.push((a0, a1 + dir * 6.0));
             let pts: Vec<String> = (0..=12)
                 .map(|k| {
                     let a = a0 + (a1 - a0) * k as f64 / 12.0;
@@ -300,6 +295,31 @@ impl Plot {
                 hy + ux * 0.6,
                 hx + uy * 0.6,
                 hy - ux * 0.6
+            );
+        }
+        // Every ring's value, over the traces on a white halo so that none
+        // is hidden by them.
+        // The outer ring's value sits where a run's arrow passes when the
+        // run starts near the upward axis: it is left out there (the box
+        // gives the scale).
+        let up_deg = if g.plus_b_right { 0.0 } else { 90.0 };
+        let outer_hidden =
+            arrow_spans.iter().any(|&(a, b)| spans(a, b, up_deg - 2.0, up_deg + 10.0));
+        for k in 0..=(2 * DIVISIONS) {
+            if k == 2 * DIVISIONS && outer_hidden {
+                continue;
+            }
+            let off = k as f64 - DIVISIONS as f64;
+            let r = g.r0 + off * g.div_px;
+            if r <= 0.0 {
+                continue;
+            }
+            let _ = writeln!(
+                s,
+                r##"<text x="{:.1}" y="{:.1}" font-size="11" fill="#555" stroke="white" stroke-width="3" paint-order="stroke">{:+} µm</text>"##,
+                g.cx + 3.0,
+                g.cy - r - 2.0,
+                off * g.scale_um
             );
         }
         s.push_str(&self.info_box(g.scale_um));
@@ -510,6 +530,18 @@ mod tests {
 
     use super::*;
     use crate::plot_data::{MAX_TRACE_POINTS, decimated};
+
+    #[test]
+    fn arcs_meet_where_one_holds_the_others_start() {
+        // An arrow from −16° to +8° passes the zone 358°–10°; one from 30°
+        // to 60° does not; either way round, and across 0°.
+        assert!(spans(-16.0, 8.0, -2.0, 10.0));
+        assert!(spans(8.0, -16.0, 358.0, 370.0));
+        assert!(!spans(30.0, 60.0, -2.0, 10.0));
+        assert!(spans(200.0, 172.0, 178.0, 190.0));
+        assert!(!spans(200.0, 230.0, 178.0, 190.0));
+        assert!(spans(5.0, 6.0, -2.0, 10.0));
+    }
 
     #[test]
     fn decimation_keeps_every_extreme_and_short_traces_whole() {

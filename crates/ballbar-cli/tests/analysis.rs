@@ -162,6 +162,23 @@ fn analyse_bad_input_and_usage() {
 }
 
 #[test]
+fn a_ring_value_under_a_run_arrow_is_left_out() {
+    // The partial ZX arc starts 20° from +Z: its CCW arrow passes the ring
+    // values' column above the centre, so the outer ring's value goes and
+    // the others stay; the XY test's arrows leave every value.
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("p.svg");
+    stdout_of(ballbar().arg("plot").arg(fixture("partial-zx.b5r")).arg("-o").arg(&svg));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("Scale 2 µm/div"), "scale");
+    assert!(!text.contains(">+8 µm<") && text.contains(">+6 µm<") && text.contains(">-8 µm<"));
+    let svg = dir.path().join("q.svg");
+    stdout_of(ballbar().arg("plot").arg(fixture("backlash-x.b5r")).arg("-o").arg(&svg));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("Scale 1 µm/div") && text.contains(">+4 µm<"), "outer value kept");
+}
+
+#[test]
 fn plot_writes_svg_and_png_that_render_and_never_overwrites() {
     let dir = tempfile::tempdir().unwrap();
     let svg = dir.path().join("p.svg");
