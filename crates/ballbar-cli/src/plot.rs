@@ -297,11 +297,10 @@ impl Plot {
                 hy - ux * 0.6
             );
         }
-        // Every ring's value, over the traces on a white halo so that none
-        // is hidden by them.
-        // The outer ring's value sits where a run's arrow passes when the
-        // run starts near the upward axis: it is left out there (the box
-        // gives the scale).
+        // Every ring's value, last, on a white halo so that no trace hides
+        // it; the outer ring's sits where a run's arrow passes when the run
+        // starts near the upward axis, and is left out there (the box gives
+        // the scale).
         let up_deg = if g.plus_b_right { 0.0 } else { 90.0 };
         let outer_hidden =
             arrow_spans.iter().any(|&(a, b)| spans(a, b, up_deg - 2.0, up_deg + 10.0));
