@@ -266,6 +266,11 @@ pub(crate) fn utf8(bytes: &[u8]) -> Result<&str, Error> {
     if bytes.is_empty() {
         return Err(Error::new(ErrorKind::Empty));
     }
+    // simdutf8's check is the fast one; std's pass, where it fails, says
+    // where.
+    if let Ok(text) = simdutf8::basic::from_utf8(bytes) {
+        return Ok(text);
+    }
     std::str::from_utf8(bytes).map_err(|e| {
         let good = e.valid_up_to();
         let text = std::str::from_utf8(&bytes[..good]).unwrap_or("");

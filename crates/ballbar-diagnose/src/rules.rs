@@ -956,15 +956,8 @@ fn tri_lobe(cx: &Context<'_>) -> Vec<Observation> {
     if runs.len() < 2 || !cx.full_circle {
         return vec![];
     }
-    let harmonic = |t: &ballbar_fit::ModelTrace| -> (f64, f64) {
-        let n = t.measured_um.len().max(1) as f64;
-        t.angle_deg.iter().zip(&t.measured_um).fold((0.0, 0.0), |(s, c), (&th, &v)| {
-            let a = 3.0 * th.to_radians();
-            (s + 2.0 * v * a.sin() / n, c + 2.0 * v * a.cos() / n)
-        })
-    };
-    let (s0, c0) = harmonic(runs[0]);
-    let (s1, c1) = harmonic(runs[1]);
+    let (s0, c0) = runs[0].measured_harmonic_um(3);
+    let (s1, c1) = runs[1].measured_harmonic_um(3);
     let diff = (s0 - s1).hypot(c0 - c1);
     vec![Observation {
         axis: None,

@@ -388,6 +388,26 @@ pub struct ModelTrace {
     pub measured_um: Vec<f64>,
 }
 
+impl ModelTrace {
+    /// The measured trace's harmonic of `order` cycles a turn, µm: its
+    /// sine and cosine coefficients over the samples, (2/N)·Σ mᵢ·sin kθᵢ
+    /// and (2/N)·Σ mᵢ·cos kθᵢ (the amplitudes on samples spread evenly
+    /// over whole turns). Both zero for a run without samples.
+    pub fn measured_harmonic_um(&self, order: u32) -> (f64, f64) {
+        let n = self.angle_deg.len().min(self.measured_um.len());
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let k = f64::from(order);
+        let phase: Vec<f64> = self.angle_deg[..n].iter().map(|a| k * a.to_radians()).collect();
+        let (mut sin, mut cos) = (vec![0.0; n], vec![0.0; n]);
+        crate::kernels::sin_cos_slice(&phase, &mut sin, &mut cos);
+        let m = &self.measured_um[..n];
+        let w = 2.0 / n as f64;
+        (w * crate::kernels::dot(m, &sin), w * crate::kernels::dot(m, &cos))
+    }
+}
+
 /// The fit of the error model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
@@ -526,5 +546,42 @@ mod tests {
         assert_eq!(order, [Term::BacklashA, Term::Squareness, Term::ServoMismatch]);
         assert_eq!(fit.term(Term::Drift).map(|t| t.rank), Some(None));
         assert!(fit.term(Term::Sin4Theta).is_none());
+    }
+
+    #[test]
+    fn a_harmonic_of_the_measured_trace_reads_its_amplitudes() {
+        // 2 sin 3θ + 0.5 cos 3θ + 1.5 cos θ on 1 440 samples over a turn:
+        // the third harmonic reads (2, 0.5), the first (0, 1.5), the
+        // second nothing, each as the plain sums read them.
+        let angle_deg: Vec<f64> = (0..1440).map(|i| f64::from(i) * 0.25).collect();
+        let measured_um: Vec<f64> = angle_deg
+            .iter()
+            .map(|a| {
+                let t = a.to_radians();
+                2.0 * (3.0 * t).sin() + 0.5 * (3.0 * t).cos() + 1.5 * t.cos()
+            })
+            .collect();
+        let trace = ModelTrace {
+            direction: Direction::Ccw,
+            model_um: vec![0.0; angle_deg.len()],
+            angle_deg,
+            measured_um,
+        };
+        let plain = |k: f64| {
+            let n = trace.angle_deg.len() as f64;
+            trace.angle_deg.iter().zip(&trace.measured_um).fold((0.0, 0.0), |(s, c), (&a, &v)| {
+                let p = k * a.to_radians();
+                (s + 2.0 * v * p.sin() / n, c + 2.0 * v * p.cos() / n)
+            })
+        };
+        for (order, want) in [(3, (2.0, 0.5)), (1, (0.0, 1.5)), (2, (0.0, 0.0))] {
+            let (s, c) = trace.measured_harmonic_um(order);
+            let (ps, pc) = plain(f64::from(order));
+            assert!((s - want.0).abs() < 1e-12 && (c - want.1).abs() < 1e-12, "{order}: {s} {c}");
+            assert!((s - ps).abs() < 1e-13 && (c - pc).abs() < 1e-13, "{order}: {s} {c}");
+        }
+        let empty =
+            ModelTrace { angle_deg: vec![], model_um: vec![], measured_um: vec![], ..trace };
+        assert_eq!(empty.measured_harmonic_um(3), (0.0, 0.0));
     }
 }
