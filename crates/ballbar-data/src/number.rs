@@ -75,6 +75,64 @@ fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
     Some((if negative { -v } else { v }, i))
 }
 
+/// [`plain_decimal`] for a decimal whose digits and point fit in one
+/// 8-byte word after its sign and end at an ASCII whitespace within it
+/// (`-0.00119 `, the readings' form), read a word at a time: the same
+/// value and length, or `None` for anything else, left to
+/// [`plain_decimal`].
+///
+/// The word's digit bytes are found at once (a byte is a digit when its
+/// xor with `'0'` is below 10), the point's byte is dropped by shifting
+/// the fraction's digits down one byte, and the at most seven digits are
+/// combined by fast_float's eight-digit multiplications (leading zero
+/// digits shifted in). The integer is the one [`plain_decimal`] forms, so
+/// its one division gives the same bits.
+#[inline]
+fn word_decimal(text: &[u8]) -> Option<(f64, usize)> {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    let (negative, s) = match text.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
+    };
+    let bytes: [u8; 8] = text.get(s..s + 8)?.try_into().ok()?;
+    let x = u64::from_le_bytes(bytes) ^ (0x30 * ONES);
+    // The high bit of every byte that is not a digit: its seven low bits
+    // plus 0x76 reach 0x80 from 10 up (no carry leaves a byte), or its own
+    // high bit is set.
+    let not_digit = (((x & (0x7F * ONES)) + 0x76 * ONES) | x) & (0x80 * ONES);
+    if not_digit == 0 {
+        return None;
+    }
+    let first = (not_digit.trailing_zeros() / 8) as usize;
+    // Bytes [0, n) of a word, for n ≤ 7.
+    let low = |n: usize| (1u64 << (8 * n)) - 1;
+    let (end, frac, digits) = if bytes[first] == b'.' {
+        let rest = not_digit & !(0x80u64 << (8 * first));
+        if rest == 0 {
+            return None;
+        }
+        let end = (rest.trailing_zeros() / 8) as usize;
+        let d = (x & low(first)) | ((x >> 8) & low(end - 1) & !low(first));
+        (end, end - first - 1, (d, end - 1))
+    } else {
+        (first, 0, (x & low(first), first))
+    };
+    let (d, n) = digits;
+    if n == 0 || !bytes[end].is_ascii_whitespace() {
+        return None;
+    }
+    // Most significant digit first in the low byte: shifted up so that the
+    // digits are the last n of eight, then fast_float's reduction.
+    let v = d << (8 * (8 - n));
+    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+    let m = ((v & 0x0000_00FF_0000_00FF).wrapping_mul(0x000F_4240_0000_0064))
+        .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(0x0000_2710_0000_0001))
+        >> 32;
+    let v = m as f64 / POW10[frac];
+    Some((if negative { -v } else { v }, s + end))
+}
+
 /// The reference reading of one trimmed number, and the source of every
 /// error.
 fn parse_f64_std(t: &str) -> Result<f64, ErrorKind> {
@@ -118,7 +176,7 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
         };
         // A number ends at a separator or at the end, which is skipped with
         // it (`pos` may then pass the end by one).
-        if let Some((v, n)) = plain_decimal(rest) {
+        if let Some((v, n)) = word_decimal(rest).or_else(|| plain_decimal(rest)) {
             out.push(v);
             pos += n + 1;
             index += 1;
@@ -302,6 +360,15 @@ mod tests {
                 Some((t.parse::<f64>().unwrap().to_bits(), t.len())),
                 "{t}"
             );
+            let spaced = format!("{t} ");
+            let word = word_decimal(spaced.as_bytes()).map(|(v, n)| (v.to_bits(), n));
+            assert_eq!(
+                word,
+                plain_decimal(spaced.as_bytes()).map(|(v, n)| (v.to_bits(), n)),
+                "{t}"
+            );
+            // The readings' own form: one word after the sign.
+            assert!(t.trim_start_matches(['-', '+']).len() > 7 || word.is_some(), "{t}");
             text.push_str(&t);
             text.push(' ');
         }
@@ -359,6 +426,18 @@ mod tests {
         #[test]
         fn numbers_read_as_str_parse_reads_them(text in decimal()) {
             prop_assert_eq!(ours(&text), reference(&text), "{:?}", text);
+        }
+
+        #[test]
+        fn a_word_at_a_time_reads_what_the_plain_reader_reads(
+            bytes in prop::collection::vec(
+                prop::sample::select(b"0123456789.-+ \t\nxe\x80\xff0011223344".to_vec()),
+                0..14,
+            ),
+        ) {
+            let bits = |r: Option<(f64, usize)>| r.map(|(v, n)| (v.to_bits(), n));
+            let word = bits(word_decimal(&bytes));
+            prop_assert!(word.is_none() || word == bits(plain_decimal(&bytes)), "{:?}", bytes);
         }
 
         #[test]
