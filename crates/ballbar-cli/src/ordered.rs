@@ -20,7 +20,9 @@ struct State {
 /// Runs `work` on every item on `jobs` threads and gives each result to
 /// `take` in the items' order, as soon as it and all before it are done.
 /// `take` runs on the calling thread; its first error stops the work (the
-/// items already started are finished and dropped) and is returned.
+/// items already started are finished and dropped) and is returned. One
+/// job runs on the calling thread itself, item after item: no thread to
+/// hand each result over from.
 pub(crate) fn for_each_ordered<T, R, E>(
     items: &[T],
     jobs: usize,
@@ -32,6 +34,9 @@ where
     T: Sync,
     R: Send,
 {
+    if jobs <= 1 {
+        return items.iter().enumerate().try_for_each(|(i, item)| take(i, work(item)));
+    }
     let window = window.max(1);
     let state = Mutex::new(State { next: 0, taken: 0, stopped: false });
     let turn = Condvar::new();
@@ -122,18 +127,39 @@ mod tests {
     #[test]
     fn the_first_error_of_the_taker_stops_the_work() {
         let items: Vec<usize> = (0..10_000).collect();
-        let done = AtomicUsize::new(0);
-        let r = for_each_ordered(
+        for (jobs, most) in [(2, 10 + 4 + 2), (1, 11)] {
+            let done = AtomicUsize::new(0);
+            let r = for_each_ordered(
+                &items,
+                jobs,
+                4,
+                |&i| {
+                    done.fetch_add(1, Ordering::SeqCst);
+                    i
+                },
+                |k, _| if k == 10 { Err(k) } else { Ok(()) },
+            );
+            assert_eq!(r, Err(10));
+            assert!(done.load(Ordering::SeqCst) <= most, "{jobs}: {}", done.load(Ordering::SeqCst));
+        }
+    }
+
+    #[test]
+    fn one_job_works_on_the_calling_thread_in_order() {
+        let items: Vec<usize> = (0..50).collect();
+        let caller = std::thread::current().id();
+        let mut seen = Vec::new();
+        for_each_ordered(
             &items,
-            2,
-            4,
-            |&i| {
-                done.fetch_add(1, Ordering::SeqCst);
-                i
+            1,
+            8,
+            |&i| (i * 3, std::thread::current().id() == caller),
+            |k, r| {
+                seen.push((k, r));
+                Ok::<(), ()>(())
             },
-            |k, _| if k == 10 { Err(k) } else { Ok(()) },
-        );
-        assert_eq!(r, Err(10));
-        assert!(done.load(Ordering::SeqCst) <= 10 + 4 + 2, "{}", done.load(Ordering::SeqCst));
+        )
+        .unwrap();
+        assert_eq!(seen, (0..50).map(|i| (i, (i * 3, true))).collect::<Vec<_>>());
     }
 }
