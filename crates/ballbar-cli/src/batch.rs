@@ -141,16 +141,17 @@ fn row_of(
 }
 
 /// The analysis of a test by the plan of the last geometry analysed on
-/// this thread, made anew for a test of another: a batch from one machine
-/// shares its geometry, whose columns and their factor are then made once.
-/// (A plan's analysis is the analysis, bit for bit, and so are its errors:
-/// the plan is made as `analyse` makes it.)
+/// this thread, made anew for a test of another or for another
+/// configuration (the plan outlives a batch on the command's own thread):
+/// a batch from one machine shares its geometry, whose columns and their
+/// factor are then made once. (A plan's analysis is the analysis, bit for
+/// bit, and so are its errors: the plan is made as `analyse` makes it.)
 fn planned_analysis(test: &Test, config: &AnalysisConfig) -> Result<Analysis, FitError> {
     thread_local! {
         static PLAN: RefCell<Option<AnalysisPlan>> = const { RefCell::new(None) };
     }
     PLAN.with_borrow_mut(|plan| {
-        if let Some(p) = plan.as_ref() {
+        if let Some(p) = plan.as_ref().filter(|p| p.config() == config) {
             match p.analyse(test) {
                 Err(FitError::PlanMismatch) => {}
                 done => return done,
@@ -289,4 +290,30 @@ pub(crate) fn run(
         f.commit()?;
     }
     failed.result()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_kept_on_the_thread_serves_only_its_configuration() {
+        // The same geometry under another configuration: the plan kept
+        // from the first is not used for the second, whose analysis is
+        // `analyse`'s under its own configuration.
+        let s = ballbar_sim::scenario("squareness").unwrap();
+        let test = ballbar_sim::simulate(&s.machine, &s.test).unwrap();
+        let first = AnalysisConfig::default();
+        let other = AnalysisConfig {
+            exclude: vec![ballbar_fit::Term::Squareness],
+            ..AnalysisConfig::default()
+        };
+        assert_eq!(
+            planned_analysis(&test, &first).unwrap(),
+            ballbar_fit::analyse(&test, &first).unwrap()
+        );
+        let got = planned_analysis(&test, &other).unwrap();
+        assert_eq!(got, ballbar_fit::analyse(&test, &other).unwrap());
+        assert_ne!(got, ballbar_fit::analyse(&test, &first).unwrap());
+    }
 }

@@ -1,10 +1,11 @@
 //! Numbers as the `.b5r` files write them (`100`, `-0.00119`, `+0.05212`),
 //! one to an element or as whitespace-separated readings.
 //!
-//! A decimal that fits one 8-byte word after its sign (`-0.00119`, the
-//! readings' form) is read a word at a time ([`word_decimal`]), other plain
-//! decimals of at most 19 digits by Clinger's fast path ([`plain_decimal`]),
-//! both with the same one division; other decimal text by
+//! Of the readings, a decimal that fits one 8-byte word after its sign
+//! (`-0.00119`, their form) is read a word at a time ([`word_decimal`]);
+//! other plain decimals of at most 19 digits, and every number of its own
+//! element, by Clinger's fast path ([`plain_decimal`]), with the same one
+//! division; other decimal text by
 //! fast-float2, which, like `str::parse`, gives the `f64` nearest to the
 //! decimal value. Whatever it does not take whole and
 //! finite (an error, `inf`, `NaN`, an overflow, text around the number) is

@@ -59,6 +59,11 @@ impl AnalysisPlan {
         AnalysisPlan::of_runs(test, config, &run_points(test, &mut Vec::new())?.0)
     }
 
+    /// The configuration the plan analyses with.
+    pub fn config(&self) -> &AnalysisConfig {
+        &self.config
+    }
+
     /// [`AnalysisPlan::new`] for the test's runs already read.
     pub(super) fn of_runs(
         test: &Test,
