@@ -2,8 +2,9 @@
 //! one to an element or as whitespace-separated readings.
 //!
 //! Of the readings, a decimal that fits one 8-byte word after its sign
-//! (`-0.00119`, their form) is read a word at a time ([`word_decimal`]);
-//! other plain decimals of at most 19 digits, and every number of its own
+//! (`-0.00119`, their form) is read a word at a time, checked at once
+//! against the layout of the reading before it ([`Layout`]); other plain
+//! decimals of at most 19 digits, and every number of its own
 //! element, by Clinger's fast path ([`plain_decimal`]), with the same one
 //! division; other decimal text by
 //! fast-float2, which, like `str::parse`, gives the `f64` nearest to the
@@ -82,58 +83,182 @@ fn plain_decimal(text: &[u8]) -> Option<(f64, usize)> {
 /// 8-byte word after its sign and end at an ASCII whitespace within it
 /// (`-0.00119 `, the readings' form), read a word at a time: the same
 /// value and length, or `None` for anything else, left to
-/// [`plain_decimal`].
-///
-/// The word's digit bytes are found at once (a byte is a digit when its
-/// xor with `'0'` is below 10), the point's byte is dropped by shifting
-/// the fraction's digits down one byte, and the at most seven digits are
-/// combined by fast_float's eight-digit multiplications (leading zero
-/// digits shifted in). The integer is the one [`plain_decimal`] forms, so
-/// its one division gives the same bits.
-#[inline]
+/// [`plain_decimal`]. It is [`Layout::read`] under the layout of its own
+/// word. (The readings keep the layout from one reading to the next.)
+#[cfg(test)]
 fn word_decimal(text: &[u8]) -> Option<(f64, usize)> {
-    const ONES: u64 = 0x0101_0101_0101_0101;
-    let (negative, s) = match text.first() {
+    Layout::of(text)?.read(text)
+}
+
+/// The sign of a number at the start of `text`, and its length.
+#[inline(always)]
+fn sign(text: &[u8]) -> (bool, usize) {
+    match text.first() {
         Some(b'-') => (true, 1),
         Some(b'+') => (false, 1),
         _ => (false, 0),
-    };
-    let bytes: [u8; 8] = text.get(s..s + 8)?.try_into().ok()?;
-    let x = u64::from_le_bytes(bytes) ^ (0x30 * ONES);
-    // The high bit of every byte that is not a digit: its seven low bits
-    // plus 0x76 reach 0x80 from 10 up (no carry leaves a byte), or its own
-    // high bit is set.
-    let not_digit = (((x & (0x7F * ONES)) + 0x76 * ONES) | x) & (0x80 * ONES);
-    if not_digit == 0 {
-        return None;
     }
-    let first = (not_digit.trailing_zeros() / 8) as usize;
-    // Bytes [0, n) of a word, for n ≤ 7.
-    let low = |n: usize| (1u64 << (8 * n)) - 1;
-    let (end, frac, digits) = if bytes[first] == b'.' {
-        let rest = not_digit & !(0x80u64 << (8 * first));
-        if rest == 0 {
+}
+
+const ONES: u64 = 0x0101_0101_0101_0101;
+
+/// The word of the 8 bytes after a number's sign, its bytes xor `'0'`
+/// (a digit's byte is then its value).
+#[inline(always)]
+fn word_at(text: &[u8], s: usize) -> Option<([u8; 8], u64)> {
+    let bytes: [u8; 8] = text.get(s..s + 8)?.try_into().ok()?;
+    Some((bytes, u64::from_le_bytes(bytes) ^ (0x30 * ONES)))
+}
+
+/// The high bit of every byte of `x` (a word xor `'0'`) that is not a
+/// digit: its seven low bits plus 0x76 reach 0x80 from 10 up (no carry
+/// leaves a byte), or its own high bit is set.
+#[inline(always)]
+fn not_digit(x: u64) -> u64 {
+    (((x & (0x7F * ONES)) + 0x76 * ONES) | x) & (0x80 * ONES)
+}
+
+/// Where the point and the separator stand in the word after a decimal's
+/// sign (`D.DDDDD ` has its point at byte 1, its separator at byte 7),
+/// with the masks that read a decimal of that layout: the readings of a
+/// file share one, so [`parse_readings`] finds it once ([`Layout::of`])
+/// and checks each reading against it at once ([`Layout::read`]), not
+/// byte by byte.
+///
+/// The point's byte is dropped by shifting the fraction's digits down one
+/// byte, and the at most seven digits are combined by fast_float's
+/// eight-digit multiplications (leading zero digits shifted in). The
+/// integer is the one [`plain_decimal`] forms, so its one division gives
+/// the same bits.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    /// The separator's byte.
+    end: usize,
+    /// Bytes `0..=end` of the word, and the non-digits [`not_digit`]
+    /// marks there: the point's byte (if any) and the separator's.
+    span: u64,
+    marks: u64,
+    /// The point's byte and its value xor `'0'` (both zero without one).
+    point_mask: u64,
+    point_bits: u64,
+    /// The integer digits' bytes and (shifted down one) the fraction's.
+    int: u64,
+    frac: u64,
+    /// Shifts the n digits to the last n bytes of eight.
+    shift: u32,
+    /// 10 to the number of fraction digits.
+    pow: f64,
+}
+
+impl Layout {
+    /// The layout of the decimal at the start of `text`, where it is one
+    /// [`Layout::read`] takes: digits, at most one point, at least one
+    /// digit, and an ASCII whitespace, within the word after the sign.
+    #[inline]
+    fn of(text: &[u8]) -> Option<Layout> {
+        let (_, s) = sign(text);
+        let (bytes, x) = word_at(text, s)?;
+        let marked = not_digit(x);
+        if marked == 0 {
             return None;
         }
-        let end = (rest.trailing_zeros() / 8) as usize;
-        let d = (x & low(first)) | ((x >> 8) & low(end - 1) & !low(first));
-        (end, end - first - 1, (d, end - 1))
-    } else {
-        (first, 0, (x & low(first), first))
-    };
-    let (d, n) = digits;
-    if n == 0 || !bytes[end].is_ascii_whitespace() {
-        return None;
+        let first = (marked.trailing_zeros() / 8) as usize;
+        // Bytes [0, n) of a word, for n ≤ 7.
+        let low = |n: usize| (1u64 << (8 * n)) - 1;
+        let layout = |end: usize, point: Option<usize>| {
+            let mark = |at: usize| 0x80u64 << (8 * at);
+            let (n, point_mask, point_bits, int, frac, frac_digits) = match point {
+                Some(p) => {
+                    let (mask, bits) = (0xFFu64 << (8 * p), u64::from(b'.' ^ 0x30) << (8 * p));
+                    (end - 1, mask, bits, low(p), low(end - 1) & !low(p), end - p - 1)
+                }
+                None => (end, 0, 0, low(end), 0, 0),
+            };
+            (n > 0 && bytes[end].is_ascii_whitespace()).then(|| Layout {
+                end,
+                span: u64::MAX >> (8 * (7 - end)),
+                marks: mark(end) | point.map_or(0, mark),
+                point_mask,
+                point_bits,
+                int,
+                frac,
+                shift: (8 * (8 - n)) as u32,
+                pow: POW10[frac_digits],
+            })
+        };
+        if bytes[first] == b'.' {
+            let rest = marked & !(0x80u64 << (8 * first));
+            if rest == 0 {
+                return None;
+            }
+            layout((rest.trailing_zeros() / 8) as usize, Some(first))
+        } else {
+            layout(first, None)
+        }
     }
-    // Most significant digit first in the low byte: shifted up so that the
-    // digits are the last n of eight, then fast_float's reduction.
-    let v = d << (8 * (8 - n));
-    let v = v.wrapping_mul(10).wrapping_add(v >> 8);
-    let m = ((v & 0x0000_00FF_0000_00FF).wrapping_mul(0x000F_4240_0000_0064))
-        .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(0x0000_2710_0000_0001))
-        >> 32;
-    let v = m as f64 / POW10[frac];
-    Some((if negative { -v } else { v }, s + end))
+
+    /// The decimal at the start of `text` if it has this layout: its value
+    /// and length (its separator not counted), as [`plain_decimal`] gives
+    /// them; `None` for any other text.
+    #[inline(always)]
+    fn read(&self, text: &[u8]) -> Option<(f64, usize)> {
+        let (negative, s) = sign(text);
+        let (_, x) = word_at(text, s)?;
+        self.decode(negative, s, x)
+    }
+
+    /// [`Layout::read`] of the nine bytes `c` (a sign and its word, or a
+    /// word and a byte after it), the word chosen without a branch.
+    #[inline(always)]
+    fn read_nine(&self, c: &[u8; 9]) -> Option<(f64, usize)> {
+        let (negative, s) = sign(c);
+        let [w0, w1] = [0, 1].map(|at| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(&c[at..at + 8]);
+            u64::from_le_bytes(w)
+        });
+        let x = if s == 1 { w1 } else { w0 } ^ (0x30 * ONES);
+        self.decode(negative, s, x)
+    }
+
+    /// The readings of this layout that follow one another from
+    /// `bytes[pos..]`, each after one separator, pushed to `out`: the
+    /// position after the last one's separator, and how many were read.
+    /// It stops at anything else, and nine bytes before the end.
+    #[inline]
+    fn run(&self, bytes: &[u8], mut pos: usize, out: &mut Vec<f64>) -> (usize, usize) {
+        let mut count = 0;
+        while let Some(c) = bytes.get(pos..pos + 9).and_then(|c| <&[u8; 9]>::try_from(c).ok())
+            && let Some((v, n)) = self.read_nine(c)
+        {
+            out.push(v);
+            pos += n + 1;
+            count += 1;
+        }
+        (pos, count)
+    }
+
+    /// The decimal of the word `x` (xor `'0'`) after a sign of length `s`,
+    /// if it has this layout.
+    #[inline(always)]
+    fn decode(&self, negative: bool, s: usize, x: u64) -> Option<(f64, usize)> {
+        let separator = ((x >> (8 * (self.end & 7))) as u8) ^ 0x30;
+        if not_digit(x) & self.span != self.marks
+            || x & self.point_mask != self.point_bits
+            || !separator.is_ascii_whitespace()
+        {
+            return None;
+        }
+        // Most significant digit first in the low byte: shifted up so that
+        // the digits are the last n of eight, then fast_float's reduction.
+        let v = ((x & self.int) | ((x >> 8) & self.frac)) << self.shift;
+        let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+        let m = ((v & 0x0000_00FF_0000_00FF).wrapping_mul(0x000F_4240_0000_0064))
+            .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(0x0000_2710_0000_0001))
+            >> 32;
+        let v = m as f64 / self.pow;
+        Some((if negative { -v } else { v }, s + self.end))
+    }
 }
 
 /// The reference reading of one trimmed number, and the source of every
@@ -170,6 +295,9 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
     let bytes = text.as_bytes();
     let mut pos = 0;
     let mut index = 0;
+    // The layout of the last reading read a word at a time: the next ones
+    // are checked against it before any other reading is tried.
+    let mut layout: Option<Layout> = None;
     loop {
         while bytes.get(pos).is_some_and(u8::is_ascii_whitespace) {
             pos += 1;
@@ -179,7 +307,18 @@ pub(crate) fn parse_readings(text: &str, out: &mut Vec<f64>) -> Result<(), BadRe
         };
         // A number ends at a separator or at the end, which is skipped with
         // it (`pos` may then pass the end by one).
-        if let Some((v, n)) = word_decimal(rest).or_else(|| plain_decimal(rest)) {
+        if let Some(l) = &layout {
+            let (after, count) = l.run(bytes, pos, out);
+            if count > 0 {
+                (pos, index) = (after, index + count);
+                continue;
+            }
+        }
+        let word = Layout::of(rest).and_then(|l| {
+            layout = Some(l);
+            l.read(rest)
+        });
+        if let Some((v, n)) = word.or_else(|| plain_decimal(rest)) {
             out.push(v);
             pos += n + 1;
             index += 1;
@@ -423,6 +562,30 @@ mod tests {
         )
     }
 
+    /// A reading of the files' kind (a sign or none, a few digits with a
+    /// point or none, a separator, the next reading's start), now and then
+    /// with one byte replaced by another that may or may not belong.
+    fn reading() -> impl Strategy<Value = Vec<u8>> {
+        let sign = prop::sample::select(vec!["", "", "-", "+"]);
+        let point = prop::sample::select(vec!["", ".", ".", "."]);
+        let sep = prop::sample::select(vec![" ", " ", "\n", "\t", "x", ""]);
+        let swap = prop::sample::select(b"0123456789.-+ \tx\x80".to_vec());
+        (sign, "[0-9]{0,4}", point, "[0-9]{0,6}", sep, "[-0-9 ]{0,3}", any::<prop::sample::Index>())
+            .prop_flat_map(move |(s, a, p, b, e, after, at)| {
+                let text = format!("{s}{a}{p}{b}{e}{after}").into_bytes();
+                (Just(text), Just(at), prop::option::weighted(0.3, swap.clone()))
+            })
+            .prop_map(|(mut text, at, swap)| {
+                if let Some(c) = swap
+                    && !text.is_empty()
+                {
+                    let i = at.index(text.len());
+                    text[i] = c;
+                }
+                text
+            })
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(4000))]
 
@@ -441,6 +604,20 @@ mod tests {
             let bits = |r: Option<(f64, usize)>| r.map(|(v, n)| (v.to_bits(), n));
             let word = bits(word_decimal(&bytes));
             prop_assert!(word.is_none() || word == bits(plain_decimal(&bytes)), "{:?}", bytes);
+        }
+
+        #[test]
+        fn another_readings_layout_reads_what_the_plain_reader_reads(
+            (first, next) in (reading(), reading()),
+        ) {
+            // The layout of one text, kept, and checked against another
+            // (in the readings, the next reading).
+            let bits = |r: Option<(f64, usize)>| r.map(|(v, n)| (v.to_bits(), n));
+            if let Some(layout) = Layout::of(&first) {
+                let read = bits(layout.read(&next));
+                prop_assert!(read.is_none() || read == bits(plain_decimal(&next)), "{:?} {:?}", first, next);
+                prop_assert_eq!(bits(layout.read(&first)), bits(plain_decimal(&first)), "{:?}", first);
+            }
         }
 
         #[test]

@@ -298,24 +298,9 @@ fn add_element<'d>(
     }
     let name = lent(doc, s.name().into_inner());
     let first_attr = tree.attrs.len();
-    for a in s.attributes() {
-        let a = a.map_err(|e| not_xml(doc, before, &e.to_string()))?;
-        let value = a
-            .normalized_value(quick_xml::XmlVersion::Implicit1_0)
-            .map_err(|e| not_xml(doc, before, &e.to_string()))?;
-        let value = match value {
-            Cow::Borrowed(v) => {
-                if !plain {
-                    check_chars(doc, before, v)?;
-                }
-                lent(doc, v)
-            }
-            Cow::Owned(v) => {
-                check_chars(doc, before, &v)?;
-                Cow::Owned(v)
-            }
-        };
-        tree.attrs.push((lent(doc, a.key.into_inner()), value));
+    if !(plain && plain_attributes(doc, s.attributes_raw(), &mut tree.attrs)) {
+        tree.attrs.truncate(first_attr);
+        quick_attributes(doc, plain, s, before, &mut tree.attrs)?;
     }
     count(doc, before, nodes, tree.attrs.len() - first_attr, open.len() + 1)?;
     // Within MAX_NODES, so every index fits.
@@ -337,6 +322,103 @@ fn add_element<'d>(
         parent.last_child = index;
     }
     Ok(index)
+}
+
+/// The attributes of a start tag as quick-xml reads them: each checked
+/// (quotes, duplicates), its value normalised and its references
+/// resolved, pushed to `attrs`.
+fn quick_attributes<'d>(
+    doc: &'d str,
+    plain: bool,
+    s: &quick_xml::events::BytesStart<'d>,
+    before: usize,
+    attrs: &mut Vec<(Cow<'d, str>, Cow<'d, str>)>,
+) -> Result<(), Error> {
+    for a in s.attributes() {
+        let a = a.map_err(|e| not_xml(doc, before, &e.to_string()))?;
+        let value = a
+            .normalized_value(quick_xml::XmlVersion::Implicit1_0)
+            .map_err(|e| not_xml(doc, before, &e.to_string()))?;
+        let value = match value {
+            Cow::Borrowed(v) => {
+                if !plain {
+                    check_chars(doc, before, v)?;
+                }
+                lent(doc, v)
+            }
+            Cow::Owned(v) => {
+                check_chars(doc, before, &v)?;
+                Cow::Owned(v)
+            }
+        };
+        attrs.push((lent(doc, a.key.into_inner()), value));
+    }
+    Ok(())
+}
+
+/// The most attributes of one tag [`plain_attributes`] reads.
+const PLAIN_ATTRIBUTES: usize = 8;
+
+/// The attributes `raw` (a start tag's text after its name, in `doc`) of
+/// the plainest form, `name="value"` after one or more spaces, pushed to
+/// `attrs` as quick-xml reads them: ASCII names, values without a
+/// reference, a line end, a tab or a `<` (so that normalising leaves them
+/// as they are), no name twice, at most [`PLAIN_ATTRIBUTES`]. `false` for
+/// anything else, whose attributes are left to [`quick_attributes`], the
+/// attributes pushed so far still in `attrs`.
+fn plain_attributes<'d>(
+    doc: &'d str,
+    raw: &str,
+    attrs: &mut Vec<(Cow<'d, str>, Cow<'d, str>)>,
+) -> bool {
+    let first = attrs.len();
+    let Some(at) = (raw.as_ptr() as usize).checked_sub(doc.as_ptr() as usize) else {
+        return false;
+    };
+    let Some(raw) = doc.get(at..at.saturating_add(raw.len())) else {
+        return false;
+    };
+    let b = raw.as_bytes();
+    let is_space = |c: u8| matches!(c, b' ' | b'\t' | b'\n' | b'\r');
+    let is_name = |c: u8| c.is_ascii_alphanumeric() || matches!(c, b'_' | b':' | b'-' | b'.');
+    let mut i = 0;
+    loop {
+        let spaced = i;
+        while b.get(i).copied().is_some_and(is_space) {
+            i += 1;
+        }
+        if i == b.len() {
+            return true;
+        }
+        let key = i;
+        while b.get(i).copied().is_some_and(is_name) {
+            i += 1;
+        }
+        // A name starts with a letter, '_' or ':', after a space.
+        let starts = b[key].is_ascii_alphabetic() || matches!(b[key], b'_' | b':');
+        if i == spaced || !starts || b.get(i) != Some(&b'=') || b.get(i + 1) != Some(&b'"') {
+            return false;
+        }
+        let value = i + 2;
+        let Some(len) = b[value..].iter().position(|&c| c == b'"') else {
+            return false;
+        };
+        let v = &b[value..value + len];
+        if v.iter().any(|&c| matches!(c, b'&' | b'<' | b'\t' | b'\n' | b'\r')) {
+            return false;
+        }
+        // (Every end is at an ASCII byte, so on a character boundary.)
+        let (k, v) = (&raw[key..i], &raw[value..value + len]);
+        // (A tag of many attributes is left to quick-xml, whose check for
+        // a name twice does not grow with the square of their number.)
+        if attrs.len() - first >= PLAIN_ATTRIBUTES
+            || attrs[first..].iter().any(|(seen, _)| seen == k)
+        {
+            return false;
+        }
+        attrs.push((Cow::Borrowed(k), Cow::Borrowed(v)));
+        i = value + len + 1;
+    }
 }
 
 /// `part` with the document's lifetime. The reader lends its events pieces
@@ -493,5 +575,44 @@ mod tests {
         // One piece of literal text is the document's own bytes.
         assert_eq!(e.text().as_ptr(), doc[e.text_start()..].as_ptr());
         assert!(a.child("F").is_none());
+    }
+
+    /// A start tag's attributes, near the plain form: names with a byte
+    /// now and then that does not belong, spaces or none, quotes of either
+    /// kind, values with references, line ends and tabs, a name twice.
+    fn tag() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        let name =
+            prop::sample::select(vec!["A", "NAME", "DT", "x:y", "_a.b-c", "1a", "-a", "é", "A"]);
+        let eq = prop::sample::select(vec!["=", "=", "=", " = ", ""]);
+        let quote = prop::sample::select(vec!["\"", "\"", "\"", "'"]);
+        let value = "[a-z0-9 .<&;\t\n\r-]{0,6}";
+        let space = prop::sample::select(vec![" ", " ", "  ", "\n ", "\t", ""]);
+        let attr = (space, name, eq, quote, value)
+            .prop_map(|(s, n, e, q, v)| format!("{s}{n}{e}{q}{v}{q}"));
+        let end = prop::sample::select(vec![">", "/>", " >", " />"]);
+        (prop::collection::vec(attr, 0..4), end).prop_map(|(attrs, end)| {
+            format!("<E{}{end}</E>", attrs.concat()).replace("/></E>", "/>")
+        })
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+
+        #[test]
+        fn plain_attributes_are_those_quick_xml_reads(doc in tag()) {
+            // Where the plain reader takes a tag's attributes, they are
+            // quick-xml's, and the tree is the same as without it.
+            let mut reader = Reader::from_str(&doc);
+            let Ok(Event::Start(s) | Event::Empty(s)) = reader.read_event() else {
+                return Ok(());
+            };
+            let (mut plain, mut quick) = (Vec::new(), Vec::new());
+            let quick_ok = quick_attributes(&doc, true, &s, 0, &mut quick).is_ok();
+            if plain_attributes(&doc, s.attributes_raw(), &mut plain) {
+                proptest::prop_assert!(quick_ok, "{:?}", doc);
+                proptest::prop_assert_eq!(&plain, &quick, "{:?}", doc);
+            }
+        }
     }
 }
