@@ -6,8 +6,9 @@
 //! not be analysed.
 //!
 //! The rows are ordered by machine, plane and date: a first pass reads
-//! each file for its key alone (of a `.b5r` only the head that holds it,
-//! `b5r::key_from_slice`). The second analyses them in parallel and
+//! each file for its key alone (of a `.b5r` only the first 16 KiB, where
+//! Renishaw's files hold it, `b5r::key_from_head`; the whole file where
+//! they do not). The second analyses them in parallel and
 //! writes each row as soon as it and all before it are done, with a
 //! bounded number waiting (`ordered.rs`): memory does not grow with the
 //! number of files, and a summary file is written beside its name and
@@ -96,10 +97,17 @@ fn order_of(f: &Path, csv: &crate::CsvArgs) -> Order {
     if is_std(f) {
         return unknown();
     }
-    // Of a .b5r only the head that holds the key is parsed.
+    // Of a .b5r only the head that holds the key is read and parsed; the
+    // whole file where the head does not hold it.
     let read = || match ballbar_data::Format::from_extension(f) {
-        Some(ballbar_data::Format::B5r) => crate::files::read_input(f)
-            .and_then(|bytes| ballbar_data::b5r::key_from_slice(&bytes).map_err(input)),
+        Some(ballbar_data::Format::B5r) => {
+            let head = crate::files::read_head(f, ballbar_data::b5r::KEY_HEAD_BYTES);
+            match head.ok().and_then(|h| ballbar_data::b5r::key_from_head(&h)) {
+                Some(key) => Ok(key),
+                None => crate::files::read_input(f)
+                    .and_then(|bytes| ballbar_data::b5r::key_from_slice(&bytes).map_err(input)),
+            }
+        }
         _ => crate::read_test(f, csv).map(|t| ballbar_data::b5r::Key::of(&t)),
     };
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(read));

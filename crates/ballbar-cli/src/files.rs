@@ -128,6 +128,19 @@ pub(crate) fn read_input(path: &Path) -> Result<Vec<u8>, Failure> {
     ballbar_data::read_file_bounded(path, limits).map_err(hint)
 }
 
+/// The first `n` bytes of a regular file (all of it where it is shorter),
+/// for a look at its head before [`read_input`] reads it whole.
+pub(crate) fn read_head(path: &Path, n: usize) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    // Not a pipe or a device, whose read could wait for ever.
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    let mut head = Vec::with_capacity(n);
+    std::fs::File::open(path)?.take(n as u64).read_to_end(&mut head)?;
+    Ok(head)
+}
+
 /// Reads a text input (tolerances, drive files): UTF-8, within the limit.
 pub(crate) fn read_text(path: &Path) -> Result<String, Failure> {
     String::from_utf8(read_input(path)?)

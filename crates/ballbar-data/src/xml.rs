@@ -192,7 +192,13 @@ pub(crate) fn parse_until<'d>(
     }
     let mut reader = Reader::from_str(doc);
     reader.config_mut().check_end_names = true;
-    let mut tree = Tree { nodes: Vec::new(), attrs: Vec::new() };
+    // Renishaw's documents hold a few hundred elements and attributes:
+    // room for them up front, not grown by doubling (an element takes four
+    // bytes at least, an attribute five).
+    let mut tree = Tree {
+        nodes: Vec::with_capacity((doc.len() / 4).min(256)),
+        attrs: Vec::with_capacity((doc.len() / 5).min(512)),
+    };
     let mut open: Vec<Open> = Vec::new();
     let mut nodes = 0usize;
     // One pass over the whole document clears all its literal text and

@@ -773,15 +773,16 @@ fn stick_slip(cx: &Context<'_>) -> Vec<Observation> {
 fn vibration(cx: &Context<'_>) -> Vec<Observation> {
     // A robust scale of the residual, so that a few unmodelled spikes do
     // not pass for vibration: 1.4826 × the median absolute residual.
-    let mut r: Vec<f64> =
-        cx.residuals().iter().flat_map(|(_, v)| v.iter().map(|(_, x)| x.abs())).collect();
+    // Of values without a sign, the total order is that of their bits.
+    let mut r: Vec<u64> =
+        cx.residuals().iter().flat_map(|(_, v)| v.iter().map(|(_, x)| x.abs().to_bits())).collect();
     if r.is_empty() {
         return vec![];
     }
     // The middle element in the total order: the sorted vector's, without
     // the sort.
     let mid = r.len() / 2;
-    let robust = 1.4826 * *r.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let robust = 1.4826 * f64::from_bits(*r.select_nth_unstable(mid).1);
     vec![Observation {
         axis: None,
         values: vec![
@@ -833,6 +834,11 @@ fn changeover(cx: &Context<'_>) -> Vec<Observation> {
         for &(th, v) in run {
             // θ is within [0°, 360°], so the wrap is a subtraction.
             let k = ((th / 90.0) as usize).min(3);
+            // Most samples lie far from their diagonal: the plain distance,
+            // within 10⁻¹² of `rel`, leaves them out before `rel` is formed.
+            if (th - DIAGONALS_DEG[k]).abs() > 5.001 {
+                continue;
+            }
             let rel = wrap_deg(th - DIAGONALS_DEG[k] + 540.0) - 180.0;
             if (-5.0..=-0.5).contains(&rel) {
                 sides[k][0].push((rel, v));

@@ -80,9 +80,9 @@ impl Key {
     }
 }
 
-/// How much of a file [`key_from_slice`] tries first: Renishaw's files
-/// give their key within their first few kilobytes.
-const KEY_HEAD_BYTES: usize = 16 * 1024;
+/// How much of a file [`key_from_slice`] tries first ([`key_from_head`]):
+/// Renishaw's files give their key within their first few kilobytes.
+pub const KEY_HEAD_BYTES: usize = 16 * 1024;
 
 /// Reads a `.b5r` document's [`Key`] from as much of it as holds the key:
 /// up to the end of the first of the root's `TEST_SPEC`, `MACHINE_TESTED`
@@ -97,12 +97,22 @@ pub fn key_from_slice(bytes: &[u8]) -> Result<Key, Error> {
     // The head alone is checked as UTF-8 and parsed first; a head that
     // does not hold the whole key (or does not read) leaves it to the
     // whole file, which gives the same key or the error.
-    if let Some(head) = bytes.get(..KEY_HEAD_BYTES).and_then(utf8_prefix)
-        && let Ok((key, true)) = read::read_key(head)
-    {
+    if let Some(key) = key_from_head(bytes) {
         return Ok(key);
     }
     read::read_key(crate::utf8(bytes)?).map(|(key, _)| key)
+}
+
+/// The [`Key`] that [`key_from_slice`] reads from a whole file, read from
+/// its first [`KEY_HEAD_BYTES`] alone (`bytes` may be the whole file or
+/// those bytes of it), or `None` where they do not hold it whole or the
+/// file is shorter: then only the whole file tells the key or the error.
+pub fn key_from_head(bytes: &[u8]) -> Option<Key> {
+    let head = bytes.get(..KEY_HEAD_BYTES).and_then(utf8_prefix)?;
+    match read::read_key(head) {
+        Ok((key, true)) => Some(key),
+        _ => None,
+    }
 }
 
 /// The longest prefix of the bytes that is UTF-8, when what follows it is
@@ -219,6 +229,14 @@ mod tests {
             assert_eq!(key.machine, "Mill <3> & \"4\"");
             assert_eq!(key.test_plane, TestPlane::Yz);
             assert_eq!(key.date_started.map(|d| d.date.day), Some(29));
+            // The file's first KEY_HEAD_BYTES alone give it where it is that
+            // long; a shorter file is left to the whole read.
+            let head = &text.as_bytes()[..KEY_HEAD_BYTES.min(text.len())];
+            let from_head = key_from_head(head);
+            assert_eq!(from_head.is_some(), text.len() >= KEY_HEAD_BYTES, "{readings}");
+            if let Some(k) = from_head {
+                assert_eq!(k, Key::of(&from_str(&text).unwrap()));
+            }
         }
         // A key element after the readings (or none) is read from the whole
         // file, well past the head tried first.
@@ -234,6 +252,7 @@ mod tests {
                 && late.find("<MACHINE_TESTED").unwrap() > KEY_HEAD_BYTES
         );
         key_is_the_read_tests(&late);
+        assert_eq!(key_from_head(&late.as_bytes()[..KEY_HEAD_BYTES]), None);
         let none = text.replacen(&moved, "", 1);
         key_is_the_read_tests(&none);
         assert_eq!(key_from_slice(none.as_bytes()).unwrap().machine, "");

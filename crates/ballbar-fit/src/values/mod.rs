@@ -87,7 +87,7 @@ pub(crate) fn error_values(
         let h = v(p)?;
         Some(match shape.spike[axis] {
             SpikeShape::Decay { .. } => h,
-            SpikeShape::Stick { .. } => h.scale(col(p)?.iter().copied().fold(0.0, f64::max)),
+            SpikeShape::Stick { .. } => h.scale(col(p)?.max_or_zero()),
         })
     };
     let fitted_cyclic = |axis: Axis| {

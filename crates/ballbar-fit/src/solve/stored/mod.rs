@@ -302,6 +302,17 @@ impl Stored {
         delta.iter().map(|&(i, d)| d * value(i, &mut b)).sum::<f64>()
     }
 
+    /// The largest value, zero where none is larger (the column is zero
+    /// off its support): `iter().fold(0.0, f64::max)` over its kept pieces
+    /// alone, by the vectorised kernel.
+    pub(crate) fn max_or_zero(&self) -> f64 {
+        let mut top = 0.0f64;
+        for &(lo, hi) in self.sup() {
+            self.for_pieces(lo, hi, |_, v| top = top.max(crate::kernels::min_max(v).1));
+        }
+        top
+    }
+
     /// Samples at a tenth of the column's peak or more, counted up to
     /// `enough` ([`crate::identify::support`]), over its kept pieces.
     pub(crate) fn support_up_to(&self, enough: usize) -> usize {
@@ -388,6 +399,10 @@ mod tests {
                     assert_eq!(got.to_bits(), dot(&v[a..b], &y[a..b]).to_bits(), "{a}..{b}");
                 }
                 assert!(stored.iter().zip(&v).all(|(a, b)| a.to_bits() == b.to_bits()));
+                let top = v.iter().copied().fold(0.0, f64::max);
+                assert_eq!(stored.max_or_zero().to_bits(), top.to_bits(), "{n} {lo}");
+                let negated = Stored::from_vec(v.iter().map(|x| -x).collect());
+                assert_eq!(negated.max_or_zero().to_bits(), 0, "{n} {lo}");
                 assert_eq!(stored.to_vec(), v);
                 // Any range reads as a slice, within one block or not.
                 for (a, b) in [(0, n), (n / 3, n / 2 + 1), (lo.min(n), n)] {

@@ -183,6 +183,7 @@ impl Stored {
     }
 
     /// Every value, zeros included, in order.
+    #[cfg(test)]
     pub(crate) fn iter(&self) -> impl Iterator<Item = &f64> + '_ {
         static ZERO: f64 = 0.0;
         let blocks: &[(usize, Vec<f64>)] = match &self.values {
