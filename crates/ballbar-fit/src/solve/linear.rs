@@ -50,8 +50,66 @@ pub(super) fn cholesky(
 }
 
 /// [`cholesky`], a pivot at `limit(j)` or below failing or skipped.
+///
+/// Each entry's sum runs over `t` in order, as in [`factor_plain`] (the
+/// same bits), but four rows' sums run side by side: each is a chain of
+/// dependent subtractions, and four chains at once overlap their latency.
 #[inline(always)]
 fn factor(
+    g: &[f64],
+    k: usize,
+    limit: impl Fn(usize) -> f64,
+    skip: bool,
+) -> Result<Vec<f64>, usize> {
+    let mut l = vec![0.0; k * k];
+    for j in 0..k {
+        let (head, tail) = l.split_at_mut((j + 1) * k);
+        let (lj, ljj) = head[j * k..].split_at_mut(j);
+        let mut d = g[j * k + j];
+        for &x in &*lj {
+            d -= x * x;
+        }
+        if d.is_nan() || d <= limit(j) {
+            if skip {
+                continue;
+            }
+            return Err(j);
+        }
+        let djj = d.sqrt();
+        ljj[0] = djj;
+        let lj = &*lj;
+        let mut fours = tail.chunks_exact_mut(4 * k);
+        let mut r = j + 1;
+        for rows in fours.by_ref() {
+            let (x0, rest) = rows.split_at_mut(k);
+            let (x1, rest) = rest.split_at_mut(k);
+            let (x2, x3) = rest.split_at_mut(k);
+            let mut v = [g[r * k + j], g[(r + 1) * k + j], g[(r + 2) * k + j], g[(r + 3) * k + j]];
+            let (a0, a1, a2, a3) = (&x0[..j], &x1[..j], &x2[..j], &x3[..j]);
+            for (t, &b) in lj.iter().enumerate() {
+                v[0] -= a0[t] * b;
+                v[1] -= a1[t] * b;
+                v[2] -= a2[t] * b;
+                v[3] -= a3[t] * b;
+            }
+            (x0[j], x1[j], x2[j], x3[j]) = (v[0] / djj, v[1] / djj, v[2] / djj, v[3] / djj);
+            r += 4;
+        }
+        for x in fours.into_remainder().chunks_exact_mut(k) {
+            let mut v = g[r * k + j];
+            for (a, b) in x[..j].iter().zip(lj) {
+                v -= a * b;
+            }
+            x[j] = v / djj;
+            r += 1;
+        }
+    }
+    Ok(l)
+}
+
+/// [`factor`] one entry at a time, the form it is tested against.
+#[cfg(test)]
+fn factor_plain(
     g: &[f64],
     k: usize,
     limit: impl Fn(usize) -> f64,
@@ -389,6 +447,56 @@ pub(super) fn std_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_factor_has_the_bits_of_the_plain_one() {
+        // Gram matrices of seeded columns at every size around the four
+        // rows done at once, some with a column the sum of two others
+        // (failed at, or skipped), and one not positive definite at all.
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 1..=13 {
+            for dependent in [false, true] {
+                let n = k + 5;
+                let mut cols: Vec<Vec<f64>> =
+                    (0..k).map(|_| (0..n).map(|_| next()).collect()).collect();
+                if dependent && k >= 3 {
+                    cols[k / 2] = cols[0].iter().zip(&cols[1]).map(|(a, b)| a + b).collect();
+                }
+                let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+                let g: Vec<f64> = (0..k * k).map(|ij| dot(&cols[ij / k], &cols[ij % k])).collect();
+                let scale: Vec<f64> = (0..k).map(|j| g[j * k + j]).collect();
+                let bits = |l: Result<Vec<f64>, usize>| {
+                    l.map(|l| l.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                };
+                for tol in [1e-12, 0.0] {
+                    let fail = |j: usize| tol * g[j * k + j];
+                    assert_eq!(
+                        bits(factor(&g, k, fail, false)),
+                        bits(factor_plain(&g, k, fail, false)),
+                        "{k}"
+                    );
+                    let skip = |j: usize| tol * scale[j];
+                    assert_eq!(
+                        bits(factor(&g, k, skip, true)),
+                        bits(factor_plain(&g, k, skip, true)),
+                        "{k}"
+                    );
+                }
+                let negated: Vec<f64> = g.iter().map(|x| -x).collect();
+                let none = |_| 0.0;
+                assert_eq!(
+                    bits(factor(&negated, k, none, false)),
+                    bits(factor_plain(&negated, k, none, false))
+                );
+            }
+        }
+    }
 
     #[test]
     fn a_skipped_column_leaves_the_factor_of_the_others() {
