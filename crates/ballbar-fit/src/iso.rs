@@ -244,7 +244,41 @@ fn extremes(parts: &[(&[f64], &[f64])], f: impl Fn(f64) -> f64) -> Extremes {
         let nan = f64::NAN;
         return Extremes { max_um: nan, max_location_deg: nan, min_um: nan, min_location_deg: nan };
     };
-    let (mut max, mut min) = ((v0, t0), (v0, t0));
+    // The largest and least values and whether any is NaN, in a pass the
+    // compiler vectorises; without a NaN, the walk's extremes are the
+    // first samples of those values (a tie or a zero of either sign is
+    // kept at its first, as the walk keeps it).
+    let (mut hi, mut lo, mut nan) = (v0, v0, false);
+    for (_, values) in parts {
+        let (h, l, n) = crate::kernels::dispatch(Bounds(values, &f));
+        (hi, lo, nan) = (hi.max(h), lo.min(l), nan | n);
+    }
+    // The very value found (a zero of either sign equal to the other).
+    #[allow(clippy::float_cmp)]
+    let first_of = |m: f64| {
+        parts.iter().find_map(|(theta, values)| {
+            theta.iter().zip(*values).map(|(&t, &v)| (f(v), t)).find(|(v, _)| *v == m)
+        })
+    };
+    let found = (!nan).then(|| first_of(hi).zip(first_of(lo))).flatten();
+    let (max, min) = found.unwrap_or_else(|| walk(parts, &f, (v0, t0)));
+    let wrap = |t: f64| t.to_degrees().rem_euclid(360.0);
+    Extremes {
+        max_um: max.0,
+        max_location_deg: wrap(max.1),
+        min_um: min.0,
+        min_location_deg: wrap(min.1),
+    }
+}
+
+/// [`extremes`]' values with their angles, sample after sample from the
+/// first: the plain form, and the one a NaN leaves.
+fn walk(
+    parts: &[(&[f64], &[f64])],
+    f: impl Fn(f64) -> f64,
+    first: (f64, f64),
+) -> ((f64, f64), (f64, f64)) {
+    let (mut max, mut min) = (first, first);
     for (theta, values) in parts {
         for (&t, &v) in theta.iter().zip(*values) {
             let v = f(v);
@@ -256,12 +290,35 @@ fn extremes(parts: &[(&[f64], &[f64])], f: impl Fn(f64) -> f64) -> Extremes {
             }
         }
     }
-    let wrap = |t: f64| t.to_degrees().rem_euclid(360.0);
-    Extremes {
-        max_um: max.0,
-        max_location_deg: wrap(max.1),
-        min_um: min.0,
-        min_location_deg: wrap(min.1),
+    (max, min)
+}
+
+/// The largest and least of `f` of the values (NaN left out) and whether
+/// any is NaN, eight lanes at a time.
+struct Bounds<'a, F>(&'a [f64], F);
+
+impl<F: Fn(f64) -> f64> crate::kernels::Kernel for Bounds<'_, F> {
+    type Output = (f64, f64, bool);
+    #[inline(always)]
+    fn run<S: pulp::Simd>(self, _: S) -> (f64, f64, bool) {
+        let Bounds(values, f) = self;
+        let (mut hi, mut lo, mut nan) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8], [false; 8]);
+        let blocks = values.chunks_exact(8);
+        for &v in blocks.remainder() {
+            let x = f(v);
+            (hi[0], lo[0], nan[0]) = (hi[0].max(x), lo[0].min(x), nan[0] | x.is_nan());
+        }
+        for block in blocks {
+            for i in 0..8 {
+                let x = f(block[i]);
+                (hi[i], lo[i], nan[i]) = (hi[i].max(x), lo[i].min(x), nan[i] | x.is_nan());
+            }
+        }
+        (
+            hi.into_iter().fold(f64::NEG_INFINITY, f64::max),
+            lo.into_iter().fold(f64::INFINITY, f64::min),
+            nan.contains(&true),
+        )
     }
 }
 
@@ -499,6 +556,50 @@ fn max_difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_extremes_are_those_of_the_walk() {
+        // Values of few levels (ties everywhere), zeros of both signs, a
+        // NaN now and then (first or later), in one part or two of every
+        // length around the eight lanes, under the identity and a shift.
+        let mut x = 11u64;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x >> 33
+        };
+        let level = [-2.0, -0.0, 0.0, 0.5, 3.0, 3.0, -2.0, f64::NAN];
+        let bits = |e: Extremes| {
+            [e.max_um, e.max_location_deg, e.min_um, e.min_location_deg].map(f64::to_bits)
+        };
+        for case in 0..400 {
+            let n = (case % 23) + 1;
+            let with_nan = case % 5 == 0;
+            let v: Vec<f64> =
+                (0..n).map(|_| level[(next() % if with_nan { 8 } else { 7 }) as usize]).collect();
+            let t: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+            let cut = (next() as usize) % (n + 1);
+            let one = [(&t[..], &v[..])];
+            let two = [(&t[..cut], &v[..cut]), (&t[cut..], &v[cut..])];
+            for parts in [&one[..], &two[..]] {
+                for shift in [0.0, 0.25] {
+                    let f = |v: f64| v + shift;
+                    let (first_t, first_v) = parts
+                        .iter()
+                        .find_map(|(t, v)| Some((*t.first()?, f(*v.first()?))))
+                        .unwrap();
+                    let (max, min) = walk(parts, f, (first_v, first_t));
+                    let wrap = |t: f64| t.to_degrees().rem_euclid(360.0);
+                    let want = Extremes {
+                        max_um: max.0,
+                        max_location_deg: wrap(max.1),
+                        min_um: min.0,
+                        min_location_deg: wrap(min.1),
+                    };
+                    assert_eq!(bits(extremes(parts, f)), bits(want), "{v:?} cut {cut}");
+                }
+            }
+        }
+    }
 
     /// A run whose points lie on the circle of `radius_um` about `centre_um`
     /// (relative to the nominal length `l_um`), over `arc_deg` from 0°.
