@@ -155,7 +155,7 @@ impl Base {
             .iter()
             .map(|&p| match geometry_column(p, &coords) {
                 Some(_) if made => Stored::made(p, &coords),
-                Some(v) => Stored::from_vec(v),
+                Some((lo, v)) => Stored::from_part(samples.len(), lo, v),
                 None => Stored::from_vec(column(p, samples, shape)),
             })
             .collect();

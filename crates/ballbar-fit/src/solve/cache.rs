@@ -13,11 +13,14 @@ use ballbar_data::Direction;
 use super::base::Base;
 use super::design::{Coordinates, column, step_column};
 use super::products::Products;
-use super::stored::{MADE_PIECE, Stored};
+use super::stored::Stored;
 use crate::axis::{Axis, End};
 use crate::model::{
     DECAY_REACH, Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi,
 };
+
+/// How many samples' travel [`Columns::near`] makes at a time.
+const NEAR_PIECE: usize = 64;
 
 /// Design columns kept across the solves of one analysis: a column is
 /// computed again only when the shape constant it depends on changed, and
@@ -98,14 +101,21 @@ impl<'y> Columns<'y> {
                 let wide = (2.0 * reach).max(self.keep_reach);
                 let (mut idx, mut phi) = (Vec::new(), Vec::new());
                 // The travel a piece at a time (a loop the compiler
-                // vectorises), then the samples within reach.
-                let mut travel = Vec::with_capacity(samples.len().min(MADE_PIECE));
-                for (k, piece) in samples.chunks(MADE_PIECE).enumerate() {
-                    travel.clear();
-                    travel.extend(piece.iter().map(|s| spike_phi(axis, end, s)));
+                // vectorises), then the samples within reach, looked for
+                // only in a piece that holds one (a reversal's reach is a
+                // small part of the circle).
+                let mut travel = [0.0; NEAR_PIECE];
+                for (k, piece) in samples.chunks(NEAR_PIECE).enumerate() {
+                    let travel = &mut travel[..piece.len()];
+                    for (t, s) in travel.iter_mut().zip(piece) {
+                        *t = spike_phi(axis, end, s);
+                    }
+                    if !travel.iter().fold(false, |any, &p| any | (p < wide)) {
+                        continue;
+                    }
                     for (j, &p) in travel.iter().enumerate() {
                         if p < wide {
-                            idx.push(k * MADE_PIECE + j);
+                            idx.push(k * NEAR_PIECE + j);
                             phi.push(p);
                         }
                     }

@@ -147,15 +147,28 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
     }
 }
 
-/// The whole column of a geometry-only parameter ([`fill`]); `None` for
-/// the shaped parameters.
-pub(super) fn geometry_column(p: Param, x: &Coordinates) -> Option<Vec<f64>> {
+/// The column of a geometry-only parameter ([`fill`]) over the samples
+/// outside which it is zero, and the first of them: a run's radius and
+/// centre over that run, the others over every sample; `None` for the
+/// shaped parameters.
+pub(super) fn geometry_column(p: Param, x: &Coordinates) -> Option<(usize, Vec<f64>)> {
     if !is_made(p) || matches!(p, Param::Backlash { .. }) {
         return None;
     }
-    let mut v = Vec::with_capacity(x.len());
-    fill(p, x, 0, x.len(), &mut v);
-    Some(v)
+    let (lo, hi) = match p {
+        Param::Radius { run } | Param::CentreA { run } | Param::CentreB { run } => {
+            // The runs of that direction, and those between them.
+            let mine = x.runs.iter().filter(|r| (run == Direction::Ccw) == (r.2 > 0.0));
+            mine.fold(None, |w: Option<(usize, usize)>, &(a, e, _)| {
+                Some(w.map_or((a, e), |(lo, hi)| (lo.min(a), hi.max(e))))
+            })
+            .unwrap_or((0, 0))
+        }
+        _ => (0, x.len()),
+    };
+    let mut v = Vec::with_capacity(hi - lo);
+    fill(p, x, lo, hi, &mut v);
+    Some((lo, v))
 }
 
 /// The backlash column of (`axis`, `end`) as a plain step (no take-up
@@ -202,7 +215,7 @@ mod tests {
         let recipe = recipe(&Direction::ALL, 45.0, 360.0, &|_| true);
         let mut seen = 0;
         for p in recipe.params {
-            let Some(got) = geometry_column(p, &coords) else {
+            let Some((lo, part)) = geometry_column(p, &coords) else {
                 assert!(matches!(
                     p,
                     Param::Backlash { .. } | Param::Spike { .. } | Param::Cyclic { .. }
@@ -210,8 +223,11 @@ mod tests {
                 continue;
             };
             let want = column(p, &samples, &shape);
-            assert!(got.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{p:?}");
-            assert_eq!(got.len(), want.len());
+            // The basis is zero (of either sign) outside the part made.
+            let hi = lo + part.len();
+            let outside = want[..lo].iter().chain(&want[hi..]);
+            assert!(outside.into_iter().all(|b| b.to_bits() << 1 == 0), "{p:?}");
+            assert!(part.iter().zip(&want[lo..hi]).all(|(a, b)| a.to_bits() == b.to_bits()));
             seen += 1;
         }
         assert!(seen >= 15, "{seen} geometry columns");

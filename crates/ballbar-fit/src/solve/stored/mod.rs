@@ -72,21 +72,31 @@ impl Stored {
 
     /// From the whole column: the ranges of its support kept, or none where
     /// it is one over a single range.
-    pub(super) fn from_vec(mut v: Vec<f64>) -> Stored {
-        let (len, sup) = (v.len(), support(&v));
+    pub(super) fn from_vec(v: Vec<f64>) -> Stored {
+        Stored::from_part(v.len(), 0, v)
+    }
+
+    /// [`Stored::from_vec`] of the column of `len` samples that is `v` over
+    /// `start..start + v.len()` and zero elsewhere: the same ranges and
+    /// values, without the zeros made.
+    pub(super) fn from_part(len: usize, start: usize, mut v: Vec<f64>) -> Stored {
+        let sup = support(&v);
         let values = if let [(lo, hi)] = sup[..] {
             if v[lo..hi].iter().all(|x| x.to_bits() == 1f64.to_bits()) {
-                Values::Ones(lo, hi)
-            } else {
-                // One range: the vector itself, its ends cut off in place.
+                Values::Ones(start + lo, start + hi)
+            } else if lo == 0 {
+                // Its end cut off in place.
                 v.truncate(hi);
-                v.drain(..lo);
                 v.shrink_to_fit();
-                Values::Blocks(vec![(lo, v)])
+                Values::Blocks(vec![(start, v)])
+            } else {
+                // Copied once, not moved down and then shrunk.
+                Values::Blocks(vec![(start + lo, v[lo..hi].to_vec())])
             }
         } else {
-            Values::Blocks(sup.iter().map(|&(lo, hi)| (lo, v[lo..hi].to_vec())).collect())
+            Values::Blocks(sup.iter().map(|&(lo, hi)| (start + lo, v[lo..hi].to_vec())).collect())
         };
+        let sup = sup.into_iter().map(|(lo, hi)| (start + lo, start + hi)).collect();
         Stored::new(len, sup, values)
     }
 
@@ -444,6 +454,33 @@ mod tests {
                     col.gather(&idx, |t, x| assert_eq!(x.to_bits(), want[idx[t]].to_bits()));
                 }
                 assert_eq!(Stored::from_vec(ones).kept(), 0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_part_is_stored_as_its_whole_column() {
+        // Ones, values starting at the part's first sample or after zeros,
+        // and two ranges, in parts at every offset that holds them:
+        // the same ranges, kept values and products as from the whole.
+        let n = 300;
+        let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
+        let shapes: [&dyn Fn(usize) -> f64; 4] = [
+            &|i| if (100..200).contains(&i) { 1.0 } else { 0.0 },
+            &|i| if (100..200).contains(&i) { -0.5 - i as f64 } else { 0.0 },
+            &|i| if (120..200).contains(&i) { (i as f64).cos() } else { 0.0 },
+            &|i| if (100..130).contains(&i) || (180..200).contains(&i) { 2.0 } else { 0.0 },
+        ];
+        for f in shapes {
+            let v: Vec<f64> = (0..n).map(f).collect();
+            let whole = Stored::from_vec(v.clone());
+            for (lo, hi) in [(0, n), (100, 200), (90, 250), (0, 200), (100, n)] {
+                let part = Stored::from_part(n, lo, v[lo..hi].to_vec());
+                assert_eq!(part.sup(), whole.sup(), "{lo}..{hi}");
+                assert_eq!(part.kept(), whole.kept(), "{lo}..{hi}");
+                assert_eq!(format!("{:?}", part.values), format!("{:?}", whole.values));
+                assert_eq!(part.dot_full(&y).to_bits(), whole.dot_full(&y).to_bits());
+                assert_eq!(part.to_vec(), v);
             }
         }
     }
