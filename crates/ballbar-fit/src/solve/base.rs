@@ -11,7 +11,7 @@ use std::sync::Arc;
 use faer::Mat;
 
 use super::cache::Col;
-use super::design::{Coordinates, column, geometry_column, step_column};
+use super::design::{Coordinates, column, geometry_column, is_geometry, step_column};
 use super::linear::{Dependent, cholesky};
 use super::stored::{MADE_PIECE, Stored, dot_on, extent, within};
 use crate::axis::{Axis, End};
@@ -153,10 +153,14 @@ impl Base {
         let coords = Arc::new(Coordinates::of(samples, shape));
         let mut cols: Vec<Stored> = params
             .iter()
-            .map(|&p| match geometry_column(p, &coords) {
-                Some(_) if made => Stored::made(p, &coords),
-                Some((lo, v)) => Stored::from_part(samples.len(), lo, v),
-                None => Stored::from_vec(column(p, samples, shape)),
+            .map(|&p| {
+                if made && is_geometry(p) {
+                    return Stored::made(p, &coords);
+                }
+                match geometry_column(p, &coords) {
+                    Some((lo, v)) => Stored::from_part(samples.len(), lo, v),
+                    None => Stored::from_vec(column(p, samples, shape)),
+                }
             })
             .collect();
         let steps = Axis::ALL

@@ -147,12 +147,18 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
     }
 }
 
+/// Whether `p`'s column is made from the geometry alone (not shaped by a
+/// constant found from the data).
+pub(super) fn is_geometry(p: Param) -> bool {
+    is_made(p) && !matches!(p, Param::Backlash { .. })
+}
+
 /// The column of a geometry-only parameter ([`fill`]) over the samples
 /// outside which it is zero, and the first of them: a run's radius and
 /// centre over that run, the others over every sample; `None` for the
 /// shaped parameters.
 pub(super) fn geometry_column(p: Param, x: &Coordinates) -> Option<(usize, Vec<f64>)> {
-    if !is_made(p) || matches!(p, Param::Backlash { .. }) {
+    if !is_geometry(p) {
         return None;
     }
     let (lo, hi) = match p {
