@@ -314,6 +314,14 @@ pub(crate) fn whole_arc_steps(start_deg: f64, span_deg: f64) -> PerAxis<bool> {
     out
 }
 
+/// Whether a sample travelling the direction of sign `d` (the samples'
+/// `d`: +1 CCW, −1 CW) belongs to `run`: a run's own columns are zero on
+/// the other run's samples.
+#[inline]
+pub(crate) fn in_run(run: Direction, d: f64) -> bool {
+    (run == Direction::Ccw) == (d > 0.0)
+}
+
 /// The sign of `v`, zero at zero (the step of a backlash column is zero
 /// exactly where the other axis's projection is, as `basis` defines it).
 #[inline]
@@ -400,7 +408,7 @@ pub(crate) fn wrap(x: f64, period: f64) -> f64 {
 /// costs four times the evaluation).
 #[inline(always)]
 pub(crate) fn basis(p: Param, s: &Sample, shape: &Shape) -> f64 {
-    let run = |run: Direction| if (run == Direction::Ccw) == (s.d > 0.0) { 1.0 } else { 0.0 };
+    let run = |run: Direction| if in_run(run, s.d) { 1.0 } else { 0.0 };
     // The cyclic terms see the sample where the table actually is (the
     // harmonics they do not use are left as they are).
     let lagged;
@@ -465,7 +473,7 @@ pub(crate) fn cyclic_columns(
     let n = samples.len();
     // The run's samples are consecutive (as the design lays them out);
     // samples of the other run inside its range are left at zero.
-    let on_run = |s: &Sample| (run == Direction::Ccw) == (s.d > 0.0);
+    let on_run = |s: &Sample| in_run(run, s.d);
     let lo = samples.iter().position(on_run).unwrap_or(n);
     let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
     let of_run = &samples[lo..hi];

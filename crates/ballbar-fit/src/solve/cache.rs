@@ -16,7 +16,7 @@ use super::products::Products;
 use super::stored::Stored;
 use crate::axis::{Axis, End};
 use crate::model::{
-    DECAY_REACH, Param, Sample, Shape, SpikeShape, basis, cyclic_columns, spike_phi,
+    DECAY_REACH, Param, Sample, Shape, SpikeShape, basis, cyclic_columns, in_run, spike_phi,
 };
 
 /// How many samples' travel [`Columns::near`] makes at a time.
@@ -329,7 +329,7 @@ fn reach_margin(r: f64) -> f64 {
 fn cyclic_pair(axis: Axis, run: Direction, samples: &[Sample], shape: &Shape) -> (Stored, Stored) {
     const PIECE: usize = 1 << 14;
     let n = samples.len();
-    let on_run = |s: &Sample| (run == Direction::Ccw) == (s.d > 0.0);
+    let on_run = |s: &Sample| in_run(run, s.d);
     let lo = samples.iter().position(on_run).unwrap_or(n);
     let hi = samples.iter().rposition(on_run).map_or(lo, |i| i + 1);
     let (sc, cc) = if hi - lo <= PIECE {

@@ -8,7 +8,7 @@ use ballbar_data::Direction;
 
 use crate::axis::{Axis, End, PerAxis};
 use crate::kernels::{Kernel, dispatch};
-use crate::model::{Param, Sample, Shape, basis, step_side};
+use crate::model::{Param, Sample, Shape, basis, in_run, step_side};
 
 /// One column of the design.
 pub(super) fn column(p: Param, samples: &[Sample], shape: &Shape) -> Vec<f64> {
@@ -106,7 +106,7 @@ pub(super) fn fill(p: Param, x: &Coordinates, lo: usize, hi: usize, out: &mut Ve
                     out.extend(c.iter().zip(s).map(|(&$c, &$s)| $e))
                 };
             }
-            let on = |run: Direction| if (run == Direction::Ccw) == (d > 0.0) { 1.0 } else { 0.0 };
+            let on = |run: Direction| if in_run(run, d) { 1.0 } else { 0.0 };
             match p {
                 Param::Radius { run } => out.resize(out.len() + c.len(), on(run)),
                 Param::CentreA { run } => each!(|c, _s, _t| c * on(run)),
@@ -164,7 +164,7 @@ pub(super) fn geometry_column(p: Param, x: &Coordinates) -> Option<(usize, Vec<f
     let (lo, hi) = match p {
         Param::Radius { run } | Param::CentreA { run } | Param::CentreB { run } => {
             // The runs of that direction, and those between them.
-            let mine = x.runs.iter().filter(|r| (run == Direction::Ccw) == (r.2 > 0.0));
+            let mine = x.runs.iter().filter(|r| in_run(run, r.2));
             mine.fold(None, |w: Option<(usize, usize)>, &(a, e, _)| {
                 Some(w.map_or((a, e), |(lo, hi)| (lo.min(a), hi.max(e))))
             })

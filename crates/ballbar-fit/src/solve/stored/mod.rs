@@ -461,8 +461,8 @@ mod tests {
     #[test]
     fn a_part_is_stored_as_its_whole_column() {
         // Ones, values starting at the part's first sample or after zeros,
-        // and two ranges, in parts at every offset that holds them:
-        // the same ranges, kept values and products as from the whole.
+        // and two ranges, each in five parts that hold it: the same
+        // ranges, kept values and products as from the whole column.
         let n = 300;
         let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
         let shapes: [&dyn Fn(usize) -> f64; 4] = [
