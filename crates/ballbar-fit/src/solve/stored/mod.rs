@@ -81,20 +81,21 @@ impl Stored {
     /// values, without the zeros made.
     pub(super) fn from_part(len: usize, start: usize, mut v: Vec<f64>) -> Stored {
         let sup = support(&v);
-        let values = if let [(lo, hi)] = sup[..] {
-            if v[lo..hi].iter().all(|x| x.to_bits() == 1f64.to_bits()) {
+        let values = match sup[..] {
+            [(lo, hi)] if v[lo..hi].iter().all(|x| x.to_bits() == 1f64.to_bits()) => {
                 Values::Ones(start + lo, start + hi)
-            } else if lo == 0 {
-                // Its end cut off in place.
+            }
+            // One range from the first value: the vector itself, its end
+            // cut off in place.
+            [(0, hi)] => {
                 v.truncate(hi);
                 v.shrink_to_fit();
                 Values::Blocks(vec![(start, v)])
-            } else {
-                // Copied once, not moved down and then shrunk.
-                Values::Blocks(vec![(start + lo, v[lo..hi].to_vec())])
             }
-        } else {
-            Values::Blocks(sup.iter().map(|&(lo, hi)| (start + lo, v[lo..hi].to_vec())).collect())
+            // Else each range copied once.
+            _ => Values::Blocks(
+                sup.iter().map(|&(lo, hi)| (start + lo, v[lo..hi].to_vec())).collect(),
+            ),
         };
         let sup = sup.into_iter().map(|(lo, hi)| (start + lo, start + hi)).collect();
         Stored::new(len, sup, values)
