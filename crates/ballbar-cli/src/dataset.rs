@@ -93,11 +93,7 @@ pub(crate) fn column(name: &str) -> Option<usize> {
 /// not finite).
 fn num(v: Option<f64>, unit: &Unit) -> Cell {
     match v.filter(|v| v.is_finite()) {
-        Some(v) => {
-            let text = format!("{v:.*}", decimals(unit));
-            // −0 (a value that rounds to nothing) is written as 0.
-            Cell::Num(text.parse().map_or(v, |r: f64| r + 0.0))
-        }
+        Some(v) => Cell::Num(crate::dataset_round::rounded(v, decimals(unit))),
         None => Cell::Empty,
     }
 }

@@ -13,6 +13,7 @@ mod compare;
 mod dataset;
 mod dataset_columns;
 mod dataset_out;
+mod dataset_round;
 mod demo;
 mod demo_loop;
 mod demo_volumetric;

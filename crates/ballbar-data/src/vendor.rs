@@ -57,6 +57,15 @@ impl Unit {
     /// The `DT` code.
     pub fn code(&self) -> &str {
         match self {
+            Unit::Other(s) => s,
+            known => known.known_code().unwrap_or_default(),
+        }
+    }
+
+    /// The `DT` code of a unit Renishaw defines, `None` for
+    /// [`Unit::Other`].
+    pub fn known_code(&self) -> Option<&'static str> {
+        Some(match self {
             Unit::LengthMm => "UT_LENGTH_MM",
             Unit::LengthUm => "UT_LENGTH_UM",
             Unit::Feedrate => "UT_FEEDRATE",
@@ -66,8 +75,8 @@ impl Unit {
             Unit::ScaleError => "UT_SCALE_ERROR",
             Unit::Percent => "UT_PERCENT",
             Unit::Ranking => "UT_RANKING",
-            Unit::Other(s) => s,
-        }
+            Unit::Other(_) => return None,
+        })
     }
 
     /// The unit's symbol, for reports.

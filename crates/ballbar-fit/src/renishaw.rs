@@ -2,48 +2,66 @@
 //! Renishaw writes in that block (their comparison with stored values is
 //! `compare.rs`).
 
+use std::borrow::Cow;
+
 use ballbar_data::{Direction, Test, Unit};
 use serde::{Deserialize, Serialize};
 
 use crate::iso::{self, IsoEvaluation, RunPoints};
 use crate::report::{Analysis, CyclicValues, ErrorValues};
 
-/// One result under a Renishaw feature name.
+/// One result under a Renishaw feature name. The names are Renishaw's
+/// own, so they are borrowed (a test's hundred and more features would
+/// otherwise allocate five strings each); those made from a term's name
+/// are owned.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RenishawFeature {
     /// Block: `BALLBAR_RUN`, `ISO230_4`, `ANSI_B_5_54`, `ANSI_B_5_57`, `RENISHAW_DIAGNOSTICS`.
-    pub analysis: String,
+    pub analysis: Cow<'static, str>,
     /// Block version (`1996`, `2005`, `2.0`), `None` where there is none.
-    pub version: Option<String>,
+    pub version: Option<Cow<'static, str>>,
     /// `CCW` / `CW` for per-run features, else `None`.
-    pub run: Option<String>,
+    pub run: Option<Cow<'static, str>>,
     /// Feature name, e.g. `AF_CIRCULAR_DEVIATION_CCW`.
-    pub feature: String,
+    pub feature: Cow<'static, str>,
     /// The `DT` unit code.
-    pub dt: String,
+    pub dt: Cow<'static, str>,
     /// The value, in `dt`.
     pub value: f64,
 }
 
 struct Out(Vec<RenishawFeature>);
 
+/// A per-run feature's name: the stem and the run's direction (`_CCW`,
+/// `_CW`), as Renishaw spells them.
+macro_rules! per_run {
+    ($d:expr, $stem:literal) => {
+        match $d {
+            Direction::Ccw => concat!($stem, "_CCW"),
+            Direction::Cw => concat!($stem, "_CW"),
+        }
+    };
+}
+
 impl Out {
     fn push(
         &mut self,
-        analysis: &str,
-        version: Option<&str>,
+        analysis: &'static str,
+        version: Option<&'static str>,
         run: Option<Direction>,
-        feature: &str,
+        feature: impl Into<Cow<'static, str>>,
         unit: Unit,
         value: Option<f64>,
     ) {
         if let Some(value) = value.filter(|v| v.is_finite()) {
             self.0.push(RenishawFeature {
-                analysis: analysis.to_string(),
-                version: version.map(str::to_string),
-                run: run.map(|d| d.as_str().to_string()),
-                feature: feature.to_string(),
-                dt: unit.code().to_string(),
+                analysis: Cow::Borrowed(analysis),
+                version: version.map(Cow::Borrowed),
+                run: run.map(|d| Cow::Borrowed(d.as_str())),
+                feature: feature.into(),
+                dt: unit
+                    .known_code()
+                    .map_or_else(|| Cow::Owned(unit.code().to_string()), Cow::Borrowed),
                 value,
             });
         }
@@ -98,13 +116,13 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
         ("ANSI_B_5_57", None),
     ] {
         for r in &iso.runs {
-            let s = r.direction.as_str();
+            let d = r.direction;
             let um = Unit::LengthUm;
             o.push(
                 block,
                 version,
                 None,
-                &format!("AF_CIRCULAR_DEVIATION_{s}"),
+                per_run!(d, "AF_CIRCULAR_DEVIATION"),
                 um.clone(),
                 Some(r.circular_deviation_um),
             );
@@ -112,7 +130,7 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
                 block,
                 version,
                 None,
-                &format!("AF_MAX_CIRCULAR_DEVIATION_{s}"),
+                per_run!(d, "AF_MAX_CIRCULAR_DEVIATION"),
                 um.clone(),
                 Some(r.circular.max_um),
             );
@@ -120,7 +138,7 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
                 block,
                 version,
                 None,
-                &format!("AF_MIN_CIRCULAR_DEVIATION_{s}"),
+                per_run!(d, "AF_MIN_CIRCULAR_DEVIATION"),
                 um.clone(),
                 Some(r.circular.min_um),
             );
@@ -128,7 +146,7 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
                 block,
                 version,
                 None,
-                &format!("AF_MAX_CIRCULAR_DEVIATION_LOCATION_{s}"),
+                per_run!(d, "AF_MAX_CIRCULAR_DEVIATION_LOCATION"),
                 Unit::Angle,
                 Some(r.circular.max_location_deg),
             );
@@ -136,7 +154,7 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
                 block,
                 version,
                 None,
-                &format!("AF_MIN_CIRCULAR_DEVIATION_LOCATION_{s}"),
+                per_run!(d, "AF_MIN_CIRCULAR_DEVIATION_LOCATION"),
                 Unit::Angle,
                 Some(r.circular.min_location_deg),
             );
@@ -148,17 +166,25 @@ pub fn renishaw_features(test: &Test, a: &Analysis) -> Vec<RenishawFeature> {
             if block == "ISO230_4" || asme_radial {
                 let rad = &r.radial;
                 for (name, unit, v) in [
-                    ("AF_MAX_RADIAL_DEVIATION", um.clone(), rad.max_um),
-                    ("AF_MIN_RADIAL_DEVIATION", um.clone(), rad.min_um),
-                    ("AF_MAX_RADIAL_DEVIATION_LOCATION", Unit::Angle, rad.max_location_deg),
-                    ("AF_MIN_RADIAL_DEVIATION_LOCATION", Unit::Angle, rad.min_location_deg),
+                    (per_run!(d, "AF_MAX_RADIAL_DEVIATION"), um.clone(), rad.max_um),
+                    (per_run!(d, "AF_MIN_RADIAL_DEVIATION"), um.clone(), rad.min_um),
+                    (
+                        per_run!(d, "AF_MAX_RADIAL_DEVIATION_LOCATION"),
+                        Unit::Angle,
+                        rad.max_location_deg,
+                    ),
+                    (
+                        per_run!(d, "AF_MIN_RADIAL_DEVIATION_LOCATION"),
+                        Unit::Angle,
+                        rad.min_location_deg,
+                    ),
                 ] {
-                    o.push(block, version, None, &format!("{name}_{s}"), unit, Some(v));
+                    o.push(block, version, None, name, unit, Some(v));
                 }
             }
             if asme_radial {
-                let name = format!("AF_RADIAL_DEVIATION_{s}");
-                o.push(block, version, None, &name, um.clone(), Some(r.radial_deviation_um));
+                let name = per_run!(d, "AF_RADIAL_DEVIATION");
+                o.push(block, version, None, name, um.clone(), Some(r.radial_deviation_um));
             }
         }
         if let Some(b) = &iso.bidirectional {
@@ -280,7 +306,9 @@ fn diagnostics(o: &mut Out, test: &Test, a: &Analysis) {
     let ver = Some(diagnostics_version(test));
     let e = &a.fit.errors;
     let um = || Unit::LengthUm;
-    let mut p = |name: &str, unit: Unit, v: Option<f64>| o.push(blk, ver, None, name, unit, v);
+    let mut p = |name: &'static str, unit: Unit, v: Option<f64>| {
+        o.push(blk, ver, None, name, unit, v);
+    };
     p("AF_CYCLIC_PITCH_A", Unit::LengthMm, e.cyclic_pitch_a_mm);
     p("AF_CYCLIC_PITCH_B", Unit::LengthMm, e.cyclic_pitch_b_mm);
     let cyc = |c: &Option<CyclicValues>| c.map(|c| c.peak_to_valley_um);
@@ -337,9 +365,9 @@ fn diagnostics(o: &mut Out, test: &Test, a: &Analysis) {
     p("RMS", um(), Some(a.fit.residual_rms_um));
     for t in a.fit.ranking() {
         let stem = t.term.renishaw_name();
-        p(&format!("{stem}_RANK"), Unit::Ranking, t.rank.map(|r| r as f64));
-        p(&format!("{stem}_PERC"), Unit::Percent, t.share_percent);
-        p(&format!("{stem}_IC"), um(), t.influence_um);
+        o.push(blk, ver, None, format!("{stem}_RANK"), Unit::Ranking, t.rank.map(|r| r as f64));
+        o.push(blk, ver, None, format!("{stem}_PERC"), Unit::Percent, t.share_percent);
+        o.push(blk, ver, None, format!("{stem}_IC"), um(), t.influence_um);
     }
 }
 
