@@ -217,6 +217,7 @@ pub(crate) fn parse_until<'d>(
             Event::Start(s) => {
                 let index = add_element(doc, plain, &s, before, &mut tree, &mut open, &mut nodes)?;
                 open.push(Open { index, last_child: NONE });
+                take_long_text(doc, plain, &mut reader, &mut tree, &open)?;
             }
             Event::Empty(s) => {
                 add_element(doc, plain, &s, before, &mut tree, &mut open, &mut nodes)?;
@@ -269,6 +270,36 @@ pub(crate) fn parse_until<'d>(
         return Err(not_xml(doc, 0, "no root element"));
     }
     Ok(tree)
+}
+
+/// A text of at least this many bytes is taken by [`take_long_text`].
+const LONG_TEXT: usize = 256;
+
+/// Takes the text after a start tag, when it is long and ends at markup (no
+/// reference in it), as quick-xml's `Text` event would give it, and moves
+/// the reader past it: quick-xml checks the UTF-8 of every text again,
+/// which for the readings is most of a document, checked whole already
+/// (it is a `str`).
+fn take_long_text<'d>(
+    doc: &'d str,
+    plain: bool,
+    reader: &mut Reader<&'d [u8]>,
+    tree: &mut Tree<'d>,
+    open: &[Open],
+) -> Result<(), Error> {
+    use std::io::BufRead as _;
+    let at = reader.buffer_position() as usize;
+    let rest = &doc.as_bytes()[at..];
+    let Some(len) = memchr::memchr2(b'<', b'&', rest) else { return Ok(()) };
+    if len < LONG_TEXT || rest[len] != b'<' {
+        return Ok(());
+    }
+    // Both ends are at ASCII bytes, so on character boundaries.
+    let raw = Cow::Borrowed(&doc[at..at + len]);
+    let text = if plain { raw } else { literal_text(doc, at, raw)? };
+    push_text(doc, tree, open, at, text)?;
+    reader.stream().consume(len);
+    Ok(())
 }
 
 /// Counts an element and its attributes against [`MAX_NODES`], and its
@@ -554,6 +585,28 @@ mod tests {
         ];
         for (doc, at, ch) in cases {
             assert_eq!(message(doc), refused(at, ch), "{doc:?}");
+        }
+    }
+
+    #[test]
+    fn a_long_text_is_kept_as_a_short_one() {
+        // Past LONG_TEXT bytes the text is taken by take_long_text, below it
+        // by quick-xml's Text event: the same text, start and errors.
+        for reps in [3, 100] {
+            let body = "-0.00119 ".repeat(reps);
+            let doc = format!(
+                "<A>\n  <R>{body}</R>\n  <S>{body}\r\n{body}</S>\n  <T>{body}&amp;</T>\n</A>"
+            );
+            let tree = parse(&doc).unwrap();
+            let [r, s, t] = ["R", "S", "T"].map(|n| tree.root().child(n).unwrap());
+            assert_eq!((r.text(), r.text_start()), (&body[..], doc.find(&body).unwrap()));
+            assert_eq!(s.text(), format!("{body}\n{body}"), "line ends normalised");
+            assert_eq!(t.text(), format!("{body}&"), "a reference keeps the text whole");
+            assert_eq!(tree.root().text(), "\n  \n  \n  \n");
+            let bad = doc.replacen("<S>-0.00119", "<S>-0.0\u{1}119", 1);
+            let want =
+                "not well-formed XML: character U+0001 is not allowed in XML (line 3, column 6)";
+            assert_eq!(message(&bad), want, "{reps}");
         }
     }
 

@@ -70,7 +70,7 @@ pub(crate) fn error_values(
         let (lo, hi) = min_max(&contrib);
         // Near the estimate the peak-to-valley moves with its two extreme
         // samples (the first largest and the first least), found in one walk.
-        let (ws, wc) = match extremes(&contrib) {
+        let (ws, wc) = match extremes_of(&contrib, lo, hi) {
             Some((t, b)) => (cs[t] - cs[b], cc[t] - cc[b]),
             None => (0.0, 0.0),
         };
@@ -179,6 +179,17 @@ fn extremes(v: &[f64]) -> Option<(usize, usize)> {
     Some((top.0, bottom.0))
 }
 
+/// [`extremes`] of `v`, whose least and largest are `lo` and `hi`: where
+/// neither is zero (±0 are equal but apart in `total_cmp`'s order) nor
+/// NaN, the first index holding each, found by their bits.
+fn extremes_of(v: &[f64], lo: f64, hi: f64) -> Option<(usize, usize)> {
+    if [lo, hi].iter().any(|x| *x == 0.0 || x.is_nan()) {
+        return extremes(v);
+    }
+    let first = |m: f64| v.iter().position(|x| x.to_bits() == m.to_bits());
+    Some((first(hi)?, first(lo)?))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -189,6 +200,20 @@ mod tests {
         assert_eq!(extremes(&v), Some((2, 3)));
         assert_eq!(extremes(&[0.0, -0.0]), Some((0, 1)));
         assert_eq!(extremes(&[]), None);
+        // Found from the least and largest, as `extremes` finds them.
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        for n in 1..200 {
+            let v: Vec<f64> = (0..n)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                    // Few distinct values, signed zeros among them.
+                    [-2.0, -1.5, -0.0, 0.0, 0.25, 1.5, 3.0][(seed >> 33) as usize % 7]
+                        * if n % 3 == 0 { 1.0 } else { -1.0 }
+                })
+                .collect();
+            let (lo, hi) = crate::kernels::min_max(&v);
+            assert_eq!(extremes_of(&v, lo, hi), extremes(&v), "{v:?}");
+        }
     }
 
     #[test]
