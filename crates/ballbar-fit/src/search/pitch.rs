@@ -118,10 +118,8 @@ fn pitch_spectrum(
             };
         }
     }
-    let mut peaks: Vec<usize> =
-        (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]).collect();
-    peaks.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
-    peaks.truncate(2);
+    let local = (k_lo..=k_hi).filter(|&k| power[k] >= power[k - 1] && power[k] >= power[k + 1]);
+    let mut peaks = two_strongest(local, &power);
     // Two peaks: the strongest and its nearest rival (aliases of one pitch).
     // The power is the explained sum of squares to within the spectrum's
     // scalloping and binning (about ten percent together), so a rival with
@@ -178,12 +176,50 @@ fn pitch_spectrum(
     best.map(|(p, _)| p.clamp(lo, hi))
 }
 
+/// The two strongest of the bins `ks` (ascending) by `power`, strongest
+/// first and the earlier of equals first: the first two of a stable sort
+/// by power, descending, without the sort.
+fn two_strongest(ks: impl Iterator<Item = usize>, power: &[f64]) -> Vec<usize> {
+    let mut best: [Option<usize>; 2] = [None, None];
+    for k in ks {
+        let beats = |b: Option<usize>| {
+            b.is_none_or(|b| power[k].total_cmp(&power[b]) == std::cmp::Ordering::Greater)
+        };
+        if beats(best[0]) {
+            best = [Some(k), best[0]];
+        } else if beats(best[1]) {
+            best[1] = Some(k);
+        }
+    }
+    best.into_iter().flatten().collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::axis::{PerAxis, PerReversal};
     use crate::model::{Lag, SpikeShape};
     use crate::solve::full_circle;
+
+    #[test]
+    fn the_two_strongest_are_a_stable_sorts_first_two() {
+        let mut seed = 0x853C_49E6_748F_EA9Bu64;
+        for n in 0..300 {
+            let power: Vec<f64> = (0..n % 23)
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6_364_136_223_846_793_005)
+                        .wrapping_add(1_442_695_040_888_963_407);
+                    // Few values, so that ties are common; signed zeros too.
+                    [0.0, -0.0, 1.0, 2.5, 2.5, 4.0][(seed >> 33) as usize % 6]
+                })
+                .collect();
+            let mut sorted: Vec<usize> = (0..power.len()).collect();
+            sorted.sort_by(|&a, &b| power[b].total_cmp(&power[a]));
+            sorted.truncate(2);
+            assert_eq!(two_strongest(0..power.len(), &power), sorted, "{power:?}");
+        }
+    }
 
     #[test]
     fn the_pitch_scan_keeps_the_better_of_two_rival_peaks() {
