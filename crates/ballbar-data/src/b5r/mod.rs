@@ -118,6 +118,11 @@ pub fn key_from_head(bytes: &[u8]) -> Option<Key> {
 /// The longest prefix of the bytes that is UTF-8, when what follows it is
 /// only a character cut short by the end.
 fn utf8_prefix(bytes: &[u8]) -> Option<&str> {
+    // simdutf8's check is the fast one; std's says where a cut-short
+    // character starts.
+    if let Ok(s) = simdutf8::basic::from_utf8(bytes) {
+        return Some(s);
+    }
     match std::str::from_utf8(bytes) {
         Ok(s) => Some(s),
         Err(e) if e.error_len().is_none() => std::str::from_utf8(&bytes[..e.valid_up_to()]).ok(),

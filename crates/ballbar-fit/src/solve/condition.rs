@@ -4,8 +4,6 @@
 //! Sturm bisection) where that is good enough; and the inverse of R that
 //! the standard errors come from.
 
-use faer::Mat;
-
 use crate::error::FitError;
 
 /// The condition number of the unit-norm design: that of its R.
@@ -91,19 +89,29 @@ fn extreme_eigenvalues(d: &[f64], e: &[f64]) -> (f64, f64) {
     (0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]))
 }
 
-/// The inverse of the upper triangular `r`, by back substitution column
-/// by column.
-pub(super) fn upper_inverse(r: faer::MatRef<'_, f64>) -> Mat<f64> {
+/// The inverse of the upper triangular `r` (`k × k`), row-major, by back
+/// substitution column by column: entry (i, j) is
+/// `−(Σ_{m=i+1..=j} r(i, m)·inv(m, j)) / r(i, i)`, summed in `m`'s order.
+/// R's rows and the inverse's columns are plain slices while it works, so
+/// each sum runs over two contiguous pieces.
+pub(super) fn upper_inverse(r: faer::MatRef<'_, f64>) -> Vec<f64> {
     let k = r.ncols();
-    let mut inv = Mat::<f64>::zeros(k, k);
+    let rows: Vec<f64> = (0..k * k).map(|im| r[(im / k, im % k)]).collect();
+    // Column j of the inverse at cols[j·k..(j + 1)·k].
+    let mut cols = vec![0.0; k * k];
     for j in 0..k {
-        inv[(j, j)] = 1.0 / r[(j, j)];
+        let col = &mut cols[j * k..(j + 1) * k];
+        col[j] = 1.0 / rows[j * k + j];
         for i in (0..j).rev() {
-            let s: f64 = (i + 1..=j).map(|m| r[(i, m)] * inv[(m, j)]).sum();
-            inv[(i, j)] = -s / r[(i, i)];
+            let s: f64 = rows[i * k + i + 1..=i * k + j]
+                .iter()
+                .zip(&col[i + 1..=j])
+                .map(|(a, b)| a * b)
+                .sum();
+            col[i] = -s / rows[i * k + i];
         }
     }
-    inv
+    (0..k * k).map(|ij| cols[(ij % k) * k + ij / k]).collect()
 }
 
 #[cfg(test)]

@@ -422,9 +422,8 @@ pub(super) fn std_errors(
 ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let k = r.ncols();
     let sigma2 = rss / (n - k) as f64;
-    let rinv = upper_inverse(r);
     // R⁻¹'s rows as plain slices (upper triangular), summed in column order.
-    let rows: Vec<f64> = (0..k * k).map(|ij| rinv[(ij / k, ij % k)]).collect();
+    let rows = upper_inverse(r);
     let row = |i: usize, j: usize| -> f64 {
         let c0 = i.max(j);
         let (a, b) = (&rows[i * k + c0..(i + 1) * k], &rows[j * k + c0..(j + 1) * k]);
