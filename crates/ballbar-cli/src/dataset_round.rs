@@ -1,11 +1,11 @@
 //! A dataset cell's value rounded to its unit's decimals: the `f64` that
-//! the text `format!("{v:.d}")` reads back as, made without the text where
+//! the text `format!("{v:.d$}")` reads back as, made without the text where
 //! that is provably the same bits.
 
 /// 10ᵈ for the decimals a column may have: each exact in `f64`.
 const POW10: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
 
-/// `v` (finite) rounded to `d` decimals: `format!("{v:.d}")` parsed back,
+/// `v` (finite) rounded to `d` decimals: `format!("{v:.d$}")` parsed back,
 /// −0 made 0.
 pub(crate) fn rounded(v: f64, d: usize) -> f64 {
     fast(v, d).unwrap_or_else(|| by_text(v, d)) + 0.0
@@ -31,7 +31,8 @@ fn by_text(v: f64, d: usize) -> f64 {
 fn fast(v: f64, d: usize) -> Option<f64> {
     let p = *POW10.get(d)?;
     let x = v.abs() * p;
-    if x >= (1u64 << 52) as f64 {
+    // (Infinities and NaN are left to the text too.)
+    if x.is_nan() || x >= (1u64 << 52) as f64 {
         return None;
     }
     let whole = x.floor();

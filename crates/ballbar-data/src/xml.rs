@@ -205,12 +205,14 @@ pub(crate) fn parse_until<'d>(
     // values at once, unless it holds a byte that may need a closer look.
     let plain = !may_hold_disallowed(doc.as_bytes());
     loop {
-        let before = reader.buffer_position() as usize;
+        let before = position(doc, &reader);
+        // quick-xml's own positions leave out a byte-order mark it skipped.
+        let skipped = before as u64 - reader.buffer_position();
         let event = match reader.read_event() {
             Ok(ev) => ev,
             Err(e) => {
                 let name = open.last().map(|o| tree.nodes[o.index as usize].name.as_ref());
-                return Err(qx_error(doc, reader.error_position(), e, name));
+                return Err(qx_error(doc, reader.error_position() + skipped, e, name));
             }
         };
         match event {
@@ -272,6 +274,13 @@ pub(crate) fn parse_until<'d>(
     Ok(tree)
 }
 
+/// Where the reader stands in the document: the bytes before what is left
+/// of it. (Its `buffer_position` does not count a byte-order mark it
+/// skipped.)
+fn position(doc: &str, reader: &Reader<&[u8]>) -> usize {
+    doc.len() - reader.get_ref().len()
+}
+
 /// A text of at least this many bytes is taken by [`take_long_text`].
 const LONG_TEXT: usize = 256;
 
@@ -288,7 +297,7 @@ fn take_long_text<'d>(
     open: &[Open],
 ) -> Result<(), Error> {
     use std::io::BufRead as _;
-    let at = reader.buffer_position() as usize;
+    let at = position(doc, reader);
     let rest = &doc.as_bytes()[at..];
     let Some(len) = memchr::memchr2(b'<', b'&', rest) else { return Ok(()) };
     if len < LONG_TEXT || rest[len] != b'<' {
@@ -607,7 +616,26 @@ mod tests {
             let want =
                 "not well-formed XML: character U+0001 is not allowed in XML (line 3, column 6)";
             assert_eq!(message(&bad), want, "{reps}");
+            // After a byte-order mark, which quick-xml skips without
+            // counting it, and with a character of more than one byte
+            // before the text.
+            for tag in ["R", "READINGS"] {
+                let doc = format!("\u{feff}<A u=\"é\"><{tag}>{body}</{tag}></A>");
+                let tree = parse(&doc).unwrap();
+                let r = tree.root().child(tag).unwrap();
+                assert_eq!((r.text(), r.text_start()), (&body[..], doc.find(&body).unwrap()));
+            }
+            // A long text the document ends in: refused as a short one is.
+            let what = |m: String| m.split(" (line").next().unwrap_or_default().to_string();
+            assert_eq!(what(message(&format!("<A>\n<R>{body}"))), what(message("<A>\n<R>1")));
         }
+        // quick-xml's errors after a byte-order mark, at the document's
+        // place.
+        let mismatched = "<A>\n  <B></C>\n</A>";
+        assert_eq!(message(&format!("\u{feff}{mismatched}")), message(mismatched));
+        // Exactly LONG_TEXT bytes.
+        let body = "x".repeat(LONG_TEXT);
+        assert_eq!(parse(&format!("<A>{body}</A>")).unwrap().root().text(), body);
     }
 
     #[test]

@@ -179,11 +179,13 @@ fn extremes(v: &[f64]) -> Option<(usize, usize)> {
     Some((top.0, bottom.0))
 }
 
-/// [`extremes`] of `v`, whose least and largest are `lo` and `hi`: where
-/// neither is zero (±0 are equal but apart in `total_cmp`'s order) nor
-/// NaN, the first index holding each, found by their bits.
+/// [`extremes`] of `v`, whose least and largest by `min_max` are `lo` and
+/// `hi`: the first index holding each, found by their bits, where every
+/// value is finite (a NaN, which `min_max` passes over, or an infinity
+/// would leave the sum not finite) and neither extreme is zero (±0 are
+/// equal, but apart in `total_cmp`'s order); else `extremes` itself.
 fn extremes_of(v: &[f64], lo: f64, hi: f64) -> Option<(usize, usize)> {
-    if [lo, hi].iter().any(|x| *x == 0.0 || x.is_nan()) {
+    if lo == 0.0 || hi == 0.0 || !crate::kernels::sum(v).is_finite() {
         return extremes(v);
     }
     let first = |m: f64| v.iter().position(|x| x.to_bits() == m.to_bits());
@@ -200,14 +202,16 @@ mod tests {
         assert_eq!(extremes(&v), Some((2, 3)));
         assert_eq!(extremes(&[0.0, -0.0]), Some((0, 1)));
         assert_eq!(extremes(&[]), None);
-        // Found from the least and largest, as `extremes` finds them.
+        // From the least and largest as `extremes` finds them, with signed
+        // zeros, infinities and NaN among the values.
         let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        for n in 1..200 {
-            let v: Vec<f64> = (0..n)
+        for n in 1..400 {
+            let v: Vec<f64> = (0..n % 61 + 1)
                 .map(|_| {
                     seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
-                    // Few distinct values, signed zeros among them.
-                    [-2.0, -1.5, -0.0, 0.0, 0.25, 1.5, 3.0][(seed >> 33) as usize % 7]
+                    let pick = (seed >> 33) as usize % (if n % 4 == 0 { 10 } else { 7 });
+                    [-2.0, -1.5, -0.0, 0.0, 0.25, 1.5, 3.0, f64::NAN, f64::INFINITY, -f64::NAN]
+                        [pick]
                         * if n % 3 == 0 { 1.0 } else { -1.0 }
                 })
                 .collect();
