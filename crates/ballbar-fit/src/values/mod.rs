@@ -69,7 +69,7 @@ pub(crate) fn error_values(
         let contrib: Vec<f64> = cs.iter().zip(cc).map(|(a, b)| s.v * a + c.v * b).collect();
         let (lo, hi) = min_max(&contrib);
         // Near the estimate the peak-to-valley moves with its two extreme
-        // samples (the first largest and the first least), found in one walk.
+        // samples (the first largest and the first least).
         let (ws, wc) = match extremes_of(&contrib, lo, hi) {
             Some((t, b)) => (cs[t] - cs[b], cc[t] - cc[b]),
             None => (0.0, 0.0),
