@@ -74,6 +74,7 @@ pub(crate) const DIAGNOSTICS: &[(&str, Unit)] = &[
     ("AF_RADIUS_CHANGE", Unit::LengthUm),
     ("AF_CALCULATED_FEEDRATE", Unit::Feedrate),
     ("RMS", Unit::LengthUm),
+    ("AF_POSITIONAL_TOLERANCE", Unit::LengthUm),
 ];
 
 /// A unit as a column name ends: `_um`, `_um_per_m`, ….

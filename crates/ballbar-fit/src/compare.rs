@@ -14,8 +14,10 @@ use crate::renishaw::{RenishawFeature, diagnostics_version};
 pub enum ComparisonStatus {
     /// Both sides give a value: `difference` is ours − vendor.
     Compared,
-    /// The vendor marks its value not identifiable (`VALID="False"`) and we
-    /// give none either: the two agree, nothing is compared.
+    /// The vendor marks its value not identifiable (`VALID="False"`), or
+    /// it is a `_MISMATCH` (half the difference of `_POS` and `_NEG`) of
+    /// which the vendor marks a half not identifiable, and we give none
+    /// either: the two agree, nothing is compared.
     NotIdentifiableBoth,
     /// The vendor marks its value not identifiable but we give one: the
     /// difference is shown, but it is not a miss, since the vendor's
@@ -77,8 +79,24 @@ fn difference(ours: f64, vendor: f64, unit: &Unit) -> f64 {
 }
 
 /// A stored feature: block, the version ours are listed under, the stored
-/// version, the run, the feature.
-type Stored<'a> = (&'a str, Option<&'a str>, Option<&'a str>, Option<&'a str>, &'a Feature);
+/// version, the run, the feature, and whether the vendor's value is no
+/// estimate.
+type Stored<'a> = (&'a str, Option<&'a str>, Option<&'a str>, Option<&'a str>, &'a Feature, bool);
+
+/// Whether the vendor's `f` among its block's `features` is no estimate:
+/// marked so, or a `_MISMATCH` of which a `_POS` or `_NEG` half is (Renishaw
+/// writes a partial arc's lone reversal's other half as a copy marked
+/// invalid, and their difference, 0, as valid).
+fn vendor_invalid(f: &Feature, features: &[Feature]) -> bool {
+    if f.valid == Some(false) {
+        return true;
+    }
+    let Some(stem) = f.name.strip_suffix("_MISMATCH") else { return false };
+    features.iter().any(|g| {
+        g.valid == Some(false)
+            && g.name.strip_prefix(stem).is_some_and(|end| end == "_POS" || end == "_NEG")
+    })
+}
 
 /// Every stored vendor feature that we compute, beside ours, and every
 /// feature the vendor marks not identifiable (with ours where we give one).
@@ -86,7 +104,8 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
     let mut stored: Vec<Stored<'_>> = Vec::new();
     for rf in &test.vendor.run_features {
         for f in &rf.features {
-            stored.push(("BALLBAR_RUN", None, None, Some(rf.direction.as_str()), f));
+            let invalid = vendor_invalid(f, &rf.features);
+            stored.push(("BALLBAR_RUN", None, None, Some(rf.direction.as_str()), f, invalid));
         }
     }
     for a in &test.vendor.analyses {
@@ -98,12 +117,13 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
             a.version.as_deref()
         };
         for f in &a.features {
-            stored.push((&a.name, ours_version, a.version.as_deref(), None, f));
+            let invalid = vendor_invalid(f, &a.features);
+            stored.push((&a.name, ours_version, a.version.as_deref(), None, f, invalid));
         }
     }
     stored
         .into_iter()
-        .filter_map(|(analysis, ours_version, version, run, f)| {
+        .filter_map(|(analysis, ours_version, version, run, f, vendor_invalid)| {
             let mine = ours
                 .iter()
                 .find(|o| {
@@ -113,7 +133,6 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
                         && o.feature == f.name
                 })
                 .and_then(|m| convert(m.value, &m.dt, &f.unit));
-            let vendor_invalid = f.valid == Some(false);
             let status = match (vendor_invalid, mine) {
                 (false, None) => return None,
                 (false, Some(_)) => ComparisonStatus::Compared,

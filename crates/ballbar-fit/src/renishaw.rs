@@ -362,6 +362,7 @@ fn diagnostics(o: &mut Out, test: &Test, a: &Analysis) {
     p("AF_REVERSAL_SPIKES_A_NEG", um(), e.reversal_spikes_a_neg_um);
     p("AF_REVERSAL_SPIKES_B_NEG", um(), e.reversal_spikes_b_neg_um);
     p("AF_CIRCULARITY", um(), diagnostic_circularity(test, a));
+    p("AF_POSITIONAL_TOLERANCE", um(), e.positional_tolerance_um);
     p("RMS", um(), Some(a.fit.residual_rms_um));
     for t in a.fit.ranking() {
         let stem = t.term.renishaw_name();

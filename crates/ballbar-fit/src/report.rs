@@ -249,6 +249,12 @@ pub struct ErrorValues<T = f64> {
     /// Drift, µm/min, time from each run's middle sample.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub drift_um_per_min: Option<T>,
+    /// Positional tolerance, µm (Renishaw's `AF_POSITIONAL_TOLERANCE`): the
+    /// positioning error over the test's diameter that the scale errors,
+    /// squareness, backlash and straightness add up to (`docs/fit.md`);
+    /// absent unless all of them are estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub positional_tolerance_um: Option<T>,
 }
 
 impl<T> ErrorValues<T> {
@@ -288,6 +294,7 @@ impl<T> ErrorValues<T> {
             cyclic_b_fwd,
             cyclic_b_rev,
             drift_um_per_min,
+            positional_tolerance_um,
         } = self;
         let o = |x: &Option<T>| x.as_ref().and_then(&f);
         let c = |x: &Option<CyclicValues<T>>| {
@@ -330,6 +337,7 @@ impl<T> ErrorValues<T> {
             cyclic_b_fwd: c(cyclic_b_fwd),
             cyclic_b_rev: c(cyclic_b_rev),
             drift_um_per_min: o(drift_um_per_min),
+            positional_tolerance_um: o(positional_tolerance_um),
         }
     }
 }

@@ -97,6 +97,55 @@ fn backlash_and_its_halves() {
 }
 
 #[test]
+fn the_positional_tolerance_sums_the_errors_over_the_diameter() {
+    // D = 0.2 m: D·(|30| + |−20| + |40|) = 18 µm, the larger backlash of
+    // each axis 4 + 3 µm, the bows |−3| + |2| µm: 30 µm.
+    let a = ideal(MachineErrors {
+        squareness_um_per_m: 40.0,
+        a: AxisErrors {
+            scale_ppm: 30.0,
+            straightness_um: 3.0,
+            backlash_pos_um: 4.0,
+            backlash_neg_um: 2.0,
+            ..Default::default()
+        },
+        b: AxisErrors {
+            scale_ppm: -20.0,
+            straightness_um: -2.0,
+            ..AxisErrors::default().with_backlash_um(3.0)
+        },
+        ..Default::default()
+    });
+    let e = &a.fit.errors;
+    let sigma = a.fit.errors_std_err.positional_tolerance_um.unwrap();
+    assert!(sigma > 0.0 && sigma < 0.5, "σ {sigma}");
+    near("positional tolerance", e.positional_tolerance_um, 30.0, 0.05 * 30.0 + 0.3);
+    // From the reported values, to the rounding of the sum.
+    let d = 0.2;
+    let want = d
+        * (e.scale_error_a_ppm.unwrap().abs()
+            + e.scale_error_b_ppm.unwrap().abs()
+            + e.squareness_um_per_m.unwrap().abs())
+        + e.backlash_a_pos_um.unwrap().max(e.backlash_a_neg_um.unwrap())
+        + e.backlash_b_pos_um.unwrap().max(e.backlash_b_neg_um.unwrap())
+        + e.straightness_a_um.unwrap().abs()
+        + e.straightness_b_um.unwrap().abs();
+    assert!((e.positional_tolerance_um.unwrap() - want).abs() < 1e-9);
+    // A term left out: not every contribution is known, so no tolerance.
+    let t = simulate(
+        &Machine {
+            errors: MachineErrors { noise_um: 0.1, ..Default::default() },
+            ..Machine::ideal()
+        },
+        &CircularTest::default(),
+    )
+    .unwrap();
+    let config = AnalysisConfig { exclude: vec![Term::StraightnessA], ..AnalysisConfig::default() };
+    let a = analyse(&t, &config).unwrap();
+    assert_eq!(a.fit.errors.positional_tolerance_um, None);
+}
+
+#[test]
 fn cyclic_error_with_its_pitch() {
     let a = ideal(MachineErrors {
         a: AxisErrors {

@@ -145,6 +145,8 @@ fn diagnostics_beside_renishaws() {
     within("AF_BEST_RADIUS", 1e-4);
     // About the diagnostic fit's centre, not each run's own (docs/fit.md).
     within("AF_CIRCULARITY", 0.15);
+    // The fitted errors summed over the diameter (docs/fit.md).
+    within("AF_POSITIONAL_TOLERANCE", 0.5);
     // Our model trace against Renishaw's SIMULATION traces.
     let sims = t.vendor.analysis("RENISHAW_DIAGNOSTICS", Some("2.0")).unwrap();
     for tr in &a.fit.model_trace {

@@ -71,6 +71,11 @@ fn diagnostics_beside_renishaws_on_the_partial_arc() {
         "AF_SCALE_ERROR_B",
         "AF_BACKLASH_A_NEG",
         "AF_REVERSAL_SPIKES_A_NEG",
+        // A's lone reversal: Renishaw's −A half is a copy marked invalid,
+        // so the halves' difference is no estimate either.
+        "AF_BACKLASH_A_MISMATCH",
+        // It rests on the scale errors.
+        "AF_POSITIONAL_TOLERANCE",
     ] {
         let c = diag(&cmp, name);
         assert_eq!(c.status, ComparisonStatus::NotIdentifiableBoth, "{name}");

@@ -127,7 +127,7 @@ fn features_the_vendor_marks_not_identifiable_are_not_misses() {
         Some("2.0"),
         vec![
             // We give none: not identifiable on both sides.
-            feature("AF_POSITIONAL_TOLERANCE", Unit::LengthUm, 0.0, Some(false)),
+            feature("AF_LATERAL_PLAY_B_POS", Unit::LengthUm, 0.0, Some(false)),
             // We give one: shown, but not as a difference.
             feature("AF_BACKLASH_A_POS", Unit::LengthUm, 0.0, Some(false)),
             // Valid and ours: an ordinary row.
@@ -140,7 +140,7 @@ fn features_the_vendor_marks_not_identifiable_are_not_misses() {
     let a = analyse(&t, &AnalysisConfig::default()).unwrap();
     let cmp = vendor_comparison(&t, &renishaw_features(&t, &a));
     assert_eq!(cmp.len(), 3, "{cmp:#?}");
-    let both = row(&cmp, "RENISHAW_DIAGNOSTICS", "AF_POSITIONAL_TOLERANCE");
+    let both = row(&cmp, "RENISHAW_DIAGNOSTICS", "AF_LATERAL_PLAY_B_POS");
     assert_eq!(both.status, ComparisonStatus::NotIdentifiableBoth);
     assert_eq!((both.ours, both.difference), (None, None));
     let given = row(&cmp, "RENISHAW_DIAGNOSTICS", "AF_BACKLASH_A_POS");
@@ -160,4 +160,35 @@ fn features_the_vendor_marks_not_identifiable_are_not_misses() {
         j.as_array().unwrap().iter().map(|c| c["status"].as_str().unwrap()).collect();
     assert_eq!(statuses, ["not_identifiable_both", "vendor_invalid_ours_given", "compared"]);
     assert!(j[0]["ours"].is_null() && j[0]["difference"].is_null());
+}
+
+#[test]
+fn a_mismatch_of_a_half_the_vendor_marks_not_identifiable_is_not_identifiable() {
+    // As Renishaw writes a partial arc's lone reversal: the −A half a copy
+    // of the +A half, marked invalid, and their difference valid.
+    let diag = block(
+        "RENISHAW_DIAGNOSTICS",
+        Some("2.0"),
+        vec![
+            feature("AF_BACKLASH_A_POS", Unit::LengthUm, 2.0, None),
+            feature("AF_BACKLASH_A_NEG", Unit::LengthUm, 2.0, Some(false)),
+            feature("AF_BACKLASH_A_MISMATCH", Unit::LengthUm, 0.0, None),
+            // Both halves valid: the mismatch is an ordinary row.
+            feature("AF_BACKLASH_B_POS", Unit::LengthUm, 0.0, None),
+            feature("AF_BACKLASH_B_NEG", Unit::LengthUm, 0.0, Some(true)),
+            feature("AF_BACKLASH_B_MISMATCH", Unit::LengthUm, 0.0, None),
+            // Not a mismatch: a global stays the vendor's estimate.
+            feature("AF_BACKLASH_A_GLOBAL", Unit::LengthUm, 2.0, None),
+        ],
+    );
+    let t = test_with(vec![diag]);
+    let a = analyse(&t, &AnalysisConfig::default()).unwrap();
+    let cmp = vendor_comparison(&t, &renishaw_features(&t, &a));
+    let status = |name: &str| row(&cmp, "RENISHAW_DIAGNOSTICS", name).status;
+    // This full circle gives both of A's halves, so ours is shown, not a miss.
+    assert_eq!(status("AF_BACKLASH_A_MISMATCH"), ComparisonStatus::VendorInvalidOursGiven);
+    assert_eq!(status("AF_BACKLASH_A_NEG"), ComparisonStatus::VendorInvalidOursGiven);
+    assert_eq!(status("AF_BACKLASH_B_MISMATCH"), ComparisonStatus::Compared);
+    assert_eq!(status("AF_BACKLASH_A_GLOBAL"), ComparisonStatus::Compared);
+    assert_eq!(status("AF_BACKLASH_A_POS"), ComparisonStatus::Compared);
 }

@@ -55,7 +55,7 @@ use crate::iso::{RunPoints, evaluate};
 use crate::model::Param;
 use crate::report::{Analysis, FitReport, FittedParameter, ModelTrace};
 use crate::search::Unlagged;
-use crate::values::{error_values, withhold_flagged};
+use crate::values::{error_values, positional_tolerance, withhold_flagged};
 
 /// Which step shapes a parameter's column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,6 +143,7 @@ fn fit_planned(
     });
     let mut estimates = error_values(test, &sol, &stats, runs, ranges, &shape, pitches);
     withhold_flagged(&mut estimates, &flagged);
+    estimates.positional_tolerance_um = positional_tolerance(&estimates, test.test_radius_mm);
     let errors = estimates.map(|e| Some(e.v));
     let errors_std_err = estimates.map(|e| e.std_err(&stats.corr));
     // Only the residual is read from here on: the columns go before the

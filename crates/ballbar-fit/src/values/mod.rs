@@ -134,7 +134,36 @@ pub(crate) fn error_values(
         cyclic_b_fwd: cyclic(Axis::B, Direction::Ccw),
         cyclic_b_rev: cyclic(Axis::B, Direction::Cw),
         drift_um_per_min: v(Param::Drift),
+        // Made from the reported values, once they are withheld where
+        // they must be: `positional_tolerance`.
+        positional_tolerance_um: None,
     }
+}
+
+/// Renishaw's positional tolerance (`AF_POSITIONAL_TOLERANCE`), µm: what
+/// the fitted errors add up to over the test's diameter D = 2R (in m),
+/// `D·(|s_A| + |s_B| + |α|) + max(b_A+, b_A−) + max(b_B+, b_B−) + |δ_A| + |δ_B|`
+/// (`docs/fit.md`); none unless every one of them is reported. Its σ is
+/// the delta method's at the estimate.
+pub(crate) fn positional_tolerance(e: &ErrorValues<Estimate>, radius_mm: f64) -> Option<Estimate> {
+    let abs =
+        |x: &Option<Estimate>| x.as_ref().map(|x| x.scale(if x.v < 0.0 { -1.0 } else { 1.0 }));
+    let max = |a: &Option<Estimate>, b: &Option<Estimate>| {
+        let (a, b) = (a.as_ref()?, b.as_ref()?);
+        Some(if a.v >= b.v { a.clone() } else { b.clone() })
+    };
+    let diameter_m = 2.0 * radius_mm / 1000.0;
+    let per_m = abs(&e.scale_error_a_ppm)?
+        .add(&abs(&e.scale_error_b_ppm)?)
+        .add(&abs(&e.squareness_um_per_m)?);
+    Some(
+        per_m
+            .scale(diameter_m)
+            .add(&max(&e.backlash_a_pos_um, &e.backlash_a_neg_um)?)
+            .add(&max(&e.backlash_b_pos_um, &e.backlash_b_neg_um)?)
+            .add(&abs(&e.straightness_a_um)?)
+            .add(&abs(&e.straightness_b_um)?),
+    )
 }
 
 /// Leaves out the values of terms fitted but not reported: set-up terms
