@@ -148,6 +148,7 @@ fn verdict(out: &mut String, a: &Analysed) {
             let _ = write!(out, "<p>Circularity <b>{g:.2} µm</b> (no tolerance given)</p>");
         }
     }
+    let _ = write!(out, "<p>{}</p>", esc(&crate::report_text::positional_tolerance_line(a)));
     let limit = |v: Option<f64>| v.map_or("—".to_string(), |v| v.to_string());
     for s in acc.set_up.iter().filter(|s| !s.within) {
         let _ = write!(

@@ -192,7 +192,25 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
                 .join(", ")
         }
     )?;
+    writeln!(out, "{}", positional_tolerance_line(a))?;
     Ok(())
+}
+
+/// The positional tolerance with its σ over the test's diameter, or why
+/// the test gives none (`docs/fit.md`).
+pub(crate) fn positional_tolerance_line(a: &Analysed) -> String {
+    let e = &a.analysis.fit;
+    let diameter_mm = 2.0 * a.test.test_radius_mm;
+    match (e.errors.positional_tolerance_um, e.errors_std_err.positional_tolerance_um) {
+        (Some(p), sigma) => format!(
+            "Positional tolerance {p:.1}{} µm over the {diameter_mm:.0} mm diameter: the scale \
+             errors, squareness, larger backlash and straightness of both axes at their worst",
+            sigma.map_or(String::new(), |s| format!(" ± {s:.1}"))
+        ),
+        (None, _) => "Positional tolerance not estimated: it needs the scale errors, squareness, \
+                 backlash and straightness of both axes, and this test does not give them all"
+            .to_string(),
+    }
 }
 
 /// The report's first lines: the circularity with its verdict where a

@@ -114,6 +114,18 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
     assert_eq!(cells[1], "31", "{row}");
     assert!((cells[2].parse::<f64>().unwrap() - 31.0).abs() < 2.0, "{row}");
     assert!(text.contains("Renishaw's ISO 230-4, ASME and per-run values: 66 beside ours"));
+    // The positional tolerance, ours near Renishaw's 35.3 µm, in the text
+    // as in the JSON; none on the partial arc, whose scale errors it needs.
+    let tol = j["fit"]["errors"]["positional_tolerance_um"].as_f64().unwrap();
+    assert!((tol - 35.3).abs() < 0.5, "{tol}");
+    assert!(
+        text.contains(&format!("Positional tolerance {tol:.1} ± 0.2 µm over the 200 mm diameter")),
+        "{text}"
+    );
+    if let Some(zx) = ballbar_testdata::RealFile::Zx220.path() {
+        let text = stdout_of(ballbar().arg("analyse").arg(&zx));
+        assert!(text.contains("Positional tolerance not estimated"), "{text}");
+    }
     // Its polar plot renders, with the axis names the file gives.
     let dir = tempfile::tempdir().unwrap();
     let svg = dir.path().join("real.svg");
