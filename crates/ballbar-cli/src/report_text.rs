@@ -200,10 +200,11 @@ pub(crate) fn text(a: &Analysed, out: &mut impl Write) -> Result<(), Failure> {
 /// the test gives none (`docs/fit.md`).
 pub(crate) fn positional_tolerance_line(a: &Analysed) -> String {
     let e = &a.analysis.fit;
-    let diameter_mm = 2.0 * a.test.test_radius_mm;
+    // 200 mm as "200", 304.8 as "304.8".
+    let diameter_mm = (20.0 * a.test.test_radius_mm).round() / 10.0;
     match (e.errors.positional_tolerance_um, e.errors_std_err.positional_tolerance_um) {
         (Some(p), sigma) => format!(
-            "Positional tolerance {p:.1}{} µm over the {diameter_mm:.0} mm diameter: the scale \
+            "Positional tolerance {p:.1}{} µm over the {diameter_mm} mm diameter: the scale \
              errors, squareness, larger backlash and straightness of both axes at their worst",
             sigma.map_or(String::new(), |s| format!(" ± {s:.1}"))
         ),

@@ -123,7 +123,7 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
     }
     stored
         .into_iter()
-        .filter_map(|(analysis, ours_version, version, run, f, vendor_invalid)| {
+        .filter_map(|(analysis, ours_version, version, run, f, invalid)| {
             let mine = ours
                 .iter()
                 .find(|o| {
@@ -133,7 +133,7 @@ pub fn vendor_comparison(test: &Test, ours: &[RenishawFeature]) -> Vec<VendorCom
                         && o.feature == f.name
                 })
                 .and_then(|m| convert(m.value, &m.dt, &f.unit));
-            let status = match (vendor_invalid, mine) {
+            let status = match (invalid, mine) {
                 (false, None) => return None,
                 (false, Some(_)) => ComparisonStatus::Compared,
                 (true, None) => ComparisonStatus::NotIdentifiableBoth,

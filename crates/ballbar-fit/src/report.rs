@@ -252,7 +252,7 @@ pub struct ErrorValues<T = f64> {
     /// Positional tolerance, µm (Renishaw's `AF_POSITIONAL_TOLERANCE`): the
     /// positioning error over the test's diameter that the scale errors,
     /// squareness, backlash and straightness add up to (`docs/fit.md`);
-    /// absent unless all of them are estimated.
+    /// absent unless all of them are reported.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub positional_tolerance_um: Option<T>,
 }

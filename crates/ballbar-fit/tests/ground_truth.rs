@@ -98,8 +98,8 @@ fn backlash_and_its_halves() {
 
 #[test]
 fn the_positional_tolerance_sums_the_errors_over_the_diameter() {
-    // D = 0.2 m: D·(|30| + |−20| + |40|) = 18 µm, the larger backlash of
-    // each axis 4 + 3 µm, the bows |−3| + |2| µm: 30 µm.
+    // D = 0.2 m: D·(|30| + |−20| + |40|) = 18 µm, the larger backlash half
+    // of each axis 4 (+A) + 3 (−B) µm, the bows |−3| + |2| µm: 30 µm.
     let a = ideal(MachineErrors {
         squareness_um_per_m: 40.0,
         a: AxisErrors {
@@ -112,7 +112,9 @@ fn the_positional_tolerance_sums_the_errors_over_the_diameter() {
         b: AxisErrors {
             scale_ppm: -20.0,
             straightness_um: -2.0,
-            ..AxisErrors::default().with_backlash_um(3.0)
+            backlash_pos_um: 1.0,
+            backlash_neg_um: 3.0,
+            ..Default::default()
         },
         ..Default::default()
     });
@@ -126,8 +128,8 @@ fn the_positional_tolerance_sums_the_errors_over_the_diameter() {
         * (e.scale_error_a_ppm.unwrap().abs()
             + e.scale_error_b_ppm.unwrap().abs()
             + e.squareness_um_per_m.unwrap().abs())
-        + e.backlash_a_pos_um.unwrap().max(e.backlash_a_neg_um.unwrap())
-        + e.backlash_b_pos_um.unwrap().max(e.backlash_b_neg_um.unwrap())
+        + e.backlash_a_pos_um.unwrap().abs().max(e.backlash_a_neg_um.unwrap().abs())
+        + e.backlash_b_pos_um.unwrap().abs().max(e.backlash_b_neg_um.unwrap().abs())
         + e.straightness_a_um.unwrap().abs()
         + e.straightness_b_um.unwrap().abs();
     assert!((e.positional_tolerance_um.unwrap() - want).abs() < 1e-9);

@@ -141,26 +141,27 @@ pub(crate) fn error_values(
 }
 
 /// Renishaw's positional tolerance (`AF_POSITIONAL_TOLERANCE`), µm: what
-/// the fitted errors add up to over the test's diameter D = 2R (in m),
-/// `D·(|s_A| + |s_B| + |α|) + max(b_A+, b_A−) + max(b_B+, b_B−) + |δ_A| + |δ_B|`
-/// (`docs/fit.md`); none unless every one of them is reported. Its σ is
-/// the delta method's at the estimate.
+/// the fitted errors add up to over the test's diameter D = 2R (in m), each
+/// at its worst, `D·(|s_A| + |s_B| + |α|) + max(|b_A+|, |b_A−|) +
+/// max(|b_B+|, |b_B−|) + |δ_A| + |δ_B|` (`docs/fit.md`); none unless every one
+/// of them is reported. Its σ is the delta method's at the estimate (the
+/// sign of each value, the larger backlash half).
 pub(crate) fn positional_tolerance(e: &ErrorValues<Estimate>, radius_mm: f64) -> Option<Estimate> {
     let abs =
-        |x: &Option<Estimate>| x.as_ref().map(|x| x.scale(if x.v < 0.0 { -1.0 } else { 1.0 }));
-    let max = |a: &Option<Estimate>, b: &Option<Estimate>| {
-        let (a, b) = (a.as_ref()?, b.as_ref()?);
-        Some(if a.v >= b.v { a.clone() } else { b.clone() })
+        |x: &Option<Estimate>| x.as_ref().map(|x| if x.v < 0.0 { x.neg() } else { x.clone() });
+    let larger = |a: &Option<Estimate>, b: &Option<Estimate>| {
+        let (a, b) = (abs(a)?, abs(b)?);
+        Some(if a.v >= b.v { a } else { b })
     };
     let diameter_m = 2.0 * radius_mm / 1000.0;
-    let per_m = abs(&e.scale_error_a_ppm)?
+    let sum_um_per_m = abs(&e.scale_error_a_ppm)?
         .add(&abs(&e.scale_error_b_ppm)?)
         .add(&abs(&e.squareness_um_per_m)?);
     Some(
-        per_m
+        sum_um_per_m
             .scale(diameter_m)
-            .add(&max(&e.backlash_a_pos_um, &e.backlash_a_neg_um)?)
-            .add(&max(&e.backlash_b_pos_um, &e.backlash_b_neg_um)?)
+            .add(&larger(&e.backlash_a_pos_um, &e.backlash_a_neg_um)?)
+            .add(&larger(&e.backlash_b_pos_um, &e.backlash_b_neg_um)?)
             .add(&abs(&e.straightness_a_um)?)
             .add(&abs(&e.straightness_b_um)?),
     )
@@ -171,6 +172,14 @@ pub(crate) fn positional_tolerance(e: &ErrorValues<Estimate>, radius_mm: f64) ->
 /// set-up: the centre's offsets and shifts, the radius's scale and change),
 /// and the terms the recipe withholds (a partial arc's straightness).
 pub(crate) fn withhold_flagged<T>(errors: &mut ErrorValues<T>, flagged: &[(Term, String)]) {
+    // The positional tolerance sums the scale errors and bows: it goes
+    // with any of them, whenever it was made.
+    if flagged
+        .iter()
+        .any(|(t, _)| matches!(t, Term::Radius | Term::StraightnessA | Term::StraightnessB))
+    {
+        errors.positional_tolerance_um = None;
+    }
     if flagged.iter().any(|(t, _)| *t == Term::StraightnessA) {
         errors.straightness_a_um = None;
     }
@@ -272,6 +281,7 @@ mod tests {
             squareness_um_per_m: Some(10.0),
             straightness_a_um: Some(11.0),
             straightness_b_um: Some(12.0),
+            positional_tolerance_um: Some(13.0),
             ..ErrorValues::default()
         };
         let why = || "trades".to_string();
@@ -297,6 +307,7 @@ mod tests {
             global_scale_um: None,
             scale_error_a_ppm: None,
             scale_error_b_ppm: None,
+            positional_tolerance_um: None,
             ..centre_withheld
         };
         // The scale mismatch (cos 2θ) and squareness do not rest on them.
@@ -306,6 +317,46 @@ mod tests {
         // A withheld bow takes out its own value only.
         let mut e = all.clone();
         withhold_flagged(&mut e, &[(Term::StraightnessB, why())]);
-        assert_eq!(e, ErrorValues { straightness_b_um: None, ..all.clone() });
+        assert_eq!(
+            e,
+            ErrorValues { straightness_b_um: None, positional_tolerance_um: None, ..all.clone() }
+        );
+    }
+
+    #[test]
+    fn the_positional_tolerance_sums_each_error_at_its_worst() {
+        // Coefficients 0..8 with σ 0.1·(i + 1), uncorrelated.
+        let k = 9;
+        let c = |i: usize, v: f64| Some(Estimate::coefficient(v, i, k, 0.1 * (i + 1) as f64));
+        let mut e = ErrorValues {
+            scale_error_a_ppm: c(0, -30.0),
+            scale_error_b_ppm: c(1, 20.0),
+            squareness_um_per_m: c(2, -40.0),
+            // An overshoot (negative) half is an error of its size.
+            backlash_a_pos_um: c(3, 1.0),
+            backlash_a_neg_um: c(4, -2.5),
+            backlash_b_pos_um: c(5, 3.0),
+            backlash_b_neg_um: c(6, 0.5),
+            straightness_a_um: c(7, -3.0),
+            straightness_b_um: c(8, 2.0),
+            ..ErrorValues::<f64>::default().map(|_| None::<Estimate>)
+        };
+        // R = 100 mm, D = 0.2 m: 0.2·90 = 18, then 2.5 + 3 + 3 + 2.
+        let p = positional_tolerance(&e, 100.0).unwrap();
+        assert!((p.v - 28.5).abs() < 1e-12, "{}", p.v);
+        // σ² = Σ (∂P/∂cᵢ · σᵢ)²: 0.2 on the three per-metre values, 1 on
+        // the larger halves (coefficients 4 and 5) and the bows.
+        let identity: Vec<f64> =
+            (0..k * k).map(|i| if i % (k + 1) == 0 { 1.0 } else { 0.0 }).collect();
+        let want =
+            [(0.2, 0.1), (0.2, 0.2), (0.2, 0.3), (1.0, 0.5), (1.0, 0.6), (1.0, 0.8), (1.0, 0.9)]
+                .iter()
+                .map(|(w, s): &(f64, f64)| (w * s).powi(2))
+                .sum::<f64>()
+                .sqrt();
+        assert!((p.std_err(&identity).unwrap() - want).abs() < 1e-12);
+        // Any value not reported: none.
+        e.backlash_b_neg_um = None;
+        assert!(positional_tolerance(&e, 100.0).is_none());
     }
 }
