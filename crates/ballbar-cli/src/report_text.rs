@@ -204,9 +204,9 @@ pub(crate) fn positional_tolerance_line(a: &Analysed) -> String {
     let diameter_mm = (20.0 * a.test.test_radius_mm).round() / 10.0;
     match (e.errors.positional_tolerance_um, e.errors_std_err.positional_tolerance_um) {
         (Some(p), sigma) => format!(
-            "Positional tolerance {p:.1}{} µm over the {diameter_mm} mm diameter: the scale \
+            "Positional tolerance {p:.2}{} µm over the {diameter_mm} mm diameter: the scale \
              errors, squareness, larger backlash and straightness of both axes at their worst",
-            sigma.map_or(String::new(), |s| format!(" ± {s:.1}"))
+            sigma.map_or(String::new(), |s| format!(" ± {s:.2}"))
         ),
         (None, _) => "Positional tolerance not estimated: it needs the scale errors, squareness, \
                  backlash and straightness of both axes, and this test does not give them all"

@@ -119,7 +119,7 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
     let tol = j["fit"]["errors"]["positional_tolerance_um"].as_f64().unwrap();
     assert!((tol - 35.3).abs() < 0.5, "{tol}");
     assert!(
-        text.contains(&format!("Positional tolerance {tol:.1} ± 0.2 µm over the 200 mm diameter")),
+        text.contains(&format!("Positional tolerance {tol:.2} ± 0.17 µm over the 200 mm diameter")),
         "{text}"
     );
     if let Some(zx) = ballbar_testdata::RealFile::Zx220.path() {

@@ -122,7 +122,7 @@ fn the_positional_tolerance_sums_the_errors_over_the_diameter() {
     let sigma = a.fit.errors_std_err.positional_tolerance_um.unwrap();
     assert!(sigma > 0.0 && sigma < 0.5, "σ {sigma}");
     near("positional tolerance", e.positional_tolerance_um, 30.0, 0.05 * 30.0 + 0.3);
-    // From the reported values, to the rounding of the sum.
+    // Exactly the sum of the reported values.
     let d = 0.2;
     let want = d
         * (e.scale_error_a_ppm.unwrap().abs()
