@@ -208,9 +208,36 @@ pub(crate) fn positional_tolerance_line(a: &Analysed) -> String {
              errors, squareness, larger backlash and straightness of both axes at their worst",
             sigma.map_or(String::new(), |s| format!(" ± {s:.2}"))
         ),
-        (None, _) => "Positional tolerance not estimated: it needs the scale errors, squareness, \
-                 backlash and straightness of both axes, and this test does not give them all"
-            .to_string(),
+        (None, _) => {
+            let v = &e.errors;
+            let (x, y) = (&a.test.plane.a_axis_name, &a.test.plane.b_axis_name);
+            let missing: Vec<String> = [
+                (v.scale_error_a_ppm.is_none(), format!("the scale error of {x}")),
+                (v.scale_error_b_ppm.is_none(), format!("the scale error of {y}")),
+                (v.squareness_um_per_m.is_none(), "the squareness".to_string()),
+                (
+                    v.backlash_a_pos_um.is_none() || v.backlash_a_neg_um.is_none(),
+                    format!("both backlash halves of {x}"),
+                ),
+                (
+                    v.backlash_b_pos_um.is_none() || v.backlash_b_neg_um.is_none(),
+                    format!("both backlash halves of {y}"),
+                ),
+                (v.straightness_a_um.is_none(), format!("the straightness of {x}")),
+                (v.straightness_b_um.is_none(), format!("the straightness of {y}")),
+            ]
+            .into_iter()
+            .filter_map(|(gone, what)| gone.then_some(what))
+            .collect();
+            // (Absent with every part given only where a part was withheld
+            // as traded, which takes its value out too.)
+            let what = if missing.is_empty() {
+                "all of its parts".to_string()
+            } else {
+                missing.join(", ")
+            };
+            format!("Positional tolerance not estimated: this test does not give {what}")
+        }
     }
 }
 

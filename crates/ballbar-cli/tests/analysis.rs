@@ -124,7 +124,14 @@ fn analyse_on_the_real_file_sets_ours_beside_renishaws() {
     );
     if let Some(zx) = ballbar_testdata::RealFile::Zx220.path() {
         let text = stdout_of(ballbar().arg("analyse").arg(&zx));
-        assert!(text.contains("Positional tolerance not estimated"), "{text}");
+        // It says what the partial arc lacks: Z's −Z reversal is outside it.
+        assert!(
+            text.contains(
+                "Positional tolerance not estimated: this test does not give the scale error of Z, \
+                 the scale error of X, both backlash halves of Z"
+            ),
+            "{text}"
+        );
     }
     // Its polar plot renders, with the axis names the file gives.
     let dir = tempfile::tempdir().unwrap();
